@@ -3,5 +3,11 @@
 Pure numpy/scipy (no YADE import), so it runs on the host and inside YADE.
 """
 from .materials import TN_SIZES, Material, as_material, data_dir, known_materials, load_material
+from .criterion import (  # breakage criterion (paper Eqs. 6-9) and damage
+    EMIN_SCALINGS, DamageHistory, accumulate_damage, breakage_probability, damage_after_event,
+    min_specific_energy, t10,
+)
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
+__all__ += ["EMIN_SCALINGS", "DamageHistory", "accumulate_damage", "breakage_probability",
+            "damage_after_event", "min_specific_energy", "t10"]
