@@ -1,0 +1,293 @@
+"""Laguerre-Voronoi (power) cells clipped to a convex parent polyhedron.
+
+Paper Eq. 11: with generators x_i and weights w_i, cell i is the set of points
+x of the parent where |x - x_i|^2 - w_i <= |x - x_j|^2 - w_j for every j.
+Each inequality is the halfspace 2 (x_j - x_i).x <= |x_j|^2 - |x_i|^2 - w_j + w_i,
+so a cell is the parent's facet halfspaces intersected with the bisector
+halfspaces of the other generators: a convex polyhedron, possibly empty.
+
+Method (per cell, see docs/fragment-geometry.md):
+ 1. start from the parent planes and the K bisectors nearest a reference
+    point (the seed, or a hint such as the previous centroid);
+ 2. find a strictly interior point (candidates: the hint, the seed, points of
+    a grid in the parent assigned to this generator; else the Chebyshev centre
+    by ``scipy.optimize.linprog``, whose radius ~ 0 means the cell is empty);
+ 3. ``scipy.spatial.HalfspaceIntersection`` gives the vertices, ``ConvexHull``
+    the volume;
+ 4. if a vertex violates a bisector not yet used, add those bisectors and
+    repeat (an exact neighbour filter: the loop ends when no other generator's
+    plane cuts the cell).
+Coordinates are shifted to the parent centroid and scaled by its diameter
+internally, so tolerances are relative.
+
+Works on numpy 1.24 / scipy 1.10 and on current releases.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+
+from .geometry import _hull_centroid, check_convex_polyhedron, hull_halfspaces
+from .validation import check_finite
+
+__all__ = ["laguerre_cells", "EMPTY_INRADIUS_RTOL"]
+
+#: A cell whose largest inscribed ball has a radius below this fraction of the
+#: parent diameter is reported empty (None). Its volume, at most about this
+#: fraction times the parent's surface times its diameter, is then not given to
+#: any other cell; for a truly empty cell (the usual case) nothing is lost.
+EMPTY_INRADIUS_RTOL = 1e-10
+
+_VIOLATION_TOL = 1e-12  # normalized units: a vertex beyond a plane by more than this cuts
+_N_START = 16  # bisectors in the first round of a cell
+
+
+@dataclass
+class _Parent:
+    """The convex parent in normalized coordinates x' = (x - center) / scale."""
+
+    center: np.ndarray
+    scale: float
+    vertices: np.ndarray  # (m, 3) normalized hull vertices
+    halfspaces: np.ndarray  # (p, 4) [a | b], a.x' + b <= 0, unit a
+    volume: float  # normalized volume
+
+    @classmethod
+    def from_vertices(cls, parent_vertices, name="parent_vertices"):
+        hull = check_convex_polyhedron(parent_vertices, name)
+        pts = hull.points[hull.vertices]
+        center = _hull_centroid(hull)
+        scale = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+        hs = hull_halfspaces(hull)
+        b = (hs[:, 3] + hs[:, :3] @ center) / scale
+        return cls(
+            center=center,
+            scale=scale,
+            vertices=(pts - center) / scale,
+            halfspaces=np.hstack([hs[:, :3], b[:, None]]),
+            volume=float(hull.volume) / scale**3,
+        )
+
+    def to_world(self, pts):
+        return pts * self.scale + self.center
+
+    def to_local(self, pts):
+        return (np.asarray(pts, dtype=float) - self.center) / self.scale
+
+
+@dataclass
+class _Diagram:
+    """Result of ``_power_cells`` (normalized coordinates)."""
+
+    vertices: list  # (k, 3) arrays or None
+    volumes: np.ndarray  # (n,)
+    centroids: np.ndarray  # (n, 3), NaN for empty cells
+    neighbours: list  # per cell: int array of generators whose bisector bounds it
+    areas: list  # per cell: float array, area of the face shared with each neighbour (or None)
+
+
+def _margin(hs: np.ndarray, p: np.ndarray) -> float:
+    return float(-(hs[:, :3] @ p + hs[:, 3]).max())
+
+
+def _chebyshev(hs: np.ndarray):
+    """Centre and radius of the largest ball inside {a.x + b <= 0} (unit a); (None, 0) if empty."""
+    a_ub = np.hstack([hs[:, :3], np.ones((hs.shape[0], 1))])
+    res = linprog(
+        c=[0.0, 0.0, 0.0, -1.0],
+        A_ub=a_ub,
+        b_ub=-hs[:, 3],
+        bounds=[(None, None)] * 3 + [(0.0, 1.0)],
+        method="highs",
+    )
+    if res.status != 0 or res.x is None:
+        return None, 0.0
+    return np.asarray(res.x[:3]), float(res.x[3])
+
+
+class _Pool:
+    """Grid points inside the parent, assigned to their power cell: interior-point candidates."""
+
+    def __init__(self, parent: _Parent, x, w, live, n_points):
+        lo, hi = parent.vertices.min(axis=0), parent.vertices.max(axis=0)
+        box = np.prod(hi - lo)
+        h = (box / n_points) ** (1.0 / 3.0)
+        axes = [np.arange(lo[k] + 0.5 * h, hi[k], h) for k in range(3)]
+        g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        hs = parent.halfspaces
+        g = g[(g @ hs[:, :3].T + hs[:, 3]).max(axis=1) < 0.0]
+        idx = np.flatnonzero(live)
+        # power |q - x_i|^2 - w_i without the common |q|^2
+        pw = -2.0 * g @ x[idx].T + ((x[idx] ** 2).sum(axis=1) - w[idx])[None, :]
+        owner = idx[np.argmin(pw, axis=1)] if len(g) else np.zeros(0, dtype=int)
+        order = np.argsort(owner, kind="stable")
+        self.points = g[order]
+        self.owner = owner[order]
+        self.n = len(x)
+
+    def candidates(self, i):
+        lo, hi = np.searchsorted(self.owner, [i, i + 1])
+        return self.points[lo:hi]
+
+
+def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_hints=None) -> _Diagram:
+    """Power cells of generators ``x`` (n, 3) with weights ``w`` (n,), normalized coordinates."""
+    n = x.shape[0]
+    sq = (x**2).sum(axis=1)
+    d = x[None, :, :] - x[:, None, :]  # d[i, j] = x_j - x_i
+    dist = np.sqrt((d**2).sum(axis=2))
+    live = np.ones(n, dtype=bool)
+    # coincident generators: the one with the larger weight (or lower index on a tie) owns the region
+    close = np.argwhere(np.triu(dist < 1e-12, k=1))
+    for i, j in close:
+        if live[i] and live[j]:
+            live[j if w[i] >= w[j] else i] = False
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a_all = d / dist[:, :, None]  # unit normal of bisector (i, j), pointing to j
+        h_all = (sq[None, :] - sq[:, None] - w[None, :] + w[:, None]) / (2.0 * dist)  # a.x <= h
+        s_seed = (dist**2 + w[:, None] - w[None, :]) / (2.0 * dist)  # h - a.x_i
+    np.fill_diagonal(h_all, np.inf)
+    h_all[:, ~live] = np.inf
+    a_all[~np.isfinite(a_all)] = 0.0
+    s_seed[~np.isfinite(h_all)] = np.inf
+
+    ap, hp = parent.halfspaces[:, :3], -parent.halfspaces[:, 3]  # parent planes as a.x <= h
+    n_p = ap.shape[0]
+    lo, hi = parent.vertices.min(axis=0), parent.vertices.max(axis=0)
+    eye = np.eye(3)
+    # the parent's bounding box: supporting planes, always used so every trial cell is bounded
+    box = np.hstack([np.vstack([eye, -eye]), np.concatenate([-hi, lo])[:, None]])
+    pool = None
+    verts, vols = [None] * n, np.zeros(n)
+    cents = np.full((n, 3), np.nan)
+    neigh = [np.zeros(0, dtype=int)] * n
+    areas = [None] * n
+    for i in range(n):
+        if not live[i]:
+            continue
+        # candidate planes of cell i: the parent's facets, then the bisectors with every generator
+        a_i = np.vstack([ap, a_all[i]])
+        h_i = np.concatenate([hp, h_all[i]])
+        valid = np.isfinite(h_i)
+        hint = None if hints is None else hints[i]
+        if hint is not None and not np.all(np.isfinite(hint)):
+            hint = None
+        ref = x[i] if hint is None else hint
+        cand = np.flatnonzero(valid)
+        s_ref = h_i[cand] - a_i[cand] @ ref
+        k0 = min(_N_START, cand.size)
+        use = np.zeros(valid.size, dtype=bool)
+        use[cand[np.argpartition(s_ref, k0 - 1)[:k0]]] = True
+        if neighbour_hints is not None and neighbour_hints[i] is not None:
+            nh = n_p + np.asarray(neighbour_hints[i], dtype=int)
+            use[nh[valid[nh]]] = True
+        point = None
+        empty = False
+        while True:
+            rows = np.flatnonzero(use)
+            hs = np.vstack([box, np.hstack([a_i[rows], -h_i[rows, None]])])
+            if point is None or _margin(hs, point) <= 0.0:
+                point = None
+                best, best_m = None, 0.0
+                for c in (hint, x[i]):
+                    if c is not None:
+                        m = _margin(hs, c)
+                        if m > best_m:
+                            best, best_m = c, m
+                if best is None:
+                    if pool is None:
+                        pool = _Pool(parent, x, w, live, max(4000, 20 * n))
+                    pc = pool.candidates(i)
+                    if len(pc):
+                        m = -(pc @ hs[:, :3].T + hs[:, 3]).max(axis=1)
+                        k = int(np.argmax(m))
+                        if m[k] > 0.0:
+                            best, best_m = pc[k], float(m[k])
+                if best is None or best_m < 1e-6:
+                    c, r = _chebyshev(hs)
+                    if c is not None and r > best_m:
+                        best, best_m = c, r
+                if best is None or best_m < EMPTY_INRADIUS_RTOL:
+                    empty = True
+                    break
+                point = best
+            try:
+                inter = HalfspaceIntersection(hs, point).intersections
+            except QhullError:
+                c, r = _chebyshev(hs)
+                if c is None or r < EMPTY_INRADIUS_RTOL:
+                    empty = True
+                    break
+                point = c
+                inter = HalfspaceIntersection(hs, point).intersections
+            rest = np.flatnonzero(valid & ~use)
+            if rest.size == 0:
+                break
+            viol = (inter @ a_i[rest].T - h_i[rest]).max(axis=0)
+            cut = rest[viol > _VIOLATION_TOL]
+            if cut.size == 0:
+                break
+            use[cut] = True
+        if empty:
+            continue
+        cell = ConvexHull(inter)
+        verts[i] = cell.points[cell.vertices]
+        vols[i] = cell.volume
+        cents[i] = _hull_centroid(cell)
+        js = rows[rows >= n_p] - n_p
+        if want_areas:
+            eq = cell.equations
+            tri = cell.points[cell.simplices]
+            tri_area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+            score = np.abs(eq[:, :3] @ hs[:, :3].T - 1.0) + np.abs(eq[:, 3:4] - hs[None, :, 3])
+            face = np.argmin(score, axis=1)
+            acc = np.bincount(face, weights=tri_area, minlength=hs.shape[0])[hs.shape[0] - js.size :]
+            keep = acc > 0.0
+            neigh[i] = js[keep]
+            areas[i] = acc[keep]
+        else:
+            viol = (verts[i] @ a_all[i, js].T - h_all[i, js]).max(axis=0)
+            neigh[i] = js[viol > -1e-9]
+    return _Diagram(vertices=verts, volumes=vols, centroids=cents, neighbours=neigh, areas=areas)
+
+
+def _check_generators(seeds, weights, n_name="seeds", w_name="weights"):
+    x = np.asarray(check_finite(n_name, seeds), dtype=float)
+    if x.ndim != 2 or x.shape[1] != 3 or x.shape[0] < 1:
+        raise ValueError(f"{n_name} must be an array of shape (n, 3) with n >= 1, got shape {x.shape}")
+    w = np.asarray(check_finite(w_name, weights), dtype=float)
+    if w.shape != (x.shape[0],):
+        raise ValueError(
+            f"{w_name} must have shape ({x.shape[0]},) to match {n_name} of shape {x.shape}, got shape {w.shape}"
+        )
+    return x, w
+
+
+def laguerre_cells(parent_vertices, seeds, weights):
+    """Power (Laguerre-Voronoi) cells of ``seeds`` with ``weights``, clipped to the convex parent (paper Eq. 11).
+
+    Parameters
+    ----------
+    parent_vertices : (m, 3) array, m
+        Vertices of a convex polyhedron (see ``geometry.check_convex_polyhedron``).
+    seeds : (n, 3) array, m
+        Generator points x_i (they need not lie inside the parent).
+    weights : (n,) array, m^2
+        Weights w_i; cell i holds the points where |x - x_i|^2 - w_i is smallest.
+
+    Returns
+    -------
+    list of length n: for each generator a (k, 3) float array of the cell's
+    vertices (the convex hull of which is the cell), or None if the cell is
+    empty. The non-empty cells tile the parent: their volumes add up to the
+    parent volume (relative error ~1e-14 in practice, well within 1e-9).
+    Coincident seeds: the one with the larger weight (lower index on a tie)
+    gets the cell, the other is empty.
+    """
+    parent = _Parent.from_vertices(parent_vertices)
+    x, w = _check_generators(seeds, weights)
+    diagram = _power_cells(parent, parent.to_local(x), w / parent.scale**2)
+    return [None if v is None else parent.to_world(v) for v in diagram.vertices]
