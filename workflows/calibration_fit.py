@@ -70,6 +70,14 @@ from scipy import optimize, stats
 import breakage_plugin as bp
 from breakage_plugin import Material, as_material
 
+
+def _show(value) -> str:
+    """A cell value for an error message: numbers as plain numbers, text quoted."""
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value):g}"
+    return repr(value)
+
+
 __all__ = [
     "PbData",
     "PsdData",
@@ -144,7 +152,7 @@ def _numeric_column(df: pd.DataFrame, col: str, src: str) -> np.ndarray:
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(
-            f"{src}: row {i + 1}, column {col!r}: expected a finite number, got {raw.iloc[i]!r}"
+            f"{src}: row {i + 1}, column {col!r}: expected a finite number, got {_show(raw.iloc[i])}"
         )
     return vals
 

@@ -1,0 +1,135 @@
+"""Pure parts of the field validation (workflows.field_validation): no YADE here."""
+import dataclasses
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from workflows import field_validation as fv
+
+
+def test_events_are_table_1():
+    ev = fv.load_events()
+    assert list(ev) == ["vallirana", "omells", "lluca"]
+    v, o, l = ev["vallirana"], ev["omells"], ev["lluca"]
+    assert (v.lithology, o.lithology, l.lithology) == ("limestone", "ls_sandstone", "hs_sandstone")
+    assert (v.total_volume_ibsd_m3, o.total_volume_ibsd_m3, l.total_volume_ibsd_m3) == (0.5, 4.2, 10.7)
+    assert (v.rbsd_measured_blocks, o.rbsd_estimated_blocks, l.max_measured_volume_m3) == (63, 48, 8.47)
+    assert (v.total_impact_height_m, o.total_impact_height_m, l.total_impact_height_m) == (16.5, 14.5, 6.6)
+    with pytest.raises(ValueError, match="event must be one of vallirana, omells, lluca, got 'nowhere'"):
+        fv.load_event("nowhere")
+
+
+@pytest.mark.parametrize("name", ["vallirana", "omells", "lluca"])
+@pytest.mark.parametrize("seed", [1, 2, 17])
+def test_synthetic_ibsd_honours_table_1(name, seed):
+    ev = fv.load_event(name)
+    ib = fv.synthetic_ibsd(ev, seed=seed)
+    assert ib.synthetic and "synthetic" in ib.source and "SYNTHETIC" in ib.describe()
+    assert ib.total_volume_m3 == pytest.approx(ev.total_volume_ibsd_m3, rel=1e-12)
+    assert ib.volumes_m3.max() <= ev.max_measured_volume_m3 * (1 + 1e-12)
+    assert ib.volumes_m3[0] == pytest.approx(ev.max_measured_volume_m3, rel=1e-12)  # anchored
+    assert np.all(np.diff(ib.volumes_m3) <= 0) and np.all(ib.volumes_m3 > 0)
+    again = fv.synthetic_ibsd(ev, seed=seed)
+    np.testing.assert_array_equal(ib.volumes_m3, again.volumes_m3)
+
+
+def test_synthetic_ibsd_seeds_differ_and_follow_the_power_law():
+    # a large made-up event: the rescaling factor is then close to 1, so the drawn blocks
+    # must follow the truncated power law N(>v) ~ v^-(D_f/3) on [0.1 v_max, v_max] (KS test)
+    ev = dataclasses.replace(fv.load_event("omells"), total_volume_ibsd_m3=1100.0, max_measured_volume_m3=1.1)
+    ib = fv.synthetic_ibsd(ev, seed=5)
+    other = fv.synthetic_ibsd(ev, seed=6)
+    assert len(ib.volumes_m3) != len(other.volumes_m3) or not np.allclose(ib.volumes_m3, other.volumes_m3)
+    v = ib.volumes_m3[1:]
+    b, lo, hi = 2.5 / 3, 0.11, 1.1
+    scale = (ev.total_volume_ibsd_m3 - hi) / v.sum()  # == 1 up to rounding: v are already scaled
+    assert scale == pytest.approx(1.0, rel=1e-9)
+
+    def cdf(x):
+        return (lo ** -b - np.clip(x, lo, hi) ** -b) / (lo ** -b - hi ** -b)
+    # undo the (tiny) rescale by comparing on the scaled support; the shift is < 1/N
+    res = stats.kstest(v, cdf)
+    assert res.pvalue > 1e-3, res
+
+
+def test_synthetic_ibsd_bad_arguments():
+    ev = fv.load_event("vallirana")
+    with pytest.raises(ValueError, match="fractal_dimension"):
+        fv.synthetic_ibsd(ev, fractal_dimension=3.5)
+    with pytest.raises(ValueError, match="min_volume_ratio"):
+        fv.synthetic_ibsd(ev, min_volume_ratio=0.0)
+    with pytest.raises(ValueError, match="seed"):
+        fv.synthetic_ibsd(ev, seed=1.5)
+
+
+def test_ibsd_csv(tmp_path):
+    good = tmp_path / "ibsd.csv"
+    good.write_text("# my DFN\nvolume_m3\n0.1\n0.3\n0.05\n")
+    ib = fv.ibsd_for_event(fv.load_event("vallirana"), good)
+    assert not ib.synthetic
+    np.testing.assert_allclose(ib.volumes_m3, [0.3, 0.1, 0.05])
+    bad = tmp_path / "bad.csv"
+    bad.write_text("volume_m3\n0.1\n-2\n")
+    with pytest.raises(ValueError, match=r"bad.csv: row 2, column 'volume_m3'.*got -2"):
+        fv.read_ibsd_csv(bad)
+    bad.write_text("volume\n0.1\n")
+    with pytest.raises(ValueError, match="missing column 'volume_m3'"):
+        fv.read_ibsd_csv(bad)
+    bad.write_text("volume_m3\nabc\n")
+    with pytest.raises(ValueError, match="row 1"):
+        fv.read_ibsd_csv(bad)
+    with pytest.raises(ValueError, match="does not exist"):
+        fv.read_ibsd_csv(tmp_path / "none.csv")
+
+
+def test_normalised_velocity_by_hand():
+    # H = 16.5 m, D = 0.5 m: v = sqrt(2*9.81*16.5) = 17.993 m/s; v* = v / sqrt(9.81*0.5) = 8.124
+    assert float(fv.impact_velocity_m_per_s(16.5)) == pytest.approx(17.9925, rel=1e-4)
+    assert float(fv.normalised_impact_velocity(16.5, 0.5)) == pytest.approx(math.sqrt(2 * 16.5 / 0.5))
+    with pytest.raises(ValueError, match="block_size_m"):
+        fv.normalised_impact_velocity(10.0, 0.0)
+    with pytest.raises(ValueError, match="height_m"):
+        fv.impact_velocity_m_per_s(-1.0)
+
+
+def test_compare_event_counts_and_differences(tmp_path):
+    ev = fv.load_event("vallirana")  # measured 63, estimated 57, min 2e-5, max 0.2, total 0.5
+    ib = fv.IBSD(np.array([0.3, 0.2]), False, "file x.csv")
+    blocks = [
+        fv.BlockResult(0.3, np.array([0.1, 0.1, 0.05, 0.04, 1e-5]), fines_volume_m3=0.00999),
+        fv.BlockResult(0.2, np.array([0.2]), fines_volume_m3=0.0),
+        fv.BlockResult(0.2, np.array([]), status="failed"),
+    ]
+    row = fv.compare_event(ev, ib, blocks, wall_time_s=12.0)
+    assert row["simulated_bodies_all"] == 6
+    assert row["simulated_blocks"] == 5  # the 1e-5 m3 body is below the 2e-5 m3 detection limit
+    assert row["rel_diff_blocks_vs_measured"] == pytest.approx((5 - 63) / 63)
+    assert row["rel_diff_blocks_vs_estimated"] == pytest.approx((5 - 57) / 57)
+    assert row["simulated_min_volume_m3"] == 1e-5 and row["simulated_max_volume_m3"] == 0.2
+    assert row["rel_diff_max_volume"] == pytest.approx(0.0)
+    assert row["simulated_total_volume_m3"] == pytest.approx(0.5)
+    assert row["rel_diff_total_volume"] == pytest.approx(0.0, abs=1e-12)
+    assert row["runs"] == 3 and row["runs_failed"] == 1
+    # > 5% of the in-situ volume: block 1: 0.1, 0.1, 0.05, 0.04 > 0.015 -> 4; block 2: 1
+    assert row["simulated_large_fragments"] == 5
+    assert set(row) == set(fv.VALIDATION_COLUMNS)
+    out = fv.write_validation_csv([row], tmp_path / "validation.csv")
+    text = out.read_text()
+    assert text.startswith("# IBSD from user files")
+    back = pd.read_csv(out, comment="#")
+    assert list(back.columns) == fv.VALIDATION_COLUMNS and back.loc[0, "simulated_blocks"] == 5
+    synth = dict(row, ibsd_synthetic=True)
+    assert fv.write_validation_csv([synth], tmp_path / "v2.csv").read_text().startswith(
+        "# IBSD SYNTHETIC (not field data) for: vallirana")
+
+
+def test_plot_validation_writes_png_and_svg(tmp_path):
+    ev = fv.load_event("lluca")
+    ib = fv.synthetic_ibsd(ev, seed=1)
+    blocks = [fv.BlockResult(v, np.array([0.6 * v, 0.3 * v, 0.1 * v])) for v in ib.volumes_m3]
+    paths = fv.plot_validation([(ev, ib, blocks)], tmp_path / "validation")
+    assert [p.suffix for p in paths] == [".png", ".svg"]
+    assert all(p.stat().st_size > 5000 for p in paths)
