@@ -8,8 +8,10 @@ from .criterion import (  # breakage criterion (paper Eqs. 6-9) and damage
     min_specific_energy, t10,
 )
 from .progeny import tn, progeny_passing, progeny_table, tail_exponent  # t_n family (Eq. 10), progeny curve
+from .sampling import FragmentSample, sample_fragment_volumes  # fragment volumes from the progeny curve
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
 __all__ += ["EMIN_SCALINGS", "DamageHistory", "accumulate_damage", "breakage_probability",
             "damage_after_event", "min_specific_energy", "t10"]
 __all__ += ["tn", "progeny_passing", "progeny_table", "tail_exponent"]
+__all__ += ["FragmentSample", "sample_fragment_volumes"]

@@ -1,0 +1,248 @@
+"""Sampling the fragment volumes of a broken parent from its progeny curve.
+
+:func:`sample_fragment_volumes` draws a list of fragment volumes whose mass
+distribution follows :func:`breakage_plugin.progeny.progeny_passing` (paper
+Eqs. 9-10), plus a record of the fines (everything below the minimum simulated
+size). Sizes are equivalent-sphere diameters d = (6 V / pi)^(1/3); the parent's
+size is d_parent = (6 V_parent / pi)^(1/3).
+
+Method (see docs/breakage-model.md):
+
+1. Size classes log-spaced between ``min_size_m`` and d_parent, each at most a
+   factor ``class_ratio`` (default 2^(1/4)) wide. Class k receives the volume
+   V_parent * (F(b_k/d_parent) - F(a_k/d_parent)) of the progeny curve F; the
+   volume below ``min_size_m`` is fines.
+2. The classes are filled from the coarsest to the finest. Inside a class,
+   fragment volumes are drawn with 1/V uniform between 1/V(b) and 1/V(a), so
+   the drawn mass is uniform in ln d, as the curve is between its knots.
+   Fragments are added while they fit in the class's budget. The first one
+   that does not fit is added with probability budget / volume (stochastic
+   rounding: the left-over or overdraft has mean zero). The left-over (or the
+   overdraft) is spread over all finer classes and the fines in proportion to
+   their budgets, so every class keeps its curve volume in expectation.
+   No fragment ever exceeds the volume still unassigned, so budgets never
+   turn negative and nothing is created twice.
+3. Closure is exact: fines = V_parent - fsum(fragment volumes), a rounding
+   residual is assigned to the fines (or, if that would make them negative, to
+   the largest fragment); the fines are split into classes below
+   ``min_size_m`` in proportion to the same curve.
+
+Special cases: t10 = 0 (no breakage) gives one fragment equal to the parent
+(if d_parent >= min_size_m). A parent not larger than ``min_size_m`` that breaks
+(t10 > 0), or an unbroken parent smaller than ``min_size_m``, is all fines
+(``n_fragments == 0``). Every fragment has d >= ``min_size_m``. A draw can
+also leave a single fragment, or none, when the classes above ``min_size_m``
+hold less volume than one fragment of their size: that is the stochastic
+rounding at work, the expected class masses still follow the curve.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .criterion import rock_material
+from .progeny import progeny_passing
+from .validation import check_fraction, check_int_at_least, check_positive, check_rng
+
+__all__ = ["FragmentSample", "sample_fragment_volumes", "equivalent_diameter", "sphere_volume"]
+
+_PI_6 = math.pi / 6.0
+
+
+def equivalent_diameter(volume_m3):
+    """Equivalent-sphere diameter (6 V / pi)^(1/3) in m."""
+    return np.cbrt(np.asarray(volume_m3, dtype=float) / _PI_6)
+
+
+def sphere_volume(d_m):
+    """Volume pi d^3 / 6 in m^3 of a sphere of diameter ``d_m``."""
+    return _PI_6 * np.asarray(d_m, dtype=float) ** 3
+
+
+@dataclass(frozen=True, eq=False)
+class FragmentSample:
+    """Result of :func:`sample_fragment_volumes` (SI units, arrays read-only).
+
+    ``volumes_m3``: fragment volumes, sorted descending, each with
+    equivalent-sphere diameter >= ``min_size_m`` (may be empty).
+    ``fines_volume_m3``: total volume below ``min_size_m``.
+    ``fines_class_upper_m`` / ``fines_class_volume_m3``: the fines by size class;
+    class j holds sizes in (upper[j+1], upper[j]], the last class (0, upper[-1]];
+    upper[0] = ``min_size_m``; the volumes add up to ``fines_volume_m3``.
+    """
+
+    volumes_m3: np.ndarray
+    fines_volume_m3: float
+    fines_class_upper_m: np.ndarray
+    fines_class_volume_m3: np.ndarray
+    parent_volume_m3: float
+    min_size_m: float
+    t10: float
+
+    @property
+    def n_fragments(self) -> int:
+        return int(self.volumes_m3.size)
+
+    @property
+    def total_volume_m3(self) -> float:
+        """fsum of the fragment volumes plus the fines: equals the parent volume (rel. error < 1e-12)."""
+        return math.fsum(self.volumes_m3.tolist()) + self.fines_volume_m3
+
+    @property
+    def sizes_m(self) -> np.ndarray:
+        """Equivalent-sphere diameters of the fragments, descending."""
+        return equivalent_diameter(self.volumes_m3)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists of floats)."""
+        return {
+            "volumes_m3": self.volumes_m3.tolist(),
+            "fines_volume_m3": self.fines_volume_m3,
+            "fines_class_upper_m": self.fines_class_upper_m.tolist(),
+            "fines_class_volume_m3": self.fines_class_volume_m3.tolist(),
+            "parent_volume_m3": self.parent_volume_m3,
+            "min_size_m": self.min_size_m,
+            "t10": self.t10,
+        }
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _fill_class(budget, unassigned, vmin, vmax, rng, out):
+    """Fill one size class [vmin, vmax] (volumes) with fragments; returns (budget, unassigned)."""
+    inv_min, inv_max = 1.0 / vmin, 1.0 / vmax
+    mean_v = math.log(vmax / vmin) / (inv_min - inv_max)
+    while budget > 0.0:
+        n = min(int(budget / mean_v * 1.2) + 4, 1 << 20)
+        v = 1.0 / (inv_min - rng.random(n) * (inv_min - inv_max))
+        v = np.clip(v, vmin, vmax)
+        cs = np.cumsum(v)
+        j = int(np.searchsorted(cs, budget, side="right"))
+        if j:
+            out.append(v[:j])
+            used = float(cs[j - 1])
+            budget -= used
+            unassigned -= used
+        if j == n:
+            continue
+        vj = min(float(v[j]), unassigned)
+        if vj < vmin:
+            break
+        if vj <= budget or rng.random() < budget / vj:
+            out.append(np.array([vj]))
+            budget -= vj
+            unassigned -= vj
+            if budget > 0.0:
+                continue
+        break
+    return budget, unassigned
+
+
+def _fines_classes(fines, d_parent, t10, mat, min_size, n_classes, ratio):
+    upper = min_size / ratio ** np.arange(n_classes)
+    f = progeny_passing(np.append(upper, 0.0) / d_parent, t10, mat)
+    c = np.clip(f[:-1] - f[1:], 0.0, None)
+    if fines <= 0.0:
+        return upper, np.zeros(n_classes)
+    total = math.fsum(c.tolist())
+    if not total > 0.0:
+        vols = np.zeros(n_classes)
+        vols[0] = fines
+        return upper, vols
+    vols = fines * c / total
+    k = int(np.argmax(vols))
+    vols[k] = 0.0
+    vols[k] = max(fines - math.fsum(vols.tolist()), 0.0)
+    return upper, vols
+
+
+def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
+                            class_ratio: float = 2.0 ** 0.25, max_fragments: int = 100_000,
+                            n_fines_classes: int = 12, fines_class_ratio: float = 2.0) -> FragmentSample:
+    """Draw the fragment volumes of a parent of volume ``parent_volume_m3`` broken with ``t10``.
+
+    ``t10``: fineness index in [0, 1] (paper Eq. 9; the t_n curve of Eq. 10 via
+    :func:`~breakage_plugin.progeny.progeny_passing`). ``min_size_m``: smallest
+    equivalent-sphere diameter created as a fragment (> 0); everything finer is
+    fines. ``rng``: a ``numpy.random.Generator`` (the only randomness, so a seed
+    reproduces the draw). ``class_ratio``: width of the size classes (> 1).
+    ``max_fragments``: a ValueError naming ``min_size_m`` is raised if the
+    expected number of fragments exceeds it. ``n_fines_classes`` /
+    ``fines_class_ratio``: the classes of the fines record below ``min_size_m``.
+
+    Returns a :class:`FragmentSample`; fsum(volumes) + fines equals the parent
+    volume to a relative error below 1e-12. See the module docstring.
+    """
+    mat = rock_material(material)
+    v_parent = float(check_positive("parent_volume_m3", parent_volume_m3))
+    t = float(check_fraction("t10", t10))
+    min_size = float(check_positive("min_size_m", min_size_m))
+    rng = check_rng("rng", rng)
+    if not (math.isfinite(class_ratio) and class_ratio > 1.0):
+        raise ValueError(f"class_ratio must be a finite number > 1, got {class_ratio!r}")
+    if not (math.isfinite(fines_class_ratio) and fines_class_ratio > 1.0):
+        raise ValueError(f"fines_class_ratio must be a finite number > 1, got {fines_class_ratio!r}")
+    max_fragments = check_int_at_least("max_fragments", max_fragments, 1)
+    n_fines_classes = check_int_at_least("n_fines_classes", n_fines_classes, 1)
+
+    d_parent = float(equivalent_diameter(v_parent))
+    pieces: list = []
+    if t == 0.0 and d_parent >= min_size:
+        pieces.append(np.array([v_parent]))
+    elif d_parent > min_size:
+        n_cls = max(1, math.ceil(math.log(d_parent / min_size) / math.log(class_ratio)))
+        edges = np.geomspace(min_size, d_parent, n_cls + 1)
+        edges[0], edges[-1] = min_size, d_parent
+        f = progeny_passing(edges / d_parent, t, mat)
+        f[-1] = 1.0
+        mass = v_parent * np.clip(np.diff(f), 0.0, None)
+        vol_edges = sphere_volume(edges)
+        vol_edges[-1] = v_parent
+        while float(equivalent_diameter(vol_edges[0])) < min_size:  # d >= min_size_m exactly, not to rounding
+            vol_edges[0] = np.nextafter(vol_edges[0], np.inf)
+        vmin, vmax = vol_edges[:-1], vol_edges[1:]
+        mean_v = np.log(vmax / vmin) / (1.0 / vmin - 1.0 / vmax)
+        expected = float(np.sum(mass / mean_v))
+        if expected > max_fragments:
+            raise ValueError(
+                f"min_size_m = {min_size!r} would give about {expected:.0f} fragments for a parent of "
+                f"d = {d_parent:.4g} m at t10 = {t:g} (max_fragments = {max_fragments}); raise min_size_m"
+            )
+        # budgets[0] is the fines, budgets[k + 1] class k; filled from the coarsest class down
+        budgets = np.concatenate(([v_parent * float(f[0])], mass))
+        unassigned = v_parent
+        for k in range(n_cls - 1, -1, -1):
+            budget = float(budgets[k + 1])
+            if budget > 0.0:
+                budget, unassigned = _fill_class(budget, unassigned, float(vmin[k]), float(vmax[k]), rng, pieces)
+            # spread the left-over (> 0) or the overdraft (< 0) over all finer classes and the
+            # fines in proportion to their budgets: its mean is 0, so every class keeps its
+            # curve mass in expectation, and an overdraft never exceeds what is finer.
+            finer = math.fsum(budgets[: k + 1].tolist())
+            if finer > 0.0:
+                budgets[: k + 1] *= max((finer + budget) / finer, 0.0)
+            elif budget > 0.0:
+                budgets[0] += budget
+    # else: the parent is not larger than min_size_m: all fines
+
+    volumes = np.sort(np.concatenate(pieces))[::-1] if pieces else np.zeros(0)
+    fines = v_parent - math.fsum(volumes.tolist())
+    if fines < 0.0:  # only from rounding: take it from the largest fragment
+        volumes[0] += fines
+        fines = 0.0
+    upper, fines_vols = _fines_classes(fines, d_parent, t, mat, min_size, n_fines_classes, fines_class_ratio)
+    return FragmentSample(
+        volumes_m3=_frozen(volumes),
+        fines_volume_m3=float(fines),
+        fines_class_upper_m=_frozen(upper),
+        fines_class_volume_m3=_frozen(fines_vols),
+        parent_volume_m3=v_parent,
+        min_size_m=min_size,
+        t10=t,
+    )
