@@ -1,0 +1,133 @@
+"""Cumulative mass passing F(d) on a shared log-size grid: initial F0, current Fc, ultimate Fu.
+
+Sizes are equivalent-sphere diameters d_eq = (6 V / pi)^(1/3) (m). The grid runs from the
+smallest size ``d_min_m`` (dm) to the largest ``d_max_m`` (dM) of the run, evenly spaced in
+log d, as the integrals of the relative breakage (paper Eq. 12, Einav 2007) are taken in
+log size.
+
+Conventions (documented in docs/analysis.md):
+
+* F(d) is the mass fraction of material strictly finer than d. A body of exactly dM (the
+  unbroken block) therefore carries no area at the right end of the grid, and the integral
+  of a single-size F0 at dM is exact on the grid.
+* Mass finer than dm (fines, small fragments) counts as passing every size of the grid.
+* Fines recorded by size class (``fines.csv``: ``class_upper_m``, ``mass_kg``) are placed at
+  their class's upper size: they pass every d above it (a sieve convention, conservative).
+* Fu is fractal by default, Fu(d) = (d/dM)^(3 - D_f), D_f = 2.5 (Einav 2007; the paper's
+  ultimate distribution), truncated at dm: the mass below dm is lumped at dm.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "RunDistributions", "run_distributions",
+           "DEFAULT_FRACTAL_DIMENSION", "DEFAULT_D_MIN_RATIO", "DEFAULT_N_GRID"]
+
+DEFAULT_FRACTAL_DIMENSION = 2.5
+DEFAULT_D_MIN_RATIO = 1e-3
+DEFAULT_N_GRID = 2001
+
+
+def _positive(name, value):
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name}={value!r} must be finite and > 0")
+    return v
+
+
+def log_size_grid(d_min_m: float, d_max_m: float, n: int = DEFAULT_N_GRID) -> np.ndarray:
+    """``n`` sizes (m) from ``d_min_m`` to ``d_max_m``, evenly spaced in log d (end points exact)."""
+    lo, hi = _positive("d_min_m", d_min_m), _positive("d_max_m", d_max_m)
+    if not lo < hi:
+        raise ValueError(f"d_min_m={d_min_m!r} must be smaller than d_max_m={d_max_m!r}")
+    if int(n) != n or n < 2:
+        raise ValueError(f"n={n!r} must be an integer >= 2")
+    g = np.geomspace(lo, hi, int(n))
+    g[0], g[-1] = lo, hi
+    return g
+
+
+def cumulative_passing(sizes_m, masses_kg, grid_m) -> np.ndarray:
+    """F(d) on ``grid_m``: mass fraction of ``masses_kg`` whose size is strictly below d.
+
+    Mass below the grid's first size counts as passing it. Empty input or zero total mass
+    raise ``ValueError``.
+    """
+    s = np.asarray(sizes_m, dtype=float).ravel()
+    w = np.asarray(masses_kg, dtype=float).ravel()
+    g = np.asarray(grid_m, dtype=float)
+    if s.shape != w.shape:
+        raise ValueError(f"sizes_m and masses_kg differ in length ({s.size} vs {w.size})")
+    if s.size == 0:
+        raise ValueError("sizes_m is empty: no mass to distribute")
+    if not (np.all(np.isfinite(s)) and np.all(s > 0)):
+        raise ValueError(f"sizes_m must be finite and > 0 (got {s[~(np.isfinite(s) & (s > 0))][:3]})")
+    if not (np.all(np.isfinite(w)) and np.all(w >= 0)):
+        raise ValueError(f"masses_kg must be finite and >= 0 (got {w[~(np.isfinite(w) & (w >= 0))][:3]})")
+    total = w.sum()
+    if total <= 0:
+        raise ValueError("masses_kg sum to zero: no distribution")
+    order = np.argsort(s)
+    s, cw = s[order], np.cumsum(w[order]) / total
+    k = np.searchsorted(s, g, side="left")  # number of sizes strictly below d
+    f = np.where(k > 0, cw[np.maximum(k - 1, 0)], 0.0)
+    f[0] = cw[np.searchsorted(s, g[0], side="right") - 1] if s[0] <= g[0] else 0.0  # mass <= dm passes dm
+    return np.clip(f, 0.0, 1.0)
+
+
+def fractal_ultimate(grid_m, d_max_m: float, fractal_dimension: float = DEFAULT_FRACTAL_DIMENSION) -> np.ndarray:
+    """Fractal ultimate distribution Fu(d) = (d / dM)^(3 - D_f) (Einav 2007), clipped to [0, 1]."""
+    dM = _positive("d_max_m", d_max_m)
+    df = float(fractal_dimension)
+    if not (math.isfinite(df) and 0 < df < 3):
+        raise ValueError(f"fractal_dimension={fractal_dimension!r} must lie in (0, 3)")
+    g = np.asarray(grid_m, dtype=float)
+    return np.clip((g / dM) ** (3.0 - df), 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class RunDistributions:
+    """F0, Fc, Fu of one run on the shared grid ``sizes_m`` (all arrays of the same length)."""
+
+    sizes_m: np.ndarray
+    F0: np.ndarray
+    Fc: np.ndarray
+    Fu: np.ndarray
+    d_min_m: float
+    d_max_m: float
+    fractal_dimension: float
+
+
+def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, initial_masses_kg,
+                      fines_sizes_m=(), fines_masses_kg=(), d_min_m=None, d_min_ratio=DEFAULT_D_MIN_RATIO,
+                      fractal_dimension=DEFAULT_FRACTAL_DIMENSION, n_grid=DEFAULT_N_GRID) -> RunDistributions:
+    """F0 (initial bodies), Fc (fragments plus fines) and fractal Fu on one log-size grid.
+
+    dM is the largest initial (or current) size; dm is ``d_min_m`` if given, otherwise
+    ``d_min_ratio * dM`` (default 1e-3, so runs of different block sizes share the same
+    relative size range and the same potential breakage for a single-block F0).
+    """
+    init_s = np.atleast_1d(np.asarray(initial_sizes_m, dtype=float))
+    frag_s = np.atleast_1d(np.asarray(fragment_sizes_m, dtype=float))
+    fin_s = np.atleast_1d(np.asarray(fines_sizes_m, dtype=float))
+    if init_s.size == 0:
+        raise ValueError("initial_sizes_m is empty: the initial distribution F0 needs at least one body")
+    d_max = float(np.max(np.concatenate([init_s, frag_s]))) if frag_s.size else float(init_s.max())
+    if d_min_m is None:
+        ratio = _positive("d_min_ratio", d_min_ratio)
+        if ratio >= 1:
+            raise ValueError(f"d_min_ratio={d_min_ratio!r} must be < 1")
+        d_min = ratio * d_max
+    else:
+        d_min = _positive("d_min_m", d_min_m)
+    grid = log_size_grid(d_min, d_max, n_grid)
+    F0 = cumulative_passing(init_s, initial_masses_kg, grid)
+    cur_s = np.concatenate([frag_s, fin_s])
+    cur_w = np.concatenate([np.atleast_1d(np.asarray(fragment_masses_kg, dtype=float)),
+                            np.atleast_1d(np.asarray(fines_masses_kg, dtype=float))])
+    Fc = cumulative_passing(cur_s, cur_w, grid)
+    Fu = fractal_ultimate(grid, d_max, fractal_dimension)
+    return RunDistributions(grid, F0, Fc, Fu, d_min, d_max, float(fractal_dimension))
