@@ -26,10 +26,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
+import warnings
 
-from .laguerre import _Parent, _power_cells
+import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import spsolve
+
+from .laguerre import _Parent, _power_cells, _unique_rows
 from .validation import check_finite, check_int_at_least, check_positive, check_rng
+
+_N_DIAGRAMS = [0]  # diagrams computed (diagnostic for the benchmark)
 
 __all__ = ["Fragmentation", "fragment_polyhedron", "sample_points_in_parent"]
 
@@ -77,23 +83,46 @@ def _sample_local(parent: _Parent, n: int, rng: np.random.Generator) -> np.ndarr
 
 
 def _jacobian(diagram, x, n):
-    """dV/dw: the graph Laplacian with off-diagonal -A_ij / (2 |x_i - x_j|), symmetrised."""
-    m = np.zeros((n, n))
+    """dV/dw as a sparse graph Laplacian: off-diagonal -A_ij / (2 |x_i - x_j|), symmetrised."""
+    rows, cols, vals = [], [], []
     for i in range(n):
         js = diagram.neighbours[i]
         if js.size:
-            m[i, js] = diagram.areas[i] / (2.0 * np.linalg.norm(x[js] - x[i], axis=1))
-    m = 0.5 * (m + m.T)
-    return np.diag(m.sum(axis=1)) - m
+            rows.append(np.full(js.size, i))
+            cols.append(js)
+            vals.append(diagram.areas[i] / (2.0 * np.sqrt(((x[js] - x[i]) ** 2).sum(axis=1))))
+    r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    m = sparse.coo_matrix((np.concatenate([v, v]) * 0.5, (np.concatenate([r, c]), np.concatenate([c, r]))), shape=(n, n))
+    m = m.tocsr()
+    return sparse.diags(np.asarray(m.sum(axis=1)).ravel()) - m
+
+
+def _hints(diagram):
+    """Interior-point candidates for the next diagram: each cell's centroid, then its vertices pulled in."""
+    out = []
+    for c, v in zip(diagram.centroids, diagram.vertices):
+        out.append(None if v is None else np.vstack([c, 0.5 * (c + v), 0.9 * c + 0.1 * v]))
+    return out
 
 
 def _newton_step(jac, resid):
+    """Solve jac dw = resid; jac is a Laplacian (constants in its kernel), so fix dw = 0 at the largest cell.
+
+    Sparse LU (SuperLU): single-threaded, no BLAS thread start-up on a busy machine.
+    """
     n = jac.shape[0]
-    c = max(float(np.mean(np.diag(jac))), 1e-300) / n
-    try:
-        return np.linalg.solve(jac + c, resid)
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(jac, resid, rcond=None)[0]
+    g = int(np.argmax(jac.diagonal()))
+    keep = np.flatnonzero(np.arange(n) != g)
+    jac = jac.tocsc()
+    red = jac[keep][:, keep]
+    dw = np.zeros(n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = spsolve(red.tocsc(), resid[keep])
+    if not np.all(np.isfinite(sol)):
+        sol = np.linalg.lstsq(red.toarray(), resid[keep], rcond=None)[0]
+    dw[keep] = sol
+    return dw - dw.mean()
 
 
 def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, tol=1e-3, max_iter=50):
@@ -150,12 +179,14 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
     merged = []
 
     diagram = _power_cells(parent, x, w, want_areas=True)
+    _N_DIAGRAMS[0] += 1
     empty = ~(diagram.volumes > 0.0)
     if empty.any():
         x, w, targ, tidx, merged = _merge_empty(x, w, targ, tidx, empty)
         diagram = _power_cells(parent, x, w, want_areas=True)
 
     it = 0
+    tau_prev = 1.0
     converged = False
     for it in range(max_iter + 1):
         vol = diagram.volumes
@@ -168,25 +199,34 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
         dw = _newton_step(_jacobian(diagram, x, x.shape[0]), resid)
         floor = 0.5 * min(vol.min(), targ.min())
         norm0 = np.abs(resid).sum()
-        tau = 1.0
+        tau = min(1.0, 2.0 * tau_prev)
         accepted = False
+        hints = _hints(diagram)
         for _ in range(30):
             trial = _power_cells(
-                parent, x, w + tau * dw, want_areas=True, hints=diagram.centroids, neighbour_hints=diagram.neighbours
+                parent,
+                x,
+                w + tau * dw,
+                want_areas=True,
+                hints=hints,
+                neighbour_hints=diagram.neighbours,
+                min_volume=floor,
             )
-            if trial.volumes.min() >= floor and np.abs(targ - trial.volumes).sum() <= (1.0 - 0.5 * tau) * norm0:
+            _N_DIAGRAMS[0] += 1
+            if trial is not None and np.abs(targ - trial.volumes).sum() <= (1.0 - 0.5 * tau) * norm0:
                 accepted = True
                 break
             tau *= 0.5
         if not accepted:
             break
         w = w + tau * dw
+        tau_prev = tau
         diagram = trial
 
     vol = diagram.volumes
     rel = np.abs(vol - targ) / targ
     return Fragmentation(
-        cells=[parent.to_world(v) for v in diagram.vertices],
+        cells=[parent.to_world(_unique_rows(v)) for v in diagram.vertices],
         volumes_m3=vol * s3,
         target_volumes_m3=targ * s3,
         seeds=parent.to_world(x),

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
+from scipy.spatial import ConvexHull, QhullError
 
 from .geometry import _hull_centroid, check_convex_polyhedron, hull_halfspaces
 from .validation import check_finite
@@ -42,7 +42,8 @@ __all__ = ["laguerre_cells", "EMPTY_INRADIUS_RTOL"]
 EMPTY_INRADIUS_RTOL = 1e-10
 
 _VIOLATION_TOL = 1e-12  # normalized units: a vertex beyond a plane by more than this cuts
-_N_START = 16  # bisectors in the first round of a cell
+_N_START = 16
+_GOOD_MARGIN = 1e-6  # an interior point closer than this to a plane is replaced by the Chebyshev centre  # bisectors in the first round of a cell
 
 
 @dataclass
@@ -89,11 +90,34 @@ class _Diagram:
     areas: list  # per cell: float array, area of the face shared with each neighbour (or None)
 
 
+_N_LP = 0  # Chebyshev LPs solved (a diagnostic for benchmarks)
+
+
 def _margin(hs: np.ndarray, p: np.ndarray) -> float:
     return float(-(hs[:, :3] @ p + hs[:, 3]).max())
 
 
+def _relax(hs: np.ndarray, p: np.ndarray, n_iter: int = 40):
+    """Cheap interior point: from p, project onto the most violated plane shifted inward (Motzkin relaxation).
+
+    Returns (point, margin) or (None, 0) if no point with margin >= _GOOD_MARGIN was found.
+    """
+    a, b = hs[:, :3], hs[:, 3]
+    g = a @ p + b
+    delta = max(_GOOD_MARGIN * 10.0, 0.5 * float(g.max()))
+    for _ in range(n_iter):
+        k = int(np.argmax(g))
+        if g[k] <= -delta:
+            return p, float(-g[k])
+        p = p - (g[k] + delta) * a[k]
+        g = a @ p + b
+    m = float(-g.max())
+    return (p, m) if m >= _GOOD_MARGIN else (None, 0.0)
+
+
 def _chebyshev(hs: np.ndarray):
+    global _N_LP
+    _N_LP += 1
     """Centre and radius of the largest ball inside {a.x + b <= 0} (unit a); (None, 0) if empty."""
     a_ub = np.hstack([hs[:, :3], np.ones((hs.shape[0], 1))])
     res = linprog(
@@ -133,8 +157,12 @@ class _Pool:
         return self.points[lo:hi]
 
 
-def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_hints=None) -> _Diagram:
-    """Power cells of generators ``x`` (n, 3) with weights ``w`` (n,), normalized coordinates."""
+def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_hints=None, min_volume=None):
+    """Power cells of generators ``x`` (n, 3) with weights ``w`` (n,), normalized coordinates.
+
+    With ``min_volume``, return None as soon as one cell is empty or smaller
+    (a rejected trial of the fragmentation's line search costs less).
+    """
     n = x.shape[0]
     sq = (x**2).sum(axis=1)
     d = x[None, :, :] - x[:, None, :]  # d[i, j] = x_j - x_i
@@ -172,10 +200,13 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
         a_i = np.vstack([ap, a_all[i]])
         h_i = np.concatenate([hp, h_all[i]])
         valid = np.isfinite(h_i)
+        # interior-point candidates: the caller's hint points for this cell (first = reference), then the seed
         hint = None if hints is None else hints[i]
-        if hint is not None and not np.all(np.isfinite(hint)):
-            hint = None
-        ref = x[i] if hint is None else hint
+        if hint is not None:
+            hint = np.asarray(hint, dtype=float).reshape(-1, 3)
+            hint = hint[np.all(np.isfinite(hint), axis=1)]
+        cands_pts = x[i : i + 1] if hint is None or not len(hint) else np.vstack([hint, x[i : i + 1]])
+        ref = cands_pts[0]
         cand = np.flatnonzero(valid)
         s_ref = h_i[cand] - a_i[cand] @ ref
         k0 = min(_N_START, cand.size)
@@ -192,12 +223,11 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
             if point is None or _margin(hs, point) <= 0.0:
                 point = None
                 best, best_m = None, 0.0
-                for c in (hint, x[i]):
-                    if c is not None:
-                        m = _margin(hs, c)
-                        if m > best_m:
-                            best, best_m = c, m
-                if best is None:
+                m = -(cands_pts @ hs[:, :3].T + hs[:, 3]).max(axis=1)
+                k = int(np.argmax(m))
+                if m[k] > 0.0:
+                    best, best_m = cands_pts[k], float(m[k])
+                if best is None and hints is None:
                     if pool is None:
                         pool = _Pool(parent, x, w, live, max(4000, 20 * n))
                     pc = pool.candidates(i)
@@ -206,7 +236,9 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                         k = int(np.argmax(m))
                         if m[k] > 0.0:
                             best, best_m = pc[k], float(m[k])
-                if best is None or best_m < 1e-6:
+                if best is None and hints is not None:
+                    best, best_m = _relax(hs, cands_pts[k])
+                if best is None or best_m < _GOOD_MARGIN:
                     c, r = _chebyshev(hs)
                     if c is not None and r > best_m:
                         best, best_m = c, r
@@ -215,14 +247,14 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                     break
                 point = best
             try:
-                inter = HalfspaceIntersection(hs, point).intersections
+                inter, simp = _dual_vertices(hs, point)
             except QhullError:
                 c, r = _chebyshev(hs)
                 if c is None or r < EMPTY_INRADIUS_RTOL:
                     empty = True
                     break
                 point = c
-                inter = HalfspaceIntersection(hs, point).intersections
+                inter, simp = _dual_vertices(hs, point)
             rest = np.flatnonzero(valid & ~use)
             if rest.size == 0:
                 break
@@ -232,26 +264,74 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                 break
             use[cut] = True
         if empty:
+            if min_volume is not None:
+                return None
             continue
-        cell = ConvexHull(inter)
-        verts[i] = cell.points[cell.vertices]
-        vols[i] = cell.volume
-        cents[i] = _hull_centroid(cell)
+        vol, cen, face_area = _measures(inter, simp, point, hs.shape[0])
+        if min_volume is not None and vol < min_volume:
+            return None
+        verts[i] = inter
+        vols[i] = vol
+        cents[i] = cen
         js = rows[rows >= n_p] - n_p
-        if want_areas:
-            eq = cell.equations
-            tri = cell.points[cell.simplices]
-            tri_area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-            score = np.abs(eq[:, :3] @ hs[:, :3].T - 1.0) + np.abs(eq[:, 3:4] - hs[None, :, 3])
-            face = np.argmin(score, axis=1)
-            acc = np.bincount(face, weights=tri_area, minlength=hs.shape[0])[hs.shape[0] - js.size :]
-            keep = acc > 0.0
-            neigh[i] = js[keep]
-            areas[i] = acc[keep]
-        else:
-            viol = (verts[i] @ a_all[i, js].T - h_all[i, js]).max(axis=0)
-            neigh[i] = js[viol > -1e-9]
+        acc = face_area[hs.shape[0] - js.size :]
+        keep = acc > 0.0
+        neigh[i] = js[keep]
+        areas[i] = acc[keep]
     return _Diagram(vertices=verts, volumes=vols, centroids=cents, neighbours=neigh, areas=areas)
+
+
+def _dual_vertices(hs: np.ndarray, p: np.ndarray):
+    """Vertices of {a.x + b <= 0} around the interior point p, by the convex hull of the polar dual.
+
+    Halfspace k becomes the dual point a_k / c_k (c_k = -(a_k.p + b_k) > 0); each
+    (triangulated) facet n.z + e = 0 of the dual hull is a vertex p - n / e of the
+    cell, lying on the planes of the facet's three dual points (what
+    ``scipy.spatial.HalfspaceIntersection`` does, keeping the facet structure).
+    Returns (vertices (T, 3) with repeats at degenerate vertices, planes (T, 3)).
+    """
+    c = -(hs[:, :3] @ p + hs[:, 3])
+    hull = ConvexHull(hs[:, :3] / c[:, None])
+    eq = hull.equations
+    verts = p - eq[:, :3] / eq[:, 3:4]
+    if not np.isfinite(verts).all():
+        raise QhullError("non-finite cell vertices")
+    return verts, hull.simplices
+
+
+def _measures(verts, simp, p, n_planes):
+    """Volume, centroid and per-plane face area of the cell from its dual triangulation.
+
+    Every dual edge (planes k1, k2) lies in two dual triangles t, t': the cell edge
+    (v_t, v_t'), shared by faces k1 and k2. With m_k the mean of face k's vertices
+    (inside the face), the tetrahedra (p, m_k, v_t, v_t') tile the cell.
+    """
+    t_n = simp.shape[0]
+    e = np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [0, 2]]])
+    e.sort(axis=1)
+    tri = np.tile(np.arange(t_n), 3)
+    order = np.argsort(e[:, 0] * n_planes + e[:, 1], kind="stable")
+    first, second = order[0::2], order[1::2]
+    k1, k2 = e[first, 0], e[first, 1]
+    v1, v2 = verts[tri[first]], verts[tri[second]]
+    inc = np.zeros((n_planes, t_n))
+    ar = np.arange(t_n)
+    for j in range(3):
+        inc[simp[:, j], ar] = 1.0
+    cnt = inc.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mk = (inc @ verts) / cnt[:, None]
+    face = np.concatenate([k1, k2])
+    m = mk[face]
+    a, b = np.concatenate([v1, v1]) - m, np.concatenate([v2, v2]) - m
+    cr = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                   a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    area2 = np.sqrt((cr**2).sum(axis=1))
+    tet = np.abs(((m - p) * cr).sum(axis=1)) / 6.0
+    vol = float(tet.sum())
+    cen = ((tet[:, None] * (p + m + a + b + 2.0 * m)).sum(axis=0) / 4.0) / vol
+    face_area = np.bincount(face, weights=0.5 * area2, minlength=n_planes)
+    return vol, cen, face_area
 
 
 def _check_generators(seeds, weights, n_name="seeds", w_name="weights"):
@@ -290,4 +370,10 @@ def laguerre_cells(parent_vertices, seeds, weights):
     parent = _Parent.from_vertices(parent_vertices)
     x, w = _check_generators(seeds, weights)
     diagram = _power_cells(parent, parent.to_local(x), w / parent.scale**2)
-    return [None if v is None else parent.to_world(v) for v in diagram.vertices]
+    return [None if v is None else parent.to_world(_unique_rows(v)) for v in diagram.vertices]
+
+
+def _unique_rows(v, rtol=1e-12):
+    """Drop repeated vertices (a degenerate vertex appears once per dual triangle), normalized units."""
+    _, first = np.unique(np.round(v / rtol).astype(np.int64), axis=0, return_index=True)
+    return v[np.sort(first)]
