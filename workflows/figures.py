@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -57,19 +58,22 @@ def save_figure(fig: Figure, stem) -> list[Path]:
     for ext in ("png", "svg"):
         final = stem.with_name(f"{stem.name}.{ext}")
         tmp = stem.with_name(f".{stem.name}.tmp.{ext}")
-        fig.savefig(tmp, format=ext, dpi=150)
+        with matplotlib.rc_context({"svg.fonttype": "none"}):  # SVG text stays text (searchable, editable)
+            fig.savefig(tmp, format=ext, dpi=150)
         os.replace(tmp, final)
         out.append(final)
     return out
 
 
-def _fit_fail_text(ax, lines, loc="upper left"):
+def _fit_fail_text(ax, lines, loc="upper left", width=90):
+    """The "fit not possible: <reason>" notes, wrapped, drawn beneath the data (zorder) so no point is hidden."""
     if not lines:
         return
     x, ha = (0.02, "left") if "left" in loc else (0.98, "right")
     y, va = (0.98, "top") if "upper" in loc else (0.02, "bottom")
-    ax.text(x, y, "\n".join(lines), transform=ax.transAxes, ha=ha, va=va, fontsize=8, color="0.2",
-            bbox=dict(boxstyle="round", fc="#fff4e0", ec="#d08000", alpha=0.9))
+    text = "\n".join(textwrap.fill(t, width, subsequent_indent="  ") for t in lines)
+    ax.text(x, y, text, transform=ax.transAxes, ha=ha, va=va, fontsize=8, color="0.2", zorder=0.5,
+            bbox=dict(boxstyle="round", fc="#fff4e0", ec="#d08000", alpha=0.8))
 
 
 def _fmt_ci(p, fmt=".3g"):
@@ -119,7 +123,7 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_title("Relative breakage against length ratio")
     ax.grid(True, which="both", alpha=0.3)
     if liths:
-        ax.legend(fontsize=8, loc="lower right")
+        ax.legend(fontsize=8, loc="best")
     _fit_fail_text(ax, fails)
     return save_figure(fig, stem)
 
@@ -224,7 +228,7 @@ def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_title("Weibull linearisation (Bernard median rank)")
     ax.grid(True, alpha=0.3)
     if liths:
-        ax.legend(fontsize=7.5, loc="lower right")
+        ax.legend(fontsize=7.5, loc="best")
     _fit_fail_text(ax, fails)
     pts = fits.get("weibull_m_vs_energy", {}).get("points", [])
     ins = ax.inset_axes([0.09, 0.6, 0.27, 0.32]) if not fails else ax.inset_axes([0.09, 0.4, 0.27, 0.3])
@@ -282,8 +286,9 @@ def fig_br_histograms(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
         if k == 0:
             ax.set_ylabel("probability density (-)")
         ax.grid(True, alpha=0.3)
+        ax.set_xlim(left=0)
         ax.legend(fontsize=7, loc="upper right")
-        _fit_fail_text(ax, fails, loc="upper left")
+        _fit_fail_text(ax, fails, loc="lower right", width=40)
     return save_figure(fig, stem)
 
 
