@@ -9,9 +9,17 @@ from .criterion import (  # breakage criterion (paper Eqs. 6-9) and damage
 )
 from .progeny import tn, progeny_passing, progeny_table, tail_exponent  # t_n family (Eq. 10), progeny curve
 from .sampling import FragmentSample, sample_fragment_volumes  # fragment volumes from the progeny curve
+from .geometry import (  # convex polyhedron helpers (Qhull)
+    check_convex_polyhedron, polyhedron_centroid, polyhedron_halfspaces, polyhedron_volume, shrink_about_centroid,
+)
+from .laguerre import laguerre_cells  # power cells clipped to a convex parent (Eq. 11)
+from .fragmentation import Fragmentation, fragment_polyhedron, sample_points_in_parent  # seeds and weights
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
 __all__ += ["EMIN_SCALINGS", "DamageHistory", "accumulate_damage", "breakage_probability",
             "damage_after_event", "min_specific_energy", "t10"]
 __all__ += ["tn", "progeny_passing", "progeny_table", "tail_exponent"]
 __all__ += ["FragmentSample", "sample_fragment_volumes"]
+__all__ += ["check_convex_polyhedron", "polyhedron_centroid", "polyhedron_halfspaces", "polyhedron_volume",
+            "shrink_about_centroid", "laguerre_cells", "Fragmentation", "fragment_polyhedron",
+            "sample_points_in_parent"]
