@@ -97,20 +97,25 @@ def _margin(hs: np.ndarray, p: np.ndarray) -> float:
     return float(-(hs[:, :3] @ p + hs[:, 3]).max())
 
 
-def _relax(hs: np.ndarray, p: np.ndarray, n_iter: int = 40):
-    """Cheap interior point: from p, project onto the most violated plane shifted inward (Motzkin relaxation).
+def _relax(hs: np.ndarray, p: np.ndarray, n_iter: int = 60):
+    """Cheap interior point: from p, project onto the most violated plane shifted inward by delta.
 
-    Returns (point, margin) or (None, 0) if no point with margin >= _GOOD_MARGIN was found.
+    (Motzkin's relaxation method; delta starts at half the worst violation and
+    shrinks when the iteration stalls.) Returns (point, margin), or (None, 0)
+    if no point with margin >= _GOOD_MARGIN was found; the caller then solves
+    the Chebyshev LP.
     """
     a, b = hs[:, :3], hs[:, 3]
     g = a @ p + b
-    delta = max(_GOOD_MARGIN * 10.0, 0.5 * float(g.max()))
-    for _ in range(n_iter):
+    delta = 0.5 * float(g.max())
+    for it in range(n_iter):
         k = int(np.argmax(g))
-        if g[k] <= -delta:
+        if g[k] <= -_GOOD_MARGIN and (g[k] <= -delta or it > 10):
             return p, float(-g[k])
         p = p - (g[k] + delta) * a[k]
         g = a @ p + b
+        if it % 10 == 9:
+            delta *= 0.3
     m = float(-g.max())
     return (p, m) if m >= _GOOD_MARGIN else (None, 0.0)
 
@@ -130,31 +135,6 @@ def _chebyshev(hs: np.ndarray):
     if res.status != 0 or res.x is None:
         return None, 0.0
     return np.asarray(res.x[:3]), float(res.x[3])
-
-
-class _Pool:
-    """Grid points inside the parent, assigned to their power cell: interior-point candidates."""
-
-    def __init__(self, parent: _Parent, x, w, live, n_points):
-        lo, hi = parent.vertices.min(axis=0), parent.vertices.max(axis=0)
-        box = np.prod(hi - lo)
-        h = (box / n_points) ** (1.0 / 3.0)
-        axes = [np.arange(lo[k] + 0.5 * h, hi[k], h) for k in range(3)]
-        g = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        hs = parent.halfspaces
-        g = g[(g @ hs[:, :3].T + hs[:, 3]).max(axis=1) < 0.0]
-        idx = np.flatnonzero(live)
-        # power |q - x_i|^2 - w_i without the common |q|^2
-        pw = -2.0 * g @ x[idx].T + ((x[idx] ** 2).sum(axis=1) - w[idx])[None, :]
-        owner = idx[np.argmin(pw, axis=1)] if len(g) else np.zeros(0, dtype=int)
-        order = np.argsort(owner, kind="stable")
-        self.points = g[order]
-        self.owner = owner[order]
-        self.n = len(x)
-
-    def candidates(self, i):
-        lo, hi = np.searchsorted(self.owner, [i, i + 1])
-        return self.points[lo:hi]
 
 
 def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_hints=None, min_volume=None):
@@ -188,7 +168,6 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
     eye = np.eye(3)
     # the parent's bounding box: supporting planes, always used so every trial cell is bounded
     box = np.hstack([np.vstack([eye, -eye]), np.concatenate([-hi, lo])[:, None]])
-    pool = None
     verts, vols = [None] * n, np.zeros(n)
     cents = np.full((n, 3), np.nan)
     neigh = [np.zeros(0, dtype=int)] * n
@@ -227,16 +206,7 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                 k = int(np.argmax(m))
                 if m[k] > 0.0:
                     best, best_m = cands_pts[k], float(m[k])
-                if best is None and hints is None:
-                    if pool is None:
-                        pool = _Pool(parent, x, w, live, max(4000, 20 * n))
-                    pc = pool.candidates(i)
-                    if len(pc):
-                        m = -(pc @ hs[:, :3].T + hs[:, 3]).max(axis=1)
-                        k = int(np.argmax(m))
-                        if m[k] > 0.0:
-                            best, best_m = pc[k], float(m[k])
-                if best is None and hints is not None:
+                if best is None:
                     best, best_m = _relax(hs, cands_pts[k])
                 if best is None or best_m < _GOOD_MARGIN:
                     c, r = _chebyshev(hs)
