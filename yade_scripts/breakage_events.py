@@ -1,0 +1,168 @@
+"""Stressing events of rock bodies and their mass-specific energy (pure Python + numpy, no yade).
+
+Definition used by the breakage callback (docs/breakage-callback.md):
+
+* The loading power of one contact c on rock body b is the normal contact
+  force on b times the approach velocity of the two surfaces at the contact
+  point, ``P_c = F_on_b . (v_other(c) - v_b(c))`` with ``v_k(c) = v_k + w_k x
+  (c - x_k)``. It is > 0 while the overlap grows (work stored in the contact)
+  and < 0 while it shrinks. Only normal forces count (shear work is mostly
+  frictional dissipation).
+* The contact's work is shared between the two bodies by their compliance,
+  as two springs in series: body b takes ``E_other / (E_b + E_other)`` of it
+  (:func:`stiffness_share`); a fixed body (an anvil) counts as rigid, so b takes
+  all of it; two rocks of one lithology take half each.
+* A stressing event of b starts when it has loaded contacts. Its net loading
+  work ``W(t) = sum_c share_c * int P_c dt`` (trapezoid rule over the callback's
+  samples) is the elastic energy stored in b's contacts since the event
+  started. The event ends at the first sample where W has fallen below
+  ``(1 - end_drop)`` of its peak (unloading has begun) or b has lost all its
+  contacts; the event's energy is the peak of W, and its specific energy
+  ``E = W_peak / m_b`` (J/kg) enters paper Eq. 7 as E.
+  Hand check: a rock of mass m dropped at speed v onto a fixed rigid slab
+  stores its whole normal kinetic energy at maximum compression, so
+  E = v**2 / 2; a heavy ball of kinetic energy K crushing a light particle on
+  an anvil gives E ~ K / m_particle (the drop-weight convention).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: fraction of the peak stored work that must be released before an event counts as finished
+DEFAULT_END_DROP = 0.1
+
+
+def stiffness_share(young_self_pa: float, young_other_pa: float, other_fixed: bool = False) -> float:
+    """Share of a contact's loading work taken by the body of modulus ``young_self_pa``.
+
+    Two elastic bodies pressed together deform like springs in series, each in
+    proportion to its compliance 1/E: the share of body b is
+    E_other / (E_b + E_other). A fixed body is rigid (share 1 for b).
+    """
+    if other_fixed:
+        return 1.0
+    if not (young_self_pa > 0 and young_other_pa > 0):
+        raise ValueError(f"young moduli must be > 0, got {young_self_pa!r}, {young_other_pa!r}")
+    return float(young_other_pa) / (float(young_self_pa) + float(young_other_pa))
+
+
+def point_velocity(vel, ang_vel, pos, point) -> np.ndarray:
+    """Velocity (m/s) of the material point ``point`` of a rigid body: v + w x (point - pos)."""
+    vel = np.asarray(vel, dtype=float)
+    return vel + np.cross(np.asarray(ang_vel, dtype=float), np.asarray(point, dtype=float) - np.asarray(pos, dtype=float))
+
+
+def loading_power_w(force_on_body_n, v_body_at_c, v_other_at_c) -> float:
+    """Loading power (W) of one contact: F_on_body . (v_other(c) - v_body(c)); > 0 while overlap grows."""
+    f = np.asarray(force_on_body_n, dtype=float)
+    return float(f @ (np.asarray(v_other_at_c, dtype=float) - np.asarray(v_body_at_c, dtype=float)))
+
+
+@dataclass
+class ContactSample:
+    """One contact of a rock body at one callback sample."""
+
+    other_id: int
+    power_w: float          # loading power, already multiplied by the body's stiffness share
+    force_n: float          # magnitude of the normal force on the body
+    point: tuple            # contact point (m)
+
+
+@dataclass
+class StressingEvent:
+    """A finished stressing event of one rock body."""
+
+    body_id: int
+    work_j: float                 # peak net loading work taken by the body (J)
+    t_start_s: float
+    t_peak_s: float
+    t_end_s: float
+    contact_point: tuple          # contact point of the largest force at the peak (m)
+    peak_force_n: float
+    n_samples: int
+
+    def specific_energy_j_per_kg(self, mass_kg: float) -> float:
+        """E = W_peak / m (J/kg), the event's E of paper Eq. 7."""
+        if not mass_kg > 0:
+            raise ValueError(f"mass_kg must be > 0, got {mass_kg!r}")
+        return self.work_j / mass_kg
+
+
+@dataclass
+class _Open:
+    t_start_s: float
+    work_j: float = 0.0
+    peak_j: float = 0.0
+    t_peak_s: float = 0.0
+    peak_point: tuple = (0.0, 0.0, 0.0)
+    peak_force_n: float = 0.0
+    last_power: dict = field(default_factory=dict)   # other_id -> shared power at the previous sample
+    n_samples: int = 0
+
+
+class EventTracker:
+    """Segments each rock body's contact history into stressing events (see the module docstring).
+
+    Call :meth:`update` once per callback sample for every rock body, with the
+    body's current contacts and the time elapsed since the previous sample.
+    """
+
+    def __init__(self, end_drop: float = DEFAULT_END_DROP):
+        if not (0.0 < end_drop < 1.0):
+            raise ValueError(f"end_drop must be in (0, 1), got {end_drop!r}")
+        self.end_drop = float(end_drop)
+        self._open: dict[int, _Open] = {}
+
+    def is_open(self, body_id: int) -> bool:
+        return body_id in self._open
+
+    def forget(self, body_id: int) -> None:
+        """Drop any open event of ``body_id`` (the body broke or left the scene)."""
+        self._open.pop(body_id, None)
+
+    def update(self, body_id: int, contacts: list, interval_s: float, now_s: float):
+        """Advance body ``body_id`` by one sample; return a :class:`StressingEvent` if one ended, else None.
+
+        ``contacts``: list of :class:`ContactSample` (contacts carrying a nonzero
+        normal force); ``interval_s``: time since the previous sample.
+        """
+        ev = self._open.get(body_id)
+        if ev is None:
+            if not contacts:
+                return None
+            ev = _Open(t_start_s=now_s - interval_s)
+            self._open[body_id] = ev
+        # trapezoid rule per contact; a contact absent at the previous sample started at power 0
+        dw = 0.0
+        new_last = {}
+        for c in contacts:
+            p0 = ev.last_power.get(c.other_id, 0.0)
+            dw += 0.5 * (p0 + c.power_w) * interval_s
+            new_last[c.other_id] = c.power_w
+        for other, p0 in ev.last_power.items():   # contacts that ended during the interval
+            if other not in new_last:
+                dw += 0.5 * p0 * interval_s
+        ev.last_power = new_last
+        ev.work_j += dw
+        ev.n_samples += 1
+        if ev.work_j > ev.peak_j:
+            ev.peak_j = ev.work_j
+            ev.t_peak_s = now_s
+            if contacts:
+                top = max(contacts, key=lambda c: c.force_n)
+                ev.peak_point = tuple(float(x) for x in top.point)
+                ev.peak_force_n = float(top.force_n)
+        released = ev.peak_j > 0 and ev.work_j <= (1.0 - self.end_drop) * ev.peak_j
+        if released or not contacts:
+            del self._open[body_id]
+            if ev.peak_j <= 0.0 or not math.isfinite(ev.peak_j):
+                return None
+            return StressingEvent(
+                body_id=body_id, work_j=ev.peak_j, t_start_s=ev.t_start_s, t_peak_s=ev.t_peak_s,
+                t_end_s=now_s, contact_point=ev.peak_point, peak_force_n=ev.peak_force_n,
+                n_samples=ev.n_samples,
+            )
+        return None
