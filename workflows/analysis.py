@@ -9,7 +9,9 @@ the master curve (Eq. 13) across lithologies, the Weibull fits of Br per litholo
 
 The initial distribution F0 of a run is its block (or drop-weight particle): one body,
 sized from ``params.json`` (``initial_volume_m3`` / ``block_volume_m3`` /
-``particle_volume_m3``) when recorded, else from mass conservation (fragments plus fines).
+``particle_volume_m3``) when recorded, else from ``breakage.json``'s
+``initial_rock_mass_kg`` and the density, else from mass conservation (fragments plus
+fines); ``mass_balance_rel`` in breakage.csv says how well fragments plus fines add up.
 The fall height is ``height_m``; a drop-weight run without one uses the equivalent height
 v^2 / (2 g) of its impact velocity.
 """
@@ -133,15 +135,12 @@ def find_run_dirs(paths) -> list[Path]:
 
 
 def _lookup(params: dict, *keys):
-    """First of ``keys`` found in params or one level down (e.g. params['scene'][key])."""
-    for k in keys:
-        if params.get(k) is not None:
-            return params[k]
-    for v in params.values():
-        if isinstance(v, dict):
+    """First of ``keys`` found in params, else in its scene spec (``params['spec']``)."""
+    for where in (params, params.get("spec")):
+        if isinstance(where, dict):
             for k in keys:
-                if v.get(k) is not None:
-                    return v[k]
+                if where.get(k) is not None:
+                    return where[k]
     return None
 
 
@@ -152,10 +151,18 @@ def _lithology(params: dict) -> str:
     return str(lith) if lith is not None else "unknown"
 
 
-def _initial_volume(params, frag, fines_mass_kg, density):
+def _initial_volume(params, frag, fines_mass_kg, density, run_dir=None):
     v = _lookup(params, "initial_volume_m3", "block_volume_m3", "particle_volume_m3")
     if v is not None:
         return float(v), "params"
+    bj = Path(run_dir) / "breakage.json" if run_dir is not None else None
+    if bj is not None and bj.is_file() and density:
+        try:
+            m0 = json.loads(bj.read_text()).get("initial_rock_mass_kg")
+        except json.JSONDecodeError:
+            m0 = None
+        if m0 is not None and float(m0) > 0:
+            return float(m0) / density, "breakage.json initial_rock_mass_kg"
     vol = float(frag["volume_m3"].sum())
     if fines_mass_kg > 0:
         if not density:
@@ -192,13 +199,14 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions()) -> tuple[
             raise ValueError(f"{run_dir}: fragment masses unknown and no density in params.json")
         mass = frag["volume_m3"].to_numpy(float) * density
     fines_mass = float(fines["mass_kg"].sum())
-    v0, v0_source = _initial_volume(params, frag, fines_mass, density)
+    v0, v0_source = _initial_volume(params, frag, fines_mass, density, run_dir)
     d0 = float(d_eq_from_volume(v0))
     m0 = v0 * density if density else float(mass.sum() + fines_mass)
     dist = run_distributions(frag["d_eq_m"].to_numpy(float), mass, [d0], [m0],
                              fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
                              d_min_m=options.d_min_m, d_min_ratio=options.d_min_ratio,
-                             fractal_dimension=options.fractal_dimension, n_grid=options.n_grid)
+                             fractal_dimension=options.fractal_dimension, n_grid=options.n_grid,
+                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None)
     br = relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
     bp = potential_breakage(dist.sizes_m, dist.F0, dist.Fu)
     D = _lookup(params, "block_size_m", "particle_size_m", "D_m")
@@ -313,9 +321,10 @@ def analyze(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) ->
             continue
         try:
             row, dist = analyze_run(rd, options)
-        except ValueError as exc:
-            _warn(f"skipping run {rd}: {exc}")
-            skipped.append((str(rd), str(exc)))
+        except (ValueError, KeyError, TypeError, OSError) as exc:  # one bad run must not stop the analysis
+            why = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
+            _warn(f"skipping run {rd}: {why}")
+            skipped.append((str(rd), why))
             continue
         rows.append(row)
         dists.append((row, dist))

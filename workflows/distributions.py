@@ -11,8 +11,11 @@ Conventions (documented in docs/analysis.md):
   unbroken block) therefore carries no area at the right end of the grid, and the integral
   of a single-size F0 at dM is exact on the grid.
 * Mass finer than dm (fines, small fragments) counts as passing every size of the grid.
-* Fines recorded by size class (``fines.csv``: ``class_upper_m``, ``mass_kg``) are placed at
-  their class's upper size: they pass every d above it (a sieve convention, conservative).
+* Fines recorded by size class (``fines.csv``: ``class_upper_m``, ``mass_kg``) are spread
+  log-uniformly over their class, from its lower bound to its upper bound (the usual
+  interpolation of sieve data). The lower bound of a class is the next smaller class's
+  upper bound; the smallest class gets the same size ratio as its neighbour (or a factor 2
+  when there is a single class).
 * Fu is fractal by default, Fu(d) = (d/dM)^(3 - D_f), D_f = 2.5 (Einav 2007; the paper's
   ultimate distribution), truncated at dm: the mass below dm is lumped at dm.
 """
@@ -23,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "RunDistributions", "run_distributions",
+__all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "fines_passing_kg", "fines_class_bounds", "RunDistributions", "run_distributions",
            "DEFAULT_FRACTAL_DIMENSION", "DEFAULT_D_MIN_RATIO", "DEFAULT_N_GRID"]
 
 DEFAULT_FRACTAL_DIMENSION = 2.5
@@ -78,6 +81,39 @@ def cumulative_passing(sizes_m, masses_kg, grid_m) -> np.ndarray:
     return np.clip(f, 0.0, 1.0)
 
 
+def fines_class_bounds(class_upper_m) -> np.ndarray:
+    """Lower bounds of fines classes given by their upper bounds (see the module docstring)."""
+    u = np.asarray(class_upper_m, dtype=float).ravel()
+    if u.size == 0:
+        return u
+    uniq = np.unique(u)
+    if uniq.size == 1:
+        ratio = 2.0
+    else:
+        ratio = uniq[1] / uniq[0]
+    lower_of = {uniq[0]: uniq[0] / ratio}
+    lower_of.update({uniq[k]: uniq[k - 1] for k in range(1, uniq.size)})
+    return np.array([lower_of[x] for x in u])
+
+
+def fines_passing_kg(grid_m, class_upper_m, mass_kg, class_lower_m=None) -> np.ndarray:
+    """Mass (kg) of fines finer than each size of ``grid_m``, log-uniform within each class."""
+    g = np.asarray(grid_m, dtype=float)
+    u = np.asarray(class_upper_m, dtype=float).ravel()
+    w = np.asarray(mass_kg, dtype=float).ravel()
+    if u.shape != w.shape:
+        raise ValueError(f"class_upper_m and mass_kg differ in length ({u.size} vs {w.size})")
+    if u.size == 0:
+        return np.zeros_like(g)
+    if not (np.all(np.isfinite(u)) and np.all(u > 0) and np.all(np.isfinite(w)) and np.all(w >= 0)):
+        raise ValueError("fines class_upper_m must be finite and > 0, mass_kg finite and >= 0")
+    lo = fines_class_bounds(u) if class_lower_m is None else np.asarray(class_lower_m, dtype=float).ravel()
+    if lo.shape != u.shape or not (np.all(lo > 0) and np.all(lo < u)):
+        raise ValueError("fines class_lower_m must be > 0 and below class_upper_m")
+    frac = np.clip(np.log(g[:, None] / lo[None, :]) / np.log(u / lo)[None, :], 0.0, 1.0)
+    return frac @ w
+
+
 def fractal_ultimate(grid_m, d_max_m: float, fractal_dimension: float = DEFAULT_FRACTAL_DIMENSION) -> np.ndarray:
     """Fractal ultimate distribution Fu(d) = (d / dM)^(3 - D_f) (Einav 2007), clipped to [0, 1]."""
     dM = _positive("d_max_m", d_max_m)
@@ -103,8 +139,13 @@ class RunDistributions:
 
 def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, initial_masses_kg,
                       fines_sizes_m=(), fines_masses_kg=(), d_min_m=None, d_min_ratio=DEFAULT_D_MIN_RATIO,
-                      fractal_dimension=DEFAULT_FRACTAL_DIMENSION, n_grid=DEFAULT_N_GRID) -> RunDistributions:
+                      fractal_dimension=DEFAULT_FRACTAL_DIMENSION, n_grid=DEFAULT_N_GRID,
+                      fines_lower_m=None) -> RunDistributions:
     """F0 (initial bodies), Fc (fragments plus fines) and fractal Fu on one log-size grid.
+
+    ``fines_sizes_m`` are the upper bounds of the fines classes (``fines_lower_m`` their
+    lower bounds, derived from the class list when not given); their mass is spread
+    log-uniformly within each class.
 
     dM is the largest initial (or current) size; dm is ``d_min_m`` if given, otherwise
     ``d_min_ratio * dM`` (default 1e-3, so runs of different block sizes share the same
@@ -124,10 +165,19 @@ def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, ini
     else:
         d_min = _positive("d_min_m", d_min_m)
     grid = log_size_grid(d_min, d_max, n_grid)
+    # sizes equal to dM up to round-off (d_eq of the same volume computed two ways) are dM
+    snap = d_max * (1.0 - 1e-9)
+    init_s = np.where(init_s >= snap, d_max, init_s)
+    frag_s = np.where(frag_s >= snap, d_max, frag_s)
     F0 = cumulative_passing(init_s, initial_masses_kg, grid)
-    cur_s = np.concatenate([frag_s, fin_s])
-    cur_w = np.concatenate([np.atleast_1d(np.asarray(fragment_masses_kg, dtype=float)),
-                            np.atleast_1d(np.asarray(fines_masses_kg, dtype=float))])
-    Fc = cumulative_passing(cur_s, cur_w, grid)
+    frag_w = np.atleast_1d(np.asarray(fragment_masses_kg, dtype=float))
+    fin_w = np.atleast_1d(np.asarray(fines_masses_kg, dtype=float))
+    if frag_w.shape != frag_s.shape:
+        raise ValueError(f"fragment_sizes_m and fragment_masses_kg differ in length ({frag_s.size} vs {frag_w.size})")
+    total = float(frag_w.sum() + fin_w.sum())
+    if not total > 0:
+        raise ValueError("fragments plus fines have no mass: no current distribution Fc")
+    frag_pass = cumulative_passing(frag_s, frag_w, grid) * frag_w.sum() if frag_w.sum() > 0 else 0.0
+    Fc = np.clip((frag_pass + fines_passing_kg(grid, fin_s, fin_w, fines_lower_m)) / total, 0.0, 1.0)
     Fu = fractal_ultimate(grid, d_max, fractal_dimension)
     return RunDistributions(grid, F0, Fc, Fu, d_min, d_max, float(fractal_dimension))

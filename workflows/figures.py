@@ -122,7 +122,7 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_ylabel("relative breakage Br (-)")
     ax.set_title("Relative breakage against length ratio")
     ax.grid(True, which="both", alpha=0.3)
-    if liths:
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, loc="best")
     _fit_fail_text(ax, fails)
     return save_figure(fig, stem)
@@ -227,7 +227,7 @@ def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_ylabel("ln ln(1/Ps) (-)")
     ax.set_title("Weibull linearisation (Bernard median rank)")
     ax.grid(True, alpha=0.3)
-    if liths:
+    if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7.5, loc="best")
     _fit_fail_text(ax, fails)
     pts = fits.get("weibull_m_vs_energy", {}).get("points", [])
@@ -287,7 +287,8 @@ def fig_br_histograms(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
             ax.set_ylabel("probability density (-)")
         ax.grid(True, alpha=0.3)
         ax.set_xlim(left=0)
-        ax.legend(fontsize=7, loc="upper right")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="upper right")
         _fit_fail_text(ax, fails, loc="lower right", width=40)
     return save_figure(fig, stem)
 

@@ -43,6 +43,7 @@ __all__ = ["read_fragments", "read_vtk_bodies", "parse_legacy_vtk", "read_pvd", 
            "read_params", "read_run_status", "d_eq_from_volume"]
 
 ID_FIELDS = ("id", "body_id", "bodyId")
+_COMPUTED = ("volume_m3", "d_eq_m", "x_m", "y_m", "z_m", "shape", "radius_m", "source_file")
 
 
 def d_eq_from_volume(volume_m3):
@@ -337,13 +338,15 @@ def _polydata_bodies(mesh: dict, path: Path) -> pd.DataFrame:
         for body in pd.unique(labels):
             sel = labels == body
             vol, cen = _closed_surface_volume(pts, tris[sel], path, int(body))
-            row = {"id": int(body), "volume_m3": vol}
+            row = {"id": int(body), "volume_m3": vol, "x_m": cen[0], "y_m": cen[1], "z_m": cen[2],
+                   "shape": "polyhedron"}
             for name, arr in cdata.items():
                 if name in ID_FIELDS:
                     continue
-                vals = arr[sel]
-                row.update({k: float(v[0]) for k, v in _split_field(name, vals).items()})
-            row.update(x_m=cen[0], y_m=cen[1], z_m=cen[2], shape="polyhedron")
+                for k, v in _split_field(name, arr[sel]).items():
+                    # a field named like a computed column (e.g. the scenes' volume_m3, d_eq_m, written
+                    # with %g) is kept beside it as <name>_field; the geometry's values come first
+                    row[f"{k}_field" if k in _COMPUTED else k] = float(v[0])
             rows.append(row)
         return pd.DataFrame(rows)
     # spheres: one point per body, radius in point data
@@ -362,7 +365,7 @@ def _polydata_bodies(mesh: dict, path: Path) -> pd.DataFrame:
         if name in ID_FIELDS or name == "radius":
             continue
         for k, v in _split_field(name, np.asarray(arr)).items():
-            df[k] = v
+            df[f"{k}_field" if k in _COMPUTED else k] = v
     df["shape"] = "sphere"
     return df
 
@@ -485,7 +488,8 @@ def density_from_params(params: dict) -> float | None:
 
 
 def read_fines(run_dir) -> pd.DataFrame:
-    """Fines of a run by size class: columns ``class_upper_m``, ``mass_kg`` (summed over events).
+    """Fines of a run by size class: columns ``class_upper_m``, ``mass_kg`` (summed over events),
+    and ``class_lower_m`` when the file has it.
 
     Reads ``fines.csv`` (tolerant: any extra columns such as event, time_s, parent_id are
     summed over); an absent file means no fines (empty frame).
@@ -497,16 +501,19 @@ def read_fines(run_dir) -> pd.DataFrame:
     missing = {"class_upper_m", "mass_kg"} - set(df.columns)
     if missing:
         raise ValueError(f"{p}: missing column(s) {sorted(missing)} (have {list(df.columns)})")
-    df = df[["class_upper_m", "mass_kg"]].astype(float)
-    if not (np.all(np.isfinite(df.to_numpy())) and (df["class_upper_m"] > 0).all() and (df["mass_kg"] >= 0).all()):
-        raise ValueError(f"{p}: class_upper_m must be > 0 and mass_kg >= 0, finite")
-    return df.groupby("class_upper_m", as_index=False)["mass_kg"].sum()
+    keys = ["class_lower_m", "class_upper_m"] if "class_lower_m" in df.columns else ["class_upper_m"]
+    df = df[keys + ["mass_kg"]].astype(float)
+    if not (np.all(np.isfinite(df.to_numpy())) and (df[keys] > 0).all().all() and (df["mass_kg"] >= 0).all()):
+        raise ValueError(f"{p}: class bounds must be finite and > 0, mass_kg finite and >= 0")
+    return df.groupby(keys, as_index=False)["mass_kg"].sum()
 
 
 def _last_vtk_snapshot(vtk_dir: Path, density, time) -> pd.DataFrame:
-    pvds = sorted(vtk_dir.glob("*.pvd"))
+    # the scenes write rocks.pvd (rock polyhedra) and spheres.pvd (bed, ball, sphere rocks):
+    # a run's bodies are its rocks; other directories: every .pvd merged
+    pvds = [vtk_dir / "rocks.pvd"] if (vtk_dir / "rocks.pvd").exists() else sorted(vtk_dir.glob("*.pvd"))
     if pvds:
-        return _read_pvd_at(pvds[0], time, density)
+        return pd.concat([_read_pvd_at(p, time, density) for p in pvds], ignore_index=True)
     files = sorted(vtk_dir.glob("*.vtk"))
     if not files:
         raise ValueError(f"{vtk_dir}: no .pvd and no .vtk files")

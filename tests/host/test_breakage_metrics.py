@@ -121,3 +121,18 @@ def test_bad_distribution_input():
         normalised_breakage_index(0.3, 0.0)
     with pytest.raises(ValueError, match="h_m"):
         length_ratio(-1.0, 1.0)
+
+
+def test_unbroken_block_with_round_off_in_sizes_is_zero():
+    """d_eq of the same volume computed two ways differs in the last bits: Br must still be 0."""
+    rd = run_distributions([0.020000000000000007], [1.0], [0.020000000000000004], [1.0])
+    assert workflows.relative_breakage(rd.sizes_m, rd.F0, rd.Fc, rd.Fu) == 0.0
+
+
+def test_fines_spread_log_uniformly_within_classes():
+    from workflows.distributions import fines_class_bounds, fines_passing_kg
+    np.testing.assert_allclose(fines_class_bounds([0.002, 0.001]), [0.001, 0.0005])
+    g = np.array([0.0005, 0.001, math.sqrt(0.002e-3), 0.002, 0.01])
+    np.testing.assert_allclose(fines_passing_kg(g, [0.001, 0.002], [1.0, 1.0]), [0, 1, 1.5, 2, 2])
+    with pytest.raises(ValueError, match="class_lower_m"):
+        fines_passing_kg(g, [0.001], [1.0], class_lower_m=[0.002])
