@@ -42,8 +42,8 @@ __all__ = ["laguerre_cells", "EMPTY_INRADIUS_RTOL"]
 EMPTY_INRADIUS_RTOL = 1e-10
 
 _VIOLATION_TOL = 1e-12  # normalized units: a vertex beyond a plane by more than this cuts
-_N_START = 16
-_GOOD_MARGIN = 1e-6  # an interior point closer than this to a plane is replaced by the Chebyshev centre  # bisectors in the first round of a cell
+_N_START = 24  # planes (parent facets and bisectors nearest the reference point) in a cell's first round
+_GOOD_MARGIN = 1e-6  # an interior point closer than this to a plane is replaced by the Chebyshev centre
 
 
 @dataclass
@@ -217,14 +217,14 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                     break
                 point = best
             try:
-                inter, simp = _dual_vertices(hs, point)
+                inter, simp, nbr = _dual_vertices(hs, point)
             except QhullError:
                 c, r = _chebyshev(hs)
                 if c is None or r < EMPTY_INRADIUS_RTOL:
                     empty = True
                     break
                 point = c
-                inter, simp = _dual_vertices(hs, point)
+                inter, simp, nbr = _dual_vertices(hs, point)
             rest = np.flatnonzero(valid & ~use)
             if rest.size == 0:
                 break
@@ -237,7 +237,7 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
             if min_volume is not None:
                 return None
             continue
-        vol, cen, face_area = _measures(inter, simp, point, hs.shape[0])
+        vol, cen, face_area = _measures(inter, simp, nbr, point, hs.shape[0])
         if min_volume is not None and vol < min_volume:
             return None
         verts[i] = inter
@@ -258,7 +258,7 @@ def _dual_vertices(hs: np.ndarray, p: np.ndarray):
     (triangulated) facet n.z + e = 0 of the dual hull is a vertex p - n / e of the
     cell, lying on the planes of the facet's three dual points (what
     ``scipy.spatial.HalfspaceIntersection`` does, keeping the facet structure).
-    Returns (vertices (T, 3) with repeats at degenerate vertices, planes (T, 3)).
+    Returns (vertices (T, 3) with repeats at degenerate vertices, planes (T, 3), neighbour triangles (T, 3)).
     """
     c = -(hs[:, :3] @ p + hs[:, 3])
     hull = ConvexHull(hs[:, :3] / c[:, None])
@@ -266,41 +266,41 @@ def _dual_vertices(hs: np.ndarray, p: np.ndarray):
     verts = p - eq[:, :3] / eq[:, 3:4]
     if not np.isfinite(verts).all():
         raise QhullError("non-finite cell vertices")
-    return verts, hull.simplices
+    return verts, hull.simplices, hull.neighbors
 
 
-def _measures(verts, simp, p, n_planes):
+def _measures(verts, simp, nbr, p, n_planes):
     """Volume, centroid and per-plane face area of the cell from its dual triangulation.
 
-    Every dual edge (planes k1, k2) lies in two dual triangles t, t': the cell edge
-    (v_t, v_t'), shared by faces k1 and k2. With m_k the mean of face k's vertices
-    (inside the face), the tetrahedra (p, m_k, v_t, v_t') tile the cell.
+    The dual triangles t, u adjacent across the dual edge (planes k1, k2) give the
+    cell edge (v_t, v_u), shared by faces k1 and k2. With m_k the mean of face k's
+    vertices (inside the face), the tetrahedra (p, m_k, v_t, v_u) tile the cell.
     """
     t_n = simp.shape[0]
-    e = np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [0, 2]]])
-    e.sort(axis=1)
-    tri = np.tile(np.arange(t_n), 3)
-    order = np.argsort(e[:, 0] * n_planes + e[:, 1], kind="stable")
-    first, second = order[0::2], order[1::2]
-    k1, k2 = e[first, 0], e[first, 1]
-    v1, v2 = verts[tri[first]], verts[tri[second]]
+    tt = np.arange(t_n)
+    t_all = np.concatenate([tt, tt, tt])
+    u_all = nbr.T.ravel()  # neighbour across the edge opposite slot j, slot-major
+    k1_all = simp[:, [1, 2, 0]].T.ravel()
+    k2_all = simp[:, [2, 0, 1]].T.ravel()
+    once = t_all < u_all
+    t_e, u_e = t_all[once], u_all[once]
+    v1, v2 = verts[t_e], verts[u_e]
     inc = np.zeros((n_planes, t_n))
-    ar = np.arange(t_n)
-    for j in range(3):
-        inc[simp[:, j], ar] = 1.0
-    cnt = inc.sum(axis=1)
+    inc[simp.ravel(), np.repeat(tt, 3)] = 1.0
     with np.errstate(invalid="ignore", divide="ignore"):
-        mk = (inc @ verts) / cnt[:, None]
-    face = np.concatenate([k1, k2])
+        mk = (inc @ verts) / inc.sum(axis=1)[:, None]
+    face = np.concatenate([k1_all[once], k2_all[once]])
     m = mk[face]
-    a, b = np.concatenate([v1, v1]) - m, np.concatenate([v2, v2]) - m
-    cr = np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                   a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
-    area2 = np.sqrt((cr**2).sum(axis=1))
+    a = np.concatenate([v1, v1]) - m
+    b = np.concatenate([v2, v2]) - m
+    cr = np.empty_like(a)
+    cr[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    cr[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    cr[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     tet = np.abs(((m - p) * cr).sum(axis=1)) / 6.0
     vol = float(tet.sum())
-    cen = ((tet[:, None] * (p + m + a + b + 2.0 * m)).sum(axis=0) / 4.0) / vol
-    face_area = np.bincount(face, weights=0.5 * area2, minlength=n_planes)
+    cen = (tet @ (p + a + b + 3.0 * m)) / (4.0 * vol)
+    face_area = np.bincount(face, weights=0.5 * np.sqrt((cr**2).sum(axis=1)), minlength=n_planes)
     return vol, cen, face_area
 
 
