@@ -7,16 +7,18 @@ so a cell is the parent's facet halfspaces intersected with the bisector
 halfspaces of the other generators: a convex polyhedron, possibly empty.
 
 Method (per cell, see docs/fragment-geometry.md):
- 1. start from the parent planes and the K bisectors nearest a reference
-    point (the seed, or a hint such as the previous centroid);
- 2. find a strictly interior point (candidates: the hint, the seed, points of
-    a grid in the parent assigned to this generator; else the Chebyshev centre
-    by ``scipy.optimize.linprog``, whose radius ~ 0 means the cell is empty);
- 3. ``scipy.spatial.HalfspaceIntersection`` gives the vertices, ``ConvexHull``
-    the volume;
- 4. if a vertex violates a bisector not yet used, add those bisectors and
-    repeat (an exact neighbour filter: the loop ends when no other generator's
-    plane cuts the cell).
+ 1. start from the parent's bounding box plus the 24 planes (parent facets and
+    bisectors) nearest a reference point (the seed, or a caller's hint such as
+    the cell's previous centroid, and its previous neighbours);
+ 2. find a strictly interior point: the hint points or the seed, else a few
+    Motzkin relaxation steps, else the Chebyshev centre by
+    ``scipy.optimize.linprog`` (radius ~ 0: the cell is empty);
+ 3. one Qhull call, ``scipy.spatial.ConvexHull`` of the polar dual of the
+    planes about that point (what ``HalfspaceIntersection`` does), gives the
+    vertices, and its triangulation the volume, centroid and face areas;
+ 4. if a vertex violates a plane not yet used, add those planes and repeat:
+    an exact neighbour filter (the loop ends when no other generator's
+    bisector and no parent facet cuts the cell).
 Coordinates are shifted to the parent centroid and scaled by its diameter
 internally, so tolerances are relative.
 
