@@ -333,7 +333,9 @@ def analyze(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) ->
     write_text_atomic(out_dir / "breakage.csv", breakage.to_csv(index=False))
     fits = compute_fits(breakage, options)
     fits["skipped"] = [dict(run_dir=r, reason=why) for r, why in skipped]
-    write_text_atomic(out_dir / "fits.json", json.dumps(_clean(fits), indent=2, default=_json_default) + "\n")
+    text = json.dumps(_clean(fits), indent=2, default=_json_default) + "\n"
+    fits = json.loads(text)  # plain Python types, exactly what fits.json holds (NaN -> None)
+    write_text_atomic(out_dir / "fits.json", text)
     figure_paths = []
     if options.figures:
         from .figures import make_all_figures
