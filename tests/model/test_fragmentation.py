@@ -131,3 +131,21 @@ def test_bad_input(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         fragment_polyhedron(**args)
+
+
+def test_newton_jacobian_matches_finite_differences():
+    # dV_i/dw_j = -A_ij / (2 |x_i - x_j|) (j != i), dV_i/dw_i = -sum_j dV_i/dw_j, against central differences
+    from breakage_plugin.fragmentation import _jacobian
+    from breakage_plugin.laguerre import _Parent, _power_cells
+
+    rng = np.random.default_rng(11)
+    parent = _Parent.from_vertices(random_parent(rng))
+    x = parent.to_local(sample_points_in_parent(parent.to_world(parent.vertices), 12, rng))
+    w = rng.normal(0.0, 0.002, 12)
+    jac = _jacobian(_power_cells(parent, x, w, want_areas=True), x, 12).toarray()
+    h = 1e-6
+    for j in (0, 5, 11):
+        e = np.zeros(12)
+        e[j] = h
+        fd = (_power_cells(parent, x, w + e).volumes - _power_cells(parent, x, w - e).volumes) / (2 * h)
+        np.testing.assert_allclose(jac[:, j], fd, rtol=1e-4, atol=1e-6 * np.abs(fd).max())

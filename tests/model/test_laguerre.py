@@ -123,3 +123,19 @@ def test_single_generator_is_the_parent():
 def test_bad_input(parent, seeds, weights, match):
     with pytest.raises(ValueError, match=match):
         laguerre_cells(parent, seeds, weights)
+
+
+def test_internal_measures_face_areas_and_centroids():
+    # the cube split at x = c: the shared face is the unit square (area 1); centroids (c/2, 1/2, 1/2) and
+    # ((1 + c)/2, 1/2, 1/2). Volumes, centroids and areas come from the dual triangulation, not from a hull.
+    from breakage_plugin.laguerre import _Parent, _power_cells
+
+    c = 0.3
+    parent = _Parent.from_vertices(CUBE)
+    x = parent.to_local([[0.25, 0.5, 0.5], [0.75, 0.5, 0.5]])
+    d = _power_cells(parent, x, np.array([c - 0.5, 0.0]) / parent.scale**2, want_areas=True)
+    s = parent.scale
+    np.testing.assert_allclose(d.volumes * s**3, [c, 1 - c], rtol=1e-12)
+    np.testing.assert_allclose(parent.to_world(d.centroids), [[c / 2, 0.5, 0.5], [(1 + c) / 2, 0.5, 0.5]], atol=1e-12)
+    assert list(d.neighbours[0]) == [1] and list(d.neighbours[1]) == [0]
+    np.testing.assert_allclose([d.areas[0][0] * s**2, d.areas[1][0] * s**2], [1.0, 1.0], rtol=1e-12)
