@@ -1,0 +1,156 @@
+"""The granular bed of the rockfall scene (runs inside YADE).
+
+The bed is a square box of side ``extent_m`` and depth ``depth_m`` filled with spheres of
+mean diameter ``d_m`` (uniform radius spread of +-``polydispersity``), of the lithology's
+material (ViscElMat: E, rho, friction, restitution), on a fixed bottom wall.
+
+Settling (:func:`settle`, run once per set of bed parameters by ``bed_settle.py``, then
+cached by the host): a random loose cloud (``SpherePack.makeCloud``, seeded) twice the
+target depth high falls under gravity in a walled box with Cundall's local damping 0.3;
+to keep that cheap the spheres first have E/1000 (critical step 32 times longer; the
+gravity overlaps stay below 0.2% of d), then are stiffened by factors of 10 up to E,
+relaxing after each (interactions are rebuilt so they take the new stiffness). Spheres
+reaching above ``depth_m`` are removed (flat top), and the bed relaxes once more. The
+result holds the positions and radii only, at rest under the real stiffness, so a scene
+built from it starts in equilibrium.
+
+In a scene (:func:`add_bed`) the bed keeps its bottom wall; ``far_field`` says what
+surrounds the impact zone: ``"omitted"`` (default): nothing beyond the bed's extent, the
+lateral walls of the settling box stay as rigid frictional walls; ``"fixed"``: spheres
+farther than ``free_zone_m / 2`` from the impact axis (in x or y) are fixed
+(``dynamic=False``: not integrated, a rigid rough boundary), and no lateral walls.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+import yade
+from yade import pack, utils
+from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Sphere_Sphere_ScGeom,
+                          Ig2_Wall_Sphere_ScGeom, InsertionSortCollider, InteractionLoop,
+                          Ip2_ViscElMat_ViscElMat_ViscElPhys, Law2_ScGeom_ViscElPhys_Basic, NewtonIntegrator)
+
+from .contact import bed_material
+
+BED_ALGORITHM_VERSION = 1
+
+
+def _walls(O, mat, extent_m: float, lateral: bool) -> list[int]:
+    ids = [O.bodies.append(utils.wall(0.0, axis=2, sense=1, material=mat))]
+    if lateral:
+        h = extent_m / 2.0
+        ids += [O.bodies.append(utils.wall(-h, axis=0, sense=1, material=mat)),
+                O.bodies.append(utils.wall(h, axis=0, sense=-1, material=mat)),
+                O.bodies.append(utils.wall(-h, axis=1, sense=1, material=mat)),
+                O.bodies.append(utils.wall(h, axis=1, sense=-1, material=mat))]
+    return ids
+
+
+def _relax(O, max_steps: int, check_every: int = 200, tol: float = 0.02) -> int:
+    done = 0
+    while done < max_steps:
+        O.run(check_every, True)
+        done += check_every
+        if utils.unbalancedForce() < tol and utils.kineticEnergy() < 1e-6 * max(1.0, _weight_energy(O)):
+            break
+    return done
+
+
+def _weight_energy(O) -> float:
+    return sum(b.state.mass * 9.81 * b.state.pos[2] for b in O.bodies if b.dynamic)
+
+
+def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
+    """Settle the bed described by ``bed`` (keys of params["bed"]) and save it to ``out_path`` (.npz).
+
+    Returns the metadata dict also stored next to it (``out_path`` + ".json").
+    """
+    O = O or yade.O
+    d, L, H = bed["d_m"], bed["extent_m"], bed["depth_m"]
+    g = bed.get("gravity_m_per_s2", 9.81)
+    params = {"material": dict(material)}
+    E = material["young_pa"]
+    n_target = int(math.ceil(1.05 * 0.62 * L * L * H / (math.pi / 6.0 * d ** 3)))
+    sp = pack.SpherePack()
+    sp.makeCloud(minCorner=(-L / 2, -L / 2, 0.0), maxCorner=(L / 2, L / 2, 2.4 * H), rMean=d / 2.0,
+                 rRelFuzz=bed["polydispersity"], num=n_target, periodic=False, seed=int(bed["seed"]))
+    factor = 1e-3
+    params["material"]["young_pa"] = E * factor
+    mat = bed_material(params, O)
+    _walls(O, mat, L, lateral=True)
+    for c, r in sp:
+        O.bodies.append(utils.sphere(c, r, material=mat))
+    O.engines = [
+        ForceResetter(),
+        InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
+        InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom()],
+                        [Ip2_ViscElMat_ViscElMat_ViscElPhys()], [Law2_ScGeom_ViscElPhys_Basic()]),
+        NewtonIntegrator(gravity=(0, 0, -g), damping=0.3),
+    ]
+    steps = 0
+    r_min = min(r for _, r in sp)
+    while True:
+        O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
+        steps += _relax(O, 400000 if factor == 1e-3 else 20000)
+        if factor == 1e-3:   # trim the top once settled soft, then stiffen
+            for b in list(O.bodies):
+                if b is not None and b.dynamic and b.state.pos[2] + b.shape.radius > H:
+                    O.bodies.erase(b.id)
+        if factor >= 1.0:
+            break
+        factor *= 10.0
+        mat.young = E * factor
+        O.interactions.clear()
+        print(f"rockfrag-progress: bed settle stiffness E x {factor:g} after {steps} steps", flush=True)
+    xyzr = np.array([[b.state.pos[0], b.state.pos[1], b.state.pos[2], b.shape.radius]
+                     for b in O.bodies if b is not None and b.dynamic], dtype=float)
+    top = float((xyzr[:, 2] + xyzr[:, 3]).max())
+    solid = float((4.0 / 3.0 * math.pi * xyzr[:, 3] ** 3).sum())
+    meta = {"n_spheres": int(len(xyzr)), "top_z_m": top, "solid_fraction": solid / (L * L * top),
+            "settle_steps": steps, "algorithm_version": BED_ALGORITHM_VERSION, "bed": bed}
+    tmp = out_path + f".tmp{os.getpid()}.npz"
+    np.savez(tmp, xyzr=xyzr)
+    os.replace(tmp, out_path)
+    with open(out_path + ".json.tmp", "w") as fh:
+        json.dump(meta, fh, indent=2)
+    os.replace(out_path + ".json.tmp", out_path + ".json")
+    return meta
+
+
+def load(path: str) -> np.ndarray:
+    """(n, 4) array x, y, z, r (m) of a settled bed."""
+    with np.load(path) as z:
+        return np.array(z["xyzr"])
+
+
+def add_bed(params: dict, xyzr: np.ndarray, O=None) -> dict:
+    """Add the bed spheres and walls to the scene; returns ids: {"spheres", "free", "fixed", "walls"}."""
+    O = O or yade.O
+    bed = params["bed"]
+    mat = bed_material(params, O)
+    far = bed["far_field"]
+    walls = _walls(O, mat, bed["extent_m"], lateral=(far == "omitted"))
+    half = bed["free_zone_m"] / 2.0
+    spheres, free, fixed = [], [], []
+    for x, y, z, r in xyzr:
+        b = utils.sphere((float(x), float(y), float(z)), float(r), material=mat)
+        if far == "fixed" and (abs(x) > half or abs(y) > half):
+            b.dynamic = False
+            bid = O.bodies.append(b)
+            fixed.append(bid)
+        else:
+            bid = O.bodies.append(b)
+            free.append(bid)
+        spheres.append(bid)
+    return {"spheres": spheres, "free": free, "fixed": fixed, "walls": walls}
+
+
+def top_below(xyzr: np.ndarray, x: float, y: float, radius_m: float) -> float:
+    """Highest sphere top (m) within ``radius_m`` of (x, y) (whole bed if none)."""
+    dx = np.hypot(xyzr[:, 0] - x, xyzr[:, 1] - y)
+    sel = dx < radius_m
+    z = xyzr[sel] if sel.any() else xyzr
+    return float((z[:, 2] + z[:, 3]).max())

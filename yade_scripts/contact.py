@@ -1,0 +1,246 @@
+"""Materials, rock bodies and the rock contact law (runs inside YADE).
+
+Contact model (documented in docs/scenes.md):
+
+* Polyhedron-polyhedron (rock-rock, rock-anvil): YADE's
+  ``Law2_PolyhedraGeom_PolyhedraPhys_Volumetric``, normal force F = k_v V with V the
+  overlap volume. ``PolyhedraMat.young`` is that volumetric stiffness in N/m^3 (the
+  source sets kn = y1 y2 / (y1 + y2) and F = kn V), not a Young's modulus. Each body
+  gets its own material with y_i = E_i / L_i, L_i its equivalent diameter, so
+  k_v = 1 / (L_1/E_1 + L_2/E_2): two elastic bars of lengths L_i in series over the
+  overlap area. The contact stiffness then scales as E d and the critical step as
+  d sqrt(rho/E), as for spheres.
+* Sphere-polyhedron (ball-rock, bed-rock): ``Ig2_Sphere_Polyhedra_ScGeom`` +
+  ``Law2_ScGeom_FrictPhys_CundallStrack``. YADE's Ip2 would mix the sphere's modulus
+  (Pa) with the polyhedron's volumetric stiffness (N/m^3), so :class:`RockContactLaw`
+  sets kn = 2 E1 R1 E2 R2 / (E1 R1 + E2 R2) (YADE's usual sphere rule, R2 = d_eq/2 of
+  the rock) and ks = nu kn on each new sphere-rock contact. YADE's own kn, used for
+  the single step on which the contact appears, is smaller, so that step is softer.
+* Restitution: the polyhedra law and Cundall-Strack are elastic, so
+  :class:`RockContactLaw` adds a normal dashpot on every contact of a rock body,
+  F_d = -c v_n n with c = 2 zeta sqrt(m_eff k), zeta = -ln e / sqrt(pi^2 + ln^2 e),
+  e the lithology's coefficient of restitution (Table 2), m_eff the reduced mass (a
+  fixed body counts as infinitely heavy). k is the contact's tangent stiffness
+  dF_n/d delta: exactly kn for a sphere-rock contact; for a polyhedron contact the
+  ratio of the force change to the normal approach over the last step (delta integrated
+  from the relative normal velocity at the contact point), kept from the previous
+  step near the turning point; on the first step of a contact F_n / delta with delta
+  half a step's approach. For a flat (linear) contact that is exactly the linear
+  spring-dashpot whose restitution is e; for a stiffening (vertex or edge) contact it
+  is the instantaneous-stiffness analogue (Tsuji-like). c is capped at m_eff / dt so the
+  explicit dashpot never overshoots. It acts only during contact: bodies
+  in flight are not damped (unlike NewtonIntegrator's local damping), and bed-bed
+  contacts are not touched (the bed's ViscElMat carries the same e in C++).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import yade
+from yade import Vector3, polyhedra_utils
+from yade.wrapper import FrictMat, PolyhedraMat, Polyhedra, ScGeom, Sphere, ViscElMat, ViscElPhys
+
+from .registry import RockInfo
+from .shapes import hull_volume_centroid
+
+
+def damping_ratio(restitution: float) -> float:
+    """Damping ratio zeta of the linear spring-dashpot with restitution e: zeta = -ln e / sqrt(pi^2 + ln^2 e)."""
+    if not (0.0 < restitution <= 1.0):
+        raise ValueError(f"restitution must be in (0, 1], got {restitution!r}")
+    le = math.log(restitution)
+    return -le / math.sqrt(math.pi ** 2 + le ** 2)
+
+
+def rock_material(params: dict, length_m: float, O=None) -> PolyhedraMat:
+    """A new PolyhedraMat for one rock body of size ``length_m`` (its d_eq), added to O.materials.
+
+    young = E / L (volumetric stiffness, N/m^3, see the module doc), poisson = YADE's
+    ks/kn ratio (the lithology's Poisson ratio), density and friction from the lithology.
+    """
+    O = O or yade.O
+    m = params["material"]
+    mat = PolyhedraMat(young=m["young_pa"] / length_m, poisson=m["poisson"],
+                       density=m["density_kg_per_m3"], frictionAngle=math.atan(m["friction_static"]),
+                       label="")
+    O.materials.append(mat)
+    return mat
+
+
+def steel_polyhedra_material(params: dict, length_m: float, O=None) -> PolyhedraMat:
+    """PolyhedraMat of the steel anvil, volumetric stiffness E_steel / length_m."""
+    O = O or yade.O
+    s = params["impactor_material"]
+    mat = PolyhedraMat(young=s["young_pa"] / length_m, poisson=s["poisson"],
+                       density=s["density_kg_per_m3"], frictionAngle=math.atan(s["friction_static"]))
+    O.materials.append(mat)
+    return mat
+
+
+def steel_sphere_material(params: dict, O=None) -> FrictMat:
+    """FrictMat of the steel ball (its contacts with rocks get their stiffness from RockContactLaw)."""
+    O = O or yade.O
+    s = params["impactor_material"]
+    mat = FrictMat(young=s["young_pa"], poisson=s["poisson"], density=s["density_kg_per_m3"],
+                   frictionAngle=math.atan(s["friction_static"]))
+    O.materials.append(mat)
+    return mat
+
+
+def bed_material(params: dict, O=None) -> ViscElMat:
+    """ViscElMat of the bed spheres: the lithology's E, density, friction and restitution e.
+
+    YADE's Ip2_ViscElMat_ViscElMat_ViscElPhys makes kn = E R1 R2 2/(R1+R2) and the
+    normal viscosity from e, so bed-bed contacts restitute e without any Python.
+    """
+    O = O or yade.O
+    m = params["material"]
+    mat = ViscElMat(young=m["young_pa"], poisson=m["poisson"], density=m["density_kg_per_m3"],
+                    frictionAngle=math.atan(m["friction_static"]), en=m["restitution"])
+    O.materials.append(mat)
+    return mat
+
+
+def make_rock_polyhedron(vertices_m, params: dict, registry, parent_id: int = -1, generation: int = 0,
+                         velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0), O=None) -> int:
+    """Create one rock polyhedron from global vertex positions, register it, return its id.
+
+    ``polyhedra_utils.polyhedra`` moves the body to the true centroid of the vertices and
+    rotates it to principal axes, so the body sits exactly where the vertices say (do not
+    overwrite ``state.pos`` afterwards). The body gets its own :func:`rock_material`
+    (L = its d_eq). Its RockInfo (volume from YADE's GetVolume, so mass = density * volume
+    exactly as YADE's) goes into ``registry``. Velocity is the centroid's; the callback
+    passes v + w x r for fragments.
+    """
+    O = O or yade.O
+    verts = np.asarray(vertices_m, dtype=float)
+    vol, _ = hull_volume_centroid(verts)
+    d_eq = (6.0 * vol / math.pi) ** (1.0 / 3.0)
+    mat = rock_material(params, d_eq, O)
+    body = polyhedra_utils.polyhedra(mat, v=[Vector3(*map(float, p)) for p in verts], seed=0,
+                                     color=(0.8, 0.5, 0.3))
+    body.state.vel = Vector3(*map(float, velocity))
+    body.state.angVel = Vector3(*map(float, angular_velocity))
+    bid = O.bodies.append(body)
+    registry.add(RockInfo(body_id=bid, lithology=params["lithology"], volume_m3=float(body.shape.GetVolume()),
+                          density_kg_per_m3=params["material"]["density_kg_per_m3"],
+                          parent_id=parent_id, generation=generation, representation="polyhedron"))
+    return bid
+
+
+def _movable(b) -> bool:
+    """A body that contacts can move (not fixed by dynamic=False or all six DOFs blocked)."""
+    return b.dynamic and b.state.blockedDOFs != "xyzXYZ"
+
+
+class RockContactLaw:
+    """Per-step engine (``PyRunner(command="rock_contacts()", iterPeriod=1)``, after InteractionLoop).
+
+    On every real contact of a body in ``registry``: sets the stiffness of new
+    sphere-polyhedron contacts, and applies the normal dashpot of the module doc. Bed-bed
+    contacts and ViscElPhys contacts are left to YADE. ``dissipated_j`` accumulates the
+    dashpot's work (J); :meth:`elastic_energy_j` is the elastic energy stored in the rock
+    contacts now (J, integral of F_n d delta plus Fs^2 / 2 ks).
+    """
+
+    def __init__(self, params: dict, registry, O=None):
+        self.O = O or yade.O
+        self.registry = registry
+        m = params["material"]
+        self.zeta = damping_ratio(m["restitution"])
+        self.young_pa = m["young_pa"]
+        self.poisson = m["poisson"]
+        self.dissipated_j = 0.0
+        self._delta = {}      # (id1, id2) -> (normal approach since first touch (m), F_n (N), k (N/m))
+        self._work = {}       # (id1, id2) -> elastic work of the normal force (J)
+        self._stiff = set()   # sphere-rock contacts whose kn/ks were set
+
+    def __call__(self):
+        O = self.O
+        dt = O.dt
+        bodies = O.bodies
+        delta_new, work_new, seen = {}, {}, set()
+        for rid in self.registry.ids():
+            for i in O.interactions.withBody(rid):
+                key = (i.id1, i.id2)
+                if key in seen:
+                    continue
+                seen.add(key)
+                phys = i.phys
+                if isinstance(phys, ViscElPhys):
+                    continue
+                geom = i.geom
+                b1, b2 = bodies[i.id1], bodies[i.id2]
+                if isinstance(geom, ScGeom):
+                    if key not in self._stiff:
+                        self._set_sphere_rock_stiffness(i, b1, b2)
+                        self._stiff.add(key)
+                n = geom.normal
+                c = geom.contactPoint
+                s1, s2 = b1.state, b2.state
+                v1 = s1.vel + s1.angVel.cross(c - s1.pos)
+                v2 = s2.vel + s2.angVel.cross(c - s2.pos)
+                vn = (v2 - v1).dot(n)
+                fel = phys.normalForce.norm()
+                prev = self._delta.get(key)
+                if prev is None:   # first step of contact: the overlap arose in this step, on average half of it
+                    d_old, f_old = 0.0, 0.0
+                    d = -0.5 * vn * dt
+                    k = fel / d if d > 0.0 else 0.0
+                else:
+                    d_old, f_old, k = prev
+                    d = d_old - vn * dt
+                    # tangent stiffness dF/d(delta): exact for a linear contact whatever the
+                    # overlap at detection; kept from the last step near the turning point
+                    if abs(d - d_old) > 1e-3 * abs(d):
+                        k_t = (fel - f_old) / (d - d_old)
+                        if k_t > 0.0:
+                            k = k_t
+                if isinstance(geom, ScGeom):
+                    k = phys.kn
+                delta_new[key] = (d, fel, k)
+                work_new[key] = self._work.get(key, 0.0) + 0.5 * (fel + f_old) * (d - d_old)
+                if k <= 0.0:
+                    continue
+                inv_m = (1.0 / s1.mass if _movable(b1) else 0.0) + (1.0 / s2.mass if _movable(b2) else 0.0)
+                if inv_m <= 0.0:
+                    continue
+                # explicit stability of the dashpot term: c dt / m_eff <= 1 (see the module doc)
+                cn = min(2.0 * self.zeta * math.sqrt(k / inv_m), 1.0 / (inv_m * dt))
+                f = n * (-cn * vn)                    # dashpot force on body 2
+                O.forces.addF(i.id2, f)
+                O.forces.addF(i.id1, -f)
+                O.forces.addT(i.id2, (c - s2.pos).cross(f))
+                O.forces.addT(i.id1, (c - s1.pos).cross(-f))
+                self.dissipated_j += cn * vn * vn * dt
+        self._delta, self._work = delta_new, work_new
+        if len(self._stiff) > 4 * len(seen) + 1000:
+            self._stiff &= seen
+
+    def _set_sphere_rock_stiffness(self, i, b1, b2):
+        sph, rock = (b1, b2) if isinstance(b1.shape, Sphere) else (b2, b1)
+        if not (isinstance(sph.shape, Sphere) and isinstance(rock.shape, Polyhedra) and rock.id in self.registry):
+            return
+        e1, r1 = sph.mat.young, sph.shape.radius
+        e2, r2 = self.young_pa, 0.5 * self.registry[rock.id].d_eq_m
+        kn = 2.0 * e1 * r1 * e2 * r2 / (e1 * r1 + e2 * r2)
+        i.phys.kn = kn
+        i.phys.ks = self.poisson * kn
+
+    def elastic_energy_j(self) -> float:
+        """Elastic energy stored in the current rock contacts (J), each contact counted once."""
+        e, seen = 0.0, set()
+        for rid in self.registry.ids():
+            for i in self.O.interactions.withBody(rid):
+                key = (i.id1, i.id2)
+                if key in seen or isinstance(i.phys, ViscElPhys):
+                    continue
+                seen.add(key)
+                phys = i.phys
+                if isinstance(i.geom, ScGeom):
+                    e += 0.5 * phys.normalForce.squaredNorm() / phys.kn if phys.kn > 0 else 0.0
+                else:
+                    e += max(self._work.get(key, 0.0), 0.0)
+                e += 0.5 * phys.shearForce.squaredNorm() / phys.ks if phys.ks > 0 else 0.0
+        return e

@@ -1,0 +1,108 @@
+"""Run-time glue of a generated scene.py (runs inside YADE).
+
+* :func:`load_params` reads ``params.json`` (written by the host).
+* :class:`Progress` prints ``rockfrag-progress: ...`` lines (the host streams them).
+* :func:`check_state` is the stability guard: NaN/inf state or a rock body faster than
+  ``guard_speed_factor`` times the scene's impact speed stops the run with a message
+  naming the check (raised as :class:`SceneFailure`).
+* :func:`execute` runs the scene's ``main()``; on success ``main`` writes the completion
+  marker ``completed.json`` (:func:`write_completion`); on any exception ``failed.json``
+  is written with the traceback and YADE exits with code 1. The host trusts neither the
+  exit code alone nor a marker alone: it wants exit code 0 and ``completed.json``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import sys
+import time
+import traceback
+
+import numpy
+import yade
+
+from .outputs import write_json_atomic
+
+
+class SceneFailure(RuntimeError):
+    """A guard inside the scene stopped the run (message names the check)."""
+
+
+def load_params(path: str = "params.json") -> dict:
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def versions() -> dict:
+    """Versions seen inside YADE."""
+    try:
+        import scipy
+        scipy_v = scipy.__version__
+    except Exception:  # pragma: no cover
+        scipy_v = None
+    from yade import config
+    return {"yade": config.version, "python": platform.python_version(), "numpy": numpy.__version__,
+            "scipy": scipy_v}
+
+
+class Progress:
+    """Prints a progress line at most every ``every_s`` seconds of wall time."""
+
+    def __init__(self, every_s: float = 5.0, t_end_s: float | None = None):
+        self.every_s = every_s
+        self.t_end_s = t_end_s
+        self.t0 = time.time()
+        self.last = -math.inf
+
+    def __call__(self, O, extra: str = "", force: bool = False) -> None:
+        now = time.time()
+        if not force and now - self.last < self.every_s:
+            return
+        self.last = now
+        frac = f" frac={min(O.time / self.t_end_s, 1.0):.3f}" if self.t_end_s else ""
+        print(f"rockfrag-progress: step={O.iter} t_s={O.time:.6g}{frac} wall_s={now - self.t0:.1f} {extra}".rstrip(),
+              flush=True)
+
+
+def check_state(O, registry, params: dict) -> None:
+    """Raise SceneFailure if a rock body's state is not finite or is faster than the guard allows."""
+    v_guard = params["guards"]["speed_factor"] * max(params.get("impact_velocity_m_per_s", 0.0), 1.0)
+    for i in registry.ids():
+        s = O.bodies[i].state
+        vals = (s.pos[0], s.pos[1], s.pos[2], s.vel[0], s.vel[1], s.vel[2], s.angVel[0], s.angVel[1], s.angVel[2])
+        if not all(math.isfinite(x) for x in vals):
+            raise SceneFailure(f"guard finite_state: rock body {i} has a non-finite position or velocity at step {O.iter}")
+        sp = s.vel.norm()
+        if sp > v_guard:
+            raise SceneFailure(f"guard max_speed: rock body {i} moves at {sp:.4g} m/s > {v_guard:.4g} m/s "
+                               f"({params['guards']['speed_factor']} x impact speed) at step {O.iter}")
+
+
+def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=None) -> None:
+    """Write the completion marker ``completed.json`` (last file a successful scene writes)."""
+    O = O or yade.O
+    d = {"status": "completed", "steps": O.iter, "sim_time_s": O.time, "dt_s": O.dt,
+         "wall_s": time.time() - t_wall0, "threads": O.numThreads, "seed": params["seed"],
+         "versions": versions()}
+    d.update(extra or {})
+    write_json_atomic("completed.json", d)
+
+
+def execute(main) -> None:
+    """Run ``main()``; on an exception write failed.json and exit YADE with code 1."""
+    for stale in ("completed.json", "failed.json"):
+        if os.path.exists(stale):
+            os.remove(stale)
+    try:
+        main()
+    except BaseException as exc:  # noqa: BLE001 - every failure must be recorded
+        tb = traceback.format_exc()
+        print(tb, file=sys.stderr, flush=True)
+        try:
+            write_json_atomic("failed.json", {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
+                                              "traceback": tb, "steps": yade.O.iter, "sim_time_s": yade.O.time})
+        finally:
+            sys.stdout.flush()
+            os._exit(1)
