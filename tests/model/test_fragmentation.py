@@ -149,3 +149,14 @@ def test_newton_jacobian_matches_finite_differences():
         e[j] = h
         fd = (_power_cells(parent, x, w + e).volumes - _power_cells(parent, x, w - e).volumes) / (2 * h)
         np.testing.assert_allclose(jac[:, j], fd, rtol=1e-4, atol=1e-6 * np.abs(fd).max())
+
+
+def test_fragments_are_valid_parents_for_rebreakage():
+    # a fragment's vertex array passes the convexity check and can itself be fragmented (cascading breakage)
+    rng = np.random.default_rng(21)
+    parent = random_parent(rng)
+    frag = fragment_polyhedron(parent, heavy_tailed(rng, 12, "pareto"), parent[0], rng)
+    for cell in frag.cells[:4]:
+        sub = fragment_polyhedron(cell, heavy_tailed(rng, 5, "pareto"), cell[0], rng)
+        assert sub.converged and not sub.merged
+        check_tiling(sub, ConvexHull(cell).volume)
