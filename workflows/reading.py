@@ -392,12 +392,14 @@ def read_vtk_bodies(path) -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"path {str(path)!r} is not a file")
-    head = path.read_bytes()[:64]
+    head = path.read_bytes()[:1024]
     if head.lstrip().startswith(b"# vtk DataFile"):
         lines = head.split(b"\n")
-        if len(lines) > 2 and lines[2].strip().upper() == b"ASCII":
+        dataset = next((ln.split()[1].upper() for ln in lines[3:] if ln.strip().upper().startswith(b"DATASET")
+                        and len(ln.split()) > 1), b"POLYDATA")
+        if len(lines) > 2 and lines[2].strip().upper() == b"ASCII" and dataset == b"POLYDATA":
             df = _polydata_bodies(parse_legacy_vtk(path), path)
-        else:
+        else:  # binary legacy files and other datasets (e.g. UNSTRUCTURED_GRID): meshio
             df = _meshio_bodies(path)
     elif path.suffix.lower() in (".vtu", ".vtp", ".vtk"):
         if path.suffix.lower() == ".vtk":

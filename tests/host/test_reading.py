@@ -202,3 +202,13 @@ def test_parser_reads_field_and_vectors(tmp_path):
     assert m["point_data"]["vel"].shape == (2, 3) and list(m["point_data"]["mass"]) == [5, 6]
     df = read_fragments(f)
     assert list(df["vel_z"]) == [3, 6] and list(df["mass_kg"].isna()) == [True, True]
+
+
+@pytest.mark.parametrize("name, binary", [("ug.vtk", False), ("ug.vtk", True), ("ug.vtu", True)])
+def test_other_formats_through_meshio(tmp_path, name, binary):
+    import meshio
+    v, t = _box(1.0, 2.0, 3.0)
+    f = tmp_path / name
+    meshio.Mesh(v, [("triangle", t)], cell_data={"id": [np.full(len(t), 5.0)]}).write(f, binary=binary)
+    df = read_fragments(f)
+    assert list(df["id"]) == [5] and df["volume_m3"].iloc[0] == pytest.approx(6.0, rel=1e-12)
