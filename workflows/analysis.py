@@ -247,6 +247,7 @@ def compute_fits(breakage: pd.DataFrame, options: AnalysisOptions = AnalysisOpti
     for lith in liths:
         sub = breakage[breakage["lithology"] == lith]
         out["saturation"][lith] = F.try_fit(F.fit_saturation, sub["l"], sub["Br"], n_boot=nb, seed=seed)
+        out["saturation"][lith]["paper"] = F.PAPER["saturation"]
         out["weibull_linearised"][lith] = F.try_fit(F.fit_weibull_linearised, sub["Br"], n_boot=nb, seed=seed)
         out["weibull_mle"][lith] = F.try_fit(F.fit_weibull_mle, sub["Br"], n_boot=nb, seed=seed)
         wl = out["weibull_linearised"][lith]

@@ -60,7 +60,8 @@ def test_small_study_does_not_crash(tmp_path):
     assert len(res.breakage) == 2
     assert res.breakage.loc[res.breakage["lithology"] == "hs_sandstone", "Br"].iloc[0] == 0.0
     f = res.fits
-    assert f["saturation"]["limestone"] == {"ok": False, "reason": "too few points: 1 (need at least 3)"}
+    sat = f["saturation"]["limestone"]
+    assert sat["ok"] is False and sat["reason"] == "too few points: 1 (need at least 3)" and "paper" in sat
     assert not f["master_curve"]["ok"] and "too few" in f["master_curve"]["reason"]
     assert not f["weibull_mle"]["hs_sandstone"]["ok"]
     assert "fit not possible: too few points" in _svg_text(tmp_path / "out" / "figures" / "br_vs_l.svg")
