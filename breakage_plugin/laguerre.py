@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from .geometry import _hull_centroid, check_convex_polyhedron, hull_halfspaces
 from .validation import check_finite
@@ -147,22 +147,13 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
     """
     n = x.shape[0]
     sq = (x**2).sum(axis=1)
-    d = x[None, :, :] - x[:, None, :]  # d[i, j] = x_j - x_i
-    dist = np.sqrt((d**2).sum(axis=2))
     live = np.ones(n, dtype=bool)
     # coincident generators: the one with the larger weight (or lower index on a tie) owns the region
-    close = np.argwhere(np.triu(dist < 1e-12, k=1))
-    for i, j in close:
-        if live[i] and live[j]:
-            live[j if w[i] >= w[j] else i] = False
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a_all = d / dist[:, :, None]  # unit normal of bisector (i, j), pointing to j
-        h_all = (sq[None, :] - sq[:, None] - w[None, :] + w[:, None]) / (2.0 * dist)  # a.x <= h
-        s_seed = (dist**2 + w[:, None] - w[None, :]) / (2.0 * dist)  # h - a.x_i
-    np.fill_diagonal(h_all, np.inf)
-    h_all[:, ~live] = np.inf
-    a_all[~np.isfinite(a_all)] = 0.0
-    s_seed[~np.isfinite(h_all)] = np.inf
+    if n > 1:
+        pairs = cKDTree(x).query_pairs(r=1e-12, output_type="ndarray")
+        for i, j in pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))] if len(pairs) else ():
+            if live[i] and live[j]:
+                live[j if w[i] >= w[j] else i] = False
 
     ap, hp = parent.halfspaces[:, :3], -parent.halfspaces[:, 3]  # parent planes as a.x <= h
     n_p = ap.shape[0]
@@ -177,9 +168,18 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
     for i in range(n):
         if not live[i]:
             continue
-        # candidate planes of cell i: the parent's facets, then the bisectors with every generator
-        a_i = np.vstack([ap, a_all[i]])
-        h_i = np.concatenate([hp, h_all[i]])
+        # candidate planes of cell i: the parent's facets, then the bisector with every generator j,
+        # unit normal a = (x_j - x_i) / |x_j - x_i|, a.x <= h (O(n) memory per cell, none for pairs)
+        d_i = x - x[i]
+        dist_i = np.sqrt((d_i**2).sum(axis=1))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a_b = d_i / dist_i[:, None]
+            h_b = (sq - sq[i] - w + w[i]) / (2.0 * dist_i)
+        h_b[i] = np.inf
+        h_b[~live] = np.inf
+        a_b[i] = 0.0
+        a_i = np.vstack([ap, a_b])
+        h_i = np.concatenate([hp, h_b])
         valid = np.isfinite(h_i)
         # interior-point candidates: the caller's hint points for this cell (first = reference), then the seed
         hint = None if hints is None else hints[i]
