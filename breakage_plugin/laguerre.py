@@ -109,7 +109,7 @@ def _relax(hs: np.ndarray, p: np.ndarray, n_iter: int = 60):
     """
     a, b = hs[:, :3], hs[:, 3]
     g = a @ p + b
-    delta = 0.5 * float(g.max())
+    delta = max(0.5 * float(g.max()), 10.0 * _GOOD_MARGIN)
     for it in range(n_iter):
         k = int(np.argmax(g))
         if g[k] <= -_GOOD_MARGIN and (g[k] <= -delta or it > 10):
@@ -123,9 +123,9 @@ def _relax(hs: np.ndarray, p: np.ndarray, n_iter: int = 60):
 
 
 def _chebyshev(hs: np.ndarray):
+    """Centre and radius of the largest ball inside {a.x + b <= 0} (unit a); (None, 0) if empty."""
     global _N_LP
     _N_LP += 1
-    """Centre and radius of the largest ball inside {a.x + b <= 0} (unit a); (None, 0) if empty."""
     a_ub = np.hstack([hs[:, :3], np.ones((hs.shape[0], 1))])
     res = linprog(
         c=[0.0, 0.0, 0.0, -1.0],
@@ -226,7 +226,13 @@ def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_
                     empty = True
                     break
                 point = c
-                inter, simp, nbr = _dual_vertices(hs, point)
+                try:
+                    inter, simp, nbr = _dual_vertices(hs, point)
+                except QhullError as exc:
+                    raise RuntimeError(
+                        f"Qhull failed on Laguerre cell {i} of {n} (inscribed radius {r:.3g} of the parent "
+                        f"diameter) even from its Chebyshev centre: {str(exc).splitlines()[0]}"
+                    ) from exc
             rest = np.flatnonzero(valid & ~use)
             if rest.size == 0:
                 break
