@@ -49,18 +49,15 @@ def _walls(O, mat, extent_m: float, lateral: bool) -> list[int]:
     return ids
 
 
-def _relax(O, max_steps: int, check_every: int = 200, tol: float = 0.02) -> int:
+def _relax(O, max_steps: int, check_every: int = 200, tol: float = 0.05) -> int:
+    """Run until YADE's unbalanced-force ratio is below ``tol`` (or ``max_steps``)."""
     done = 0
     while done < max_steps:
         O.run(check_every, True)
         done += check_every
-        if utils.unbalancedForce() < tol and utils.kineticEnergy() < 1e-6 * max(1.0, _weight_energy(O)):
+        if utils.unbalancedForce() < tol:
             break
     return done
-
-
-def _weight_energy(O) -> float:
-    return sum(b.state.mass * 9.81 * b.state.pos[2] for b in O.bodies if b.dynamic)
 
 
 def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
@@ -94,7 +91,7 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     r_min = min(r for _, r in sp)
     while True:
         O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
-        steps += _relax(O, 400000 if factor == 1e-3 else 20000)
+        steps += _relax(O, 400000 if factor == 1e-3 else 5000)
         if factor == 1e-3:   # trim the top once settled soft, then stiffen
             for b in list(O.bodies):
                 if b is not None and b.dynamic and b.state.pos[2] + b.shape.radius > H:
