@@ -24,9 +24,8 @@ Method (see docs/fragment-geometry.md):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import sparse

@@ -5,6 +5,7 @@ from scipy.spatial import ConvexHull
 from scipy.stats import spearmanr
 
 from breakage_plugin.fragmentation import _merge_empty, fragment_polyhedron, sample_points_in_parent
+from breakage_plugin.laguerre import laguerre_cells
 
 CUBE = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
 
@@ -44,6 +45,9 @@ def test_volumes_follow_targets_and_contact_bias(seed, n, kind):
     frag = fragment_polyhedron(parent, targets, contact, rng)
     check_tiling(frag, v_parent)
     assert frag.merged == []
+    # the reported seeds and weights (m, m^2) reproduce the cells through the public laguerre_cells
+    again = laguerre_cells(parent, frag.seeds, frag.weights)
+    np.testing.assert_allclose([ConvexHull(c).volume for c in again], frag.volumes_m3, rtol=1e-9)
     rel = np.abs(frag.volumes_m3 - frag.target_volumes_m3) / frag.target_volumes_m3
     print(f"\nseed {seed} n {n} {kind}: median rel error {np.median(rel):.2e}, max {rel.max():.2e}, "
           f"{frag.iterations} Newton iterations")
