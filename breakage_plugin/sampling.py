@@ -8,8 +8,9 @@ size is d_parent = (6 V_parent / pi)^(1/3).
 
 Method (see docs/breakage-model.md):
 
-1. Size classes log-spaced between ``min_size_m`` and d_parent, each at most a
-   factor ``class_ratio`` (default 2^(1/4)) wide. Class k receives the volume
+1. Size classes between ``min_size_m`` and d_parent, with edges at the curve's
+   knots d_parent/n (n = 75 ... 1.2) and log-spaced between them, each at most
+   a factor ``class_ratio`` (default 2^(1/4)) wide. Class k receives the volume
    V_parent * (F(b_k/d_parent) - F(a_k/d_parent)) of the progeny curve F; the
    volume below ``min_size_m`` is fines.
 2. The classes are filled from the coarsest to the finest. Inside a class,
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .criterion import rock_material
-from .progeny import progeny_passing
+from .progeny import KNOT_N, progeny_passing
 from .validation import check_fraction, check_int_at_least, check_positive, check_rng
 
 __all__ = ["FragmentSample", "sample_fragment_volumes", "equivalent_diameter", "sphere_volume"]
@@ -115,13 +116,18 @@ def _frozen(a) -> np.ndarray:
 
 
 def _fill_class(budget, unassigned, vmin, vmax, rng, out):
-    """Fill one size class [vmin, vmax] (volumes) with fragments; returns (budget, unassigned)."""
+    """Fill one size class [vmin, vmax] (volumes) with fragments.
+
+    Returns (budget, unassigned, decision): the budget left (< 0: an overdraft),
+    the volume still unassigned, and ``(p, v, taken)`` if the class ended with the
+    stochastic decision (fragment of volume v added with probability p), else None.
+    """
     inv_min, inv_max = 1.0 / vmin, 1.0 / vmax
     mean_v = math.log(vmax / vmin) / (inv_min - inv_max)
     while budget > 0.0:
         n = min(int(budget / mean_v * 1.2) + 4, 1 << 20)
         v = 1.0 / (inv_min - rng.random(n) * (inv_min - inv_max))
-        v = np.clip(v, vmin, vmax)
+        np.clip(v, vmin, vmax, out=v)
         cs = np.cumsum(v)
         j = int(np.searchsorted(cs, budget, side="right"))
         if j:
@@ -131,22 +137,91 @@ def _fill_class(budget, unassigned, vmin, vmax, rng, out):
             unassigned -= used
         if j == n:
             continue
-        vj = min(float(v[j]), unassigned)
-        if vj < vmin:
-            break
-        if vj <= budget or rng.random() < budget / vj:
+        # the fragment that decides the class is drawn from the class's volume (mass) density
+        # (ln V uniform), not its number density: accepted with probability budget / V, the
+        # mass it adds then has the class's mass distribution in size
+        vj = vmin * (vmax / vmin) ** float(rng.random())
+        if vj <= budget:
             out.append(np.array([vj]))
             budget -= vj
             unassigned -= vj
-            if budget > 0.0:
-                continue
-        break
-    return budget, unassigned
+            continue
+        vj = min(vj, unassigned)
+        if vj < vmin:  # not even the smallest fragment of the class fits in what is left
+            return budget, unassigned, None
+        if vj <= budget:  # only when unassigned limits vj: take it all
+            out.append(np.array([vj]))
+            return budget - vj, unassigned - vj, None
+        p = budget / vj
+        taken = bool(rng.random() < p)
+        if taken:
+            out.append(np.array([vj]))
+            budget -= vj
+            unassigned -= vj
+        return budget, unassigned, (p, vj, taken)
+    return budget, unassigned, None
 
 
-def _fines_classes(fines, d_parent, t10, mat, min_size, n_classes, ratio):
-    upper = min_size / ratio ** np.arange(n_classes)
-    f = progeny_passing(np.append(upper, 0.0) / d_parent, t10, mat)
+def _redistribute(finer, budget, decision, vmin_finer):
+    """Pass class k's left-over (> 0) or overdraft (< 0) on to the finer budgets, in place.
+
+    ``finer``: budgets of the fines (index 0) and of the classes finer than k (index j + 1
+    for class j); ``vmin_finer``: the smallest fragment volume of those classes.
+    Each finer budget stays a martingale (its expectation over the decision is unchanged),
+    so every class receives its curve volume on average, while a class that cannot hold
+    even one fragment after an overdraft gets budget 0 in that branch (its share goes to
+    the branch where the coarse fragment was not taken). See docs/breakage-model.md.
+    """
+    total = float(finer.sum())
+    if decision is None or total <= 0.0:
+        if total > 0.0:
+            finer *= max((total + budget) / total, 0.0)
+        elif budget > 0.0:
+            finer[0] += budget
+        return
+    p, v, taken = decision
+    left = budget if not taken else v + budget      # left-over in the branch "not taken"
+    over = v - left                                  # overdraft in the branch "taken"
+    avail_taken = max(total - over, 0.0)
+    infeasible = np.zeros(finer.size, dtype=bool)
+    infeasible[1:] = vmin_finer > avail_taken
+    s_feas = float(finer[~infeasible].sum())
+    s_inf = total - s_feas
+    alpha = avail_taken / s_feas if s_feas > 0.0 else math.inf
+    if taken:
+        if s_feas > 0.0:
+            finer[infeasible] = 0.0
+            finer[~infeasible] *= alpha
+        else:  # nothing finer can take it: it is fines
+            finer[:] = 0.0
+            finer[0] = avail_taken
+    else:
+        if p * alpha <= 1.0:
+            finer[infeasible] /= (1.0 - p)
+            finer[~infeasible] *= (1.0 - p * alpha) / (1.0 - p)
+        else:  # no exact split exists: keep the volume right, give it to the infeasible-if-taken classes
+            finer[~infeasible] = 0.0
+            finer[infeasible] *= (total + left) / s_inf
+
+
+def _class_edges(min_size, d_parent, class_ratio):
+    """Class edges from min_size to d_parent: the curve's knots d_parent/n inside, each
+    segment cut log-evenly into classes at most ``class_ratio`` wide (the curve is then
+    linear in ln d inside every class above d/75)."""
+    x_min = min_size / d_parent
+    points = [x_min] + [1.0 / n for n in KNOT_N[:-1] if 1.0 / n > x_min * (1 + 1e-6)] + [1.0]
+    edges = [points[0]]
+    for a, b in zip(points[:-1], points[1:]):
+        n_sub = max(1, math.ceil(math.log(b / a) / math.log(class_ratio) - 1e-9))
+        edges.extend(a * (b / a) ** (i / n_sub) for i in range(1, n_sub + 1))
+    edges = np.array(edges) * d_parent
+    edges[0], edges[-1] = min_size, d_parent
+    return edges
+
+
+def _fines_classes(fines, upper, f):
+    """Split ``fines`` over the classes below ``upper`` in proportion to F at upper (+ 0)."""
+    n_classes = upper.size
     c = np.clip(f[:-1] - f[1:], 0.0, None)
     if fines <= 0.0:
         return upper, np.zeros(n_classes)
@@ -192,14 +267,17 @@ def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
     n_fines_classes = check_int_at_least("n_fines_classes", n_fines_classes, 1)
 
     d_parent = float(equivalent_diameter(v_parent))
+    upper = min_size / fines_class_ratio ** np.arange(n_fines_classes)
+    x_fines = np.append(upper, 0.0) / d_parent
+    f_fines = None
     pieces: list = []
     if t == 0.0 and d_parent >= min_size:
         pieces.append(np.array([v_parent]))
     elif d_parent > min_size:
-        n_cls = max(1, math.ceil(math.log(d_parent / min_size) / math.log(class_ratio)))
-        edges = np.geomspace(min_size, d_parent, n_cls + 1)
-        edges[0], edges[-1] = min_size, d_parent
-        f = progeny_passing(edges / d_parent, t, mat)
+        edges = _class_edges(min_size, d_parent, class_ratio)
+        n_cls = edges.size - 1
+        f = progeny_passing(np.concatenate((edges / d_parent, x_fines)), t, mat)
+        f, f_fines = f[: n_cls + 1], f[n_cls + 1:]
         f[-1] = 1.0
         mass = v_parent * np.clip(np.diff(f), 0.0, None)
         vol_edges = sphere_volume(edges)
@@ -218,17 +296,11 @@ def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
         budgets = np.concatenate(([v_parent * float(f[0])], mass))
         unassigned = v_parent
         for k in range(n_cls - 1, -1, -1):
-            budget = float(budgets[k + 1])
+            budget, decision = float(budgets[k + 1]), None
             if budget > 0.0:
-                budget, unassigned = _fill_class(budget, unassigned, float(vmin[k]), float(vmax[k]), rng, pieces)
-            # spread the left-over (> 0) or the overdraft (< 0) over all finer classes and the
-            # fines in proportion to their budgets: its mean is 0, so every class keeps its
-            # curve mass in expectation, and an overdraft never exceeds what is finer.
-            finer = math.fsum(budgets[: k + 1].tolist())
-            if finer > 0.0:
-                budgets[: k + 1] *= max((finer + budget) / finer, 0.0)
-            elif budget > 0.0:
-                budgets[0] += budget
+                budget, unassigned, decision = _fill_class(
+                    budget, unassigned, float(vmin[k]), float(vmax[k]), rng, pieces)
+            _redistribute(budgets[: k + 1], budget, decision, vmin[:k])
     # else: the parent is not larger than min_size_m: all fines
 
     volumes = np.sort(np.concatenate(pieces))[::-1] if pieces else np.zeros(0)
@@ -236,7 +308,9 @@ def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
     if fines < 0.0:  # only from rounding: take it from the largest fragment
         volumes[0] += fines
         fines = 0.0
-    upper, fines_vols = _fines_classes(fines, d_parent, t, mat, min_size, n_fines_classes, fines_class_ratio)
+    if f_fines is None:
+        f_fines = progeny_passing(x_fines, t, mat)
+    upper, fines_vols = _fines_classes(fines, upper, f_fines)
     return FragmentSample(
         volumes_m3=_frozen(volumes),
         fines_volume_m3=float(fines),

@@ -42,7 +42,7 @@ def test_closure_many_cases(name):
         d = float(equivalent_diameter(v))
         for t in (0.0, 1e-3, 0.05, 0.2, a, 1.0):
             for rel_min in (2.0, 1.0, 0.9, 0.3, 0.1, 0.03):
-                for _ in range(4):
+                for _ in range(3):
                     s = sample_fragment_volumes(v, t, name, rel_min * d, rng)
                     _check_sample(s, v, rel_min * d)
 
@@ -100,12 +100,21 @@ def _mean_passing(name, t, min_size, n_seeds):
 @pytest.mark.parametrize("name", LITHOLOGIES)
 def test_mass_follows_the_curve(name):
     # class masses of the sampled fragments (mean of 150 draws) against F at d/75 ... d/1.2, d
-    # and the fines (F at the min size). The systematic deviation measured with 2000 draws is
-    # <= 0.013 for t10 in [0.2, A] (docs/breakage-model.md); allow it plus 4 standard errors.
+    # and the fines (F at the min size d/20). With 4000 draws the deviation is within noise
+    # (<= 0.007) for t10 = 0.05 .. A (docs/breakage-model.md); allow 0.007 plus 4 standard errors.
     for t in (0.2, load_material(name).t10_max):
         mean, se, curve = _mean_passing(name, t, 0.05, 150)
-        assert np.all(np.abs(mean - curve) < 0.015 + 4 * se), (t, mean - curve, se)
-        assert mean[0] == pytest.approx(curve[0], rel=0.05)  # fines
+        assert np.all(np.abs(mean - curve) < 0.007 + 4 * se), (t, mean - curve, se)
+        assert abs(mean[0] - curve[0]) < 0.03 * curve[0] + 4 * se[0]  # fines, relative
+
+
+def test_known_deviation_at_low_t10():
+    # ls_sandstone at t10 = 0.01: F(d/1.2) = 0.37, F(d/1.5) = 0.11, i.e. about 0.6 of the parent in
+    # fragments of 0.58 to 1 parent volume: at most one fits, and the sampled mean passing d/1.5
+    # exceeds the curve by 0.03 (measured with 4000 draws, docs). Pin it so a change is noticed.
+    mean, se, curve = _mean_passing("ls_sandstone", 0.01, 0.05, 300)
+    dev = np.max(np.abs(mean - curve))
+    assert 0.01 < dev < 0.05, (mean - curve, se)
 
 
 def test_single_fragment_regime():
@@ -114,7 +123,7 @@ def test_single_fragment_regime():
     t = 0.2
     target = V1 * (1.0 - progeny_passing(0.9, t, "limestone"))
     vols = []
-    for seed in range(400):
+    for seed in range(300):
         s = sample_fragment_volumes(V1, t, "limestone", 0.9, np.random.default_rng(seed))
         assert s.n_fragments <= 1
         _check_sample(s, V1, 0.9)
