@@ -44,6 +44,24 @@ def _fig(figure_names, stem, caption):
     return f"![{caption}](figures/{stem}.png)\n\n*{caption}* ([SVG](figures/{stem}.svg))\n"
 
 
+def _data_notes(breakage: pd.DataFrame) -> list[str]:
+    """Plain statements about the data that affect how the fits read."""
+    if not len(breakage):
+        return []
+    out = []
+    n_over = int((breakage["Br"] > 1).sum())
+    if n_over:
+        out.append(f"- {n_over} of {len(breakage)} runs have Br > 1: their Fc is finer than the fractal Fu over "
+                   "part of the size range (Br is not capped).")
+    n_zero = int((breakage["Br"] == 0).sum())
+    if n_zero:
+        out.append(f"- {n_zero} of {len(breakage)} runs did not break (Br = 0); Weibull fits leave them out.")
+    mb = breakage["mass_balance_rel"].abs().max()
+    if pd.notna(mb):
+        out.append(f"- Mass balance (fragments + fines against the initial block): worst relative error {mb:.2g}.")
+    return out
+
+
 def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
     """The Markdown text of the report."""
     names = {Path(p).name for p in figure_paths}
@@ -67,6 +85,7 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
           + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
              f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else "."),
           "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
+          *(_data_notes(breakage)),
           f"- 95 % intervals: nonparametric bootstrap over runs ({s.get('n_boot')} resamples, seed "
           f"{s.get('seed')}, percentile); fits.json also gives covariance / asymptotic intervals (`ci95_cov`).",
           ""]
