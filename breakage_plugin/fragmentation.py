@@ -8,9 +8,11 @@ contact point and the largest far from it.
 Method (see docs/fragment-geometry.md):
  1. rescale the target volumes so they add up to the parent volume exactly
     (the factor is reported as ``target_scale``);
- 2. draw the seeds uniformly in the parent (rejection sampling in its bounding
-    box, with the caller's numpy Generator), sort them by distance to the
-    contact point and give them the targets in ascending order;
+ 2. place the seeds, ordered by target (ascending) and by distance to the
+    contact point: among uniform points in the parent (rejection sampling in
+    its bounding box, with the caller's numpy Generator) ranked by distance,
+    seed k is the point at rank (targets before it + half its own) / total,
+    so the seed density follows the target sizes (``_place_seeds``);
  3. find the weights by a damped Newton method on the volumes (the
     semi-discrete optimal-transport solver of Kitagawa, Merigot & Thibert
     2019): dV_i/dw_j = -A_ij / (2 |x_i - x_j|) for neighbours sharing a face
@@ -79,6 +81,24 @@ def _sample_local(parent: _Parent, n: int, rng: np.random.Generator) -> np.ndarr
         out.append(p)
         got += len(p)
     return np.vstack(out)[:n]
+
+
+def _place_seeds(parent, targ, contact, rng, pool_per_seed=20):
+    """Seeds for the ascending targets ``targ``, nearest the contact point first, density matched to the targets.
+
+    A pool of uniform points in the parent, ranked by distance to the contact
+    point, estimates the parent volume nearer the contact than any distance;
+    seed k is the pool point at rank (sum of the targets before it + half its
+    own) / (sum of targets), so the Voronoi cells start close to the targets
+    and small ones crowd near the contact point. Distinct ranks, so distinct seeds.
+    """
+    n = targ.size
+    m = max(pool_per_seed * n, 2000)
+    pool = _sample_local(parent, m, rng)
+    order = np.argsort(np.linalg.norm(pool - contact, axis=1), kind="stable")
+    frac = (np.cumsum(targ) - 0.5 * targ) / targ.sum()
+    rank = np.floor(frac * (m - n)).astype(int) + np.arange(n)
+    return pool[order[rank]]
 
 
 def _jacobian(diagram, x, n):
@@ -170,10 +190,9 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
             parent_volume_m3=v_parent,
         )
 
-    x = _sample_local(parent, n, rng)
-    x = x[np.argsort(np.linalg.norm(x - parent.to_local(cp), axis=1), kind="stable")]
     tidx = np.argsort(t_in, kind="stable")
     targ = t_in[tidx] * (parent.volume / float(t_in.sum()))
+    x = _place_seeds(parent, targ, parent.to_local(cp), rng)
     w = np.zeros(n)
     merged = []
 
