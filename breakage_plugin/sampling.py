@@ -14,15 +14,19 @@ Method (see docs/breakage-model.md):
    V_parent * (F(b_k/d_parent) - F(a_k/d_parent)) of the progeny curve F; the
    volume below ``min_size_m`` is fines.
 2. The classes are filled from the coarsest to the finest. Inside a class,
-   fragment volumes are drawn with 1/V uniform between 1/V(b) and 1/V(a), so
-   the drawn mass is uniform in ln d, as the curve is between its knots.
-   Fragments are added while they fit in the class's budget. The first one
-   that does not fit is added with probability budget / volume (stochastic
-   rounding: the left-over or overdraft has mean zero). The left-over (or the
-   overdraft) is spread over all finer classes and the fines in proportion to
-   their budgets, so every class keeps its curve volume in expectation.
-   No fragment ever exceeds the volume still unassigned, so budgets never
-   turn negative and nothing is created twice.
+   fragment volumes are drawn with 1/V uniform between 1/V(b) and 1/V(a)
+   (the number density of a mass uniform in ln d, as the curve is between
+   its knots) and added while they fit in the class's budget. Then one
+   candidate is drawn from the class's mass density (ln V uniform): if it fits
+   it is added and filling goes on, else it is added with probability
+   budget / volume (stochastic rounding). The class's left-over (not added) or
+   overdraft (added) is passed to the finer classes and the fines so that
+   each finer budget keeps its expectation (a martingale), and a class that
+   could not hold a single fragment after the overdraft gets nothing in that
+   branch (its share moves to the other branch). So every class receives its
+   curve volume on average, up to the few cases where the unassigned volume
+   caps a draw. No fragment ever exceeds the volume still unassigned, so
+   budgets never turn negative and nothing is created twice.
 3. Closure is exact: fines = V_parent - fsum(fragment volumes), a rounding
    residual is assigned to the fines (or, if that would make them negative, to
    the largest fragment); the fines are split into classes below
