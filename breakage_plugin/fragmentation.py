@@ -83,7 +83,7 @@ def _sample_local(parent: _Parent, n: int, rng: np.random.Generator) -> np.ndarr
     return np.vstack(out)[:n]
 
 
-def _place_seeds(parent, targ, contact, rng, pool_per_seed=20):
+def _place_seeds(parent, targ, contact, rng, pool_per_seed=10):
     """Seeds for the ascending targets ``targ``, nearest the contact point first, density matched to the targets.
 
     A pool of uniform points in the parent, ranked by distance to the contact
@@ -93,7 +93,7 @@ def _place_seeds(parent, targ, contact, rng, pool_per_seed=20):
     and small ones crowd near the contact point. Distinct ranks, so distinct seeds.
     """
     n = targ.size
-    m = max(pool_per_seed * n, 2000)
+    m = max(pool_per_seed * n, 500)
     pool = _sample_local(parent, m, rng)
     order = np.argsort(np.linalg.norm(pool - contact, axis=1), kind="stable")
     frac = (np.cumsum(targ) - 0.5 * targ) / targ.sum()
