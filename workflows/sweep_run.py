@@ -215,6 +215,7 @@ def run_sweep(sweep: Sweep, out_dir, *, executor=None, retry_failed: bool = Fals
           + f"; {res.executor}", file=stream)
     t0 = time.monotonic()
     if not todo:
+        executor.close()
         return res
     bar = None
     if progress:

@@ -1,0 +1,98 @@
+"""Speed-up of two local sweep workers against one, on the same small sweep, in one run.
+
+Runs the same small drop-weight sweep (real YADE) with ``LocalExecutor(1)``
+and ``LocalExecutor(2)`` into fresh directories, alternating the order over
+``--repeats`` rounds, and prints the wall times and the ratio
+t(1 worker) / t(2 workers) of each round and their median. Target: >= 1.7
+on a 2-core machine (issue 6).
+
+    .venv/bin/python bench/bench_sweep_speedup.py [--repeats 3] [--points 6] [--scene drop-weight|rockfall]
+
+The "cores busy" figure (CPU time of the YADE processes / wall time) tells
+whether the runs are CPU-bound: a run that waits (not computes) would speed
+up with more workers than cores too.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from workflows.executors import LocalExecutor
+from workflows.sweep import sweep_from_dict
+from workflows.sweep_run import run_sweep
+
+
+def small_sweep(points: int, scene: str):
+    if scene == "drop-weight":
+        velocities = [round(1.0 + 1.5 * i / max(1, points - 1), 3) for i in range(points)]
+        return sweep_from_dict({
+            "sweep": {"name": "bench", "scene": "drop-weight", "lithologies": ["limestone"], "timeout_s": 600},
+            "grid": {"particle_size_m": [0.02], "velocity_m_per_s": velocities},
+            "replicates": {"seeds": [1]},
+        })
+    # rockfall: the quick study's fidelity, one block size, `points` seeds at one height
+    from workflows.study import load_preset
+
+    q = load_preset("quick")
+    return sweep_from_dict({
+        "sweep": {"name": "bench", "scene": "rockfall", "lithologies": [q.lithologies[0]], "timeout_s": 1800},
+        "grid": {"block_size_m": [q.grid["block_size_m"][0]], "height_m": [q.grid["height_m"][0]]},
+        "replicates": {"seeds": list(range(1, points + 1))},
+        "fidelity": dict(q.fidelity),
+    })
+
+
+def timed(sweep, workers: int, root: Path) -> tuple[float, float]:
+    """(wall s, CPU s of the YADE processes) of one sweep with ``workers`` local workers."""
+    out = Path(tempfile.mkdtemp(prefix=f"w{workers}_", dir=root))
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    with open(os.devnull, "w") as devnull:
+        res = run_sweep(sweep, out, executor=LocalExecutor(workers), progress=False, stream=devnull)
+    dt = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    if res.failed:
+        sys.exit(f"bench: {len(res.failed)} point(s) failed: {res.failed[:2]}")
+    shutil.rmtree(out)
+    return dt, cpu
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--points", type=int, default=6)
+    ap.add_argument("--scene", choices=("drop-weight", "rockfall"), default="drop-weight")
+    a = ap.parse_args()
+    sweep = small_sweep(a.points, a.scene)
+    root = Path(tempfile.mkdtemp(prefix="rockfrag_bench_sweep_"))
+    ratios, t1s, t2s = [], [], []
+    try:
+        for r in range(a.repeats):
+            if r % 2 == 0:
+                (t1, c1), (t2, c2) = timed(sweep, 1, root), timed(sweep, 2, root)
+            else:
+                (t2, c2), (t1, c1) = timed(sweep, 2, root), timed(sweep, 1, root)
+            t1s.append(t1)
+            t2s.append(t2)
+            ratios.append(t1 / t2)
+            print(f"round {r + 1}: 1 worker {t1:.1f} s (YADE CPU {c1:.1f} s, {c1 / t1:.2f} cores busy), "
+                  f"2 workers {t2:.1f} s (YADE CPU {c2:.1f} s, {c2 / t2:.2f} cores busy), "
+                  f"speed-up {t1 / t2:.2f}", flush=True)
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+    print(f"sweep of {a.points} {a.scene} runs: median 1 worker {statistics.median(t1s):.1f} s, "
+          f"2 workers {statistics.median(t2s):.1f} s; median speed-up {statistics.median(ratios):.2f} "
+          f"(target >= 1.7)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
