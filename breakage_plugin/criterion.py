@@ -213,7 +213,7 @@ def accumulate_damage(event_energies_j_per_kg, d_m, material,
     dmg0 = check_finite_nonneg("e_damage0_j_per_kg", e_damage0_j_per_kg)
     emin = float(_emin(d, mat, emin_scaling))
     after = dmg0 + np.cumsum(np.maximum(e - emin, 0.0))
-    before = np.concatenate(([dmg0], after[:-1]))
+    before = np.concatenate(([dmg0], after))[:-1]
     ecum = np.maximum(before + e - emin, 0.0)
     pb = -np.expm1(-mat.selection_s_kg_per_j * ecum * (d / mat.d_ref_m))
     return DamageHistory(

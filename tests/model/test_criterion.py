@@ -113,6 +113,11 @@ def test_accumulate_damage_by_hand(limestone):
         assert h.e_damage_after[k] == pytest.approx(dmg)
 
 
+def test_accumulate_damage_empty(limestone):
+    h = accumulate_damage([], 0.02, limestone, e_damage0_j_per_kg=3.0)
+    assert h.e_cum.shape == h.e_damage_before.shape == h.survival_probability.shape == (0,)
+
+
 def test_accumulate_damage_initial_and_scaling(limestone):
     h = accumulate_damage([30.0], 0.02, limestone, emin_scaling="paper", e_damage0_j_per_kg=2.0)
     # paper Emin = 28.7273 ; Ecum = 2 + 30 - 28.7273 = 3.2727 ; after = 2 + 1.2727 = 3.2727
