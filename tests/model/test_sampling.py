@@ -47,6 +47,22 @@ def test_closure_many_cases(name):
                     _check_sample(s, v, rel_min * d)
 
 
+def test_closure_random_cases():
+    # 150 random (volume, t10, min size) cases over wide ranges, one lithology each
+    rng = np.random.default_rng(2024)
+    for k in range(150):
+        name = LITHOLOGIES[k % 3]
+        v = 10.0 ** rng.uniform(-9, 3)
+        t = 0.0 if k % 25 == 0 else rng.uniform(0.0, 1.0)
+        min_size = float(equivalent_diameter(v)) * 10.0 ** rng.uniform(-1.3, 0.3)
+        try:
+            s = sample_fragment_volumes(v, t, name, min_size, rng)
+        except ValueError as exc:  # only the documented refusal of too many fragments
+            assert "max_fragments" in str(exc)
+            continue
+        _check_sample(s, v, min_size)
+
+
 def test_no_breakage_gives_the_parent():
     s = sample_fragment_volumes(0.7, 0.0, "limestone", 0.01, np.random.default_rng(0))
     assert s.n_fragments == 1 and s.volumes_m3[0] == 0.7 and s.fines_volume_m3 == 0.0
