@@ -152,9 +152,9 @@ class BreakageCallback:
             os_ = ob.state
             v_b = st.vel + st.angVel.cross(c - st.pos)
             v_o = os_.vel + os_.angVel.cross(c - os_.pos)
-            p = f_on_b.dot(v_o - v_b) * self._share(ob)
-            out.append(ContactSample(other_id=other_id, power_w=float(p), force_n=float(fmag),
-                                     point=(c[0], c[1], c[2])))
+            approach = f_on_b.dot(v_o - v_b) / fmag
+            out.append(ContactSample(other_id=other_id, force_n=float(fmag), approach_m_per_s=float(approach),
+                                     share=self._share(ob), point=(c[0], c[1], c[2])))
         return out
 
     # ------------------------------------------------------------------ main entry
@@ -163,13 +163,14 @@ class BreakageCallback:
         self.n_calls += 1
         now = float(O.time)
         interval = now - self._last_time
+        dt = float(O.dt)
         if not interval > 0:
-            interval = float(O.dt)
+            interval = dt
         if self._pending is not None:
             self._complete_pending()
         ended = []
         for bid in self.registry.ids():
-            ev = self.tracker.update(bid, self._samples(bid), interval, now)
+            ev = self.tracker.update(bid, self._samples(bid), interval, now, dt)
             if ev is not None:
                 ended.append(ev)
         broken = []

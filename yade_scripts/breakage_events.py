@@ -13,9 +13,16 @@ Definition used by the breakage callback (docs/breakage-callback.md):
   (:func:`stiffness_share`); a fixed body (an anvil) counts as rigid, so b takes
   all of it; two rocks of one lithology take half each.
 * A stressing event of b starts when it has loaded contacts. Its net loading
-  work ``W(t) = sum_c share_c * int P_c dt`` (trapezoid rule over the callback's
-  samples) is the elastic energy stored in b's contacts since the event
-  started. The event ends at the first sample where W has fallen below
+  work ``W(t) = sum_c share_c * int F_c du_c`` is the elastic energy stored in
+  b's contacts since the event started; it is integrated with the trapezoid
+  rule in displacement: between two samples, dW = share * (F_prev + F_now)/2 *
+  du, du the approach of the contact surfaces. YADE integrates by leapfrog: at
+  a sample after step n the contact force is F(x_n) and the velocity is
+  v(n + 1/2), which already moves x_n to x_{n+1}; so du is built from the
+  velocities that moved the bodies between the two force samples (for a
+  callback every step, du = v(n - 1/2) dt exactly; for a period of N steps,
+  the velocity is interpolated). Using F . v at the sample instead (a lag of
+  one step) underestimates W by about (pi/2) / (steps per quarter period). The event ends at the first sample where W has fallen below
   ``(1 - end_drop)`` of its peak (unloading has begun) or b has lost all its
   contacts; the event's energy is the peak of W, and its specific energy
   ``E = W_peak / m_b`` (J/kg) enters paper Eq. 7 as E.
@@ -66,9 +73,15 @@ class ContactSample:
     """One contact of a rock body at one callback sample."""
 
     other_id: int
-    power_w: float          # loading power, already multiplied by the body's stiffness share
-    force_n: float          # magnitude of the normal force on the body
-    point: tuple            # contact point (m)
+    force_n: float              # magnitude of the normal force on the body (N)
+    approach_m_per_s: float     # (v_other(c) - v_body(c)) . F_on_body / |F| (> 0 while overlap grows)
+    share: float                # the body's share of the contact's work (stiffness_share)
+    point: tuple                # contact point (m)
+
+    @property
+    def power_w(self) -> float:
+        """Loading power taken by the body (W): share * F * approach."""
+        return self.share * self.force_n * self.approach_m_per_s
 
 
 @dataclass
@@ -99,7 +112,7 @@ class _Open:
     t_peak_s: float = 0.0
     peak_point: tuple = (0.0, 0.0, 0.0)
     peak_force_n: float = 0.0
-    last_power: dict = field(default_factory=dict)   # other_id -> shared power at the previous sample
+    last: dict = field(default_factory=dict)   # other_id -> (share * F, approach) at the previous sample
     n_samples: int = 0
 
 
@@ -123,11 +136,12 @@ class EventTracker:
         """Drop any open event of ``body_id`` (the body broke or left the scene)."""
         self._open.pop(body_id, None)
 
-    def update(self, body_id: int, contacts: list, interval_s: float, now_s: float):
+    def update(self, body_id: int, contacts: list, interval_s: float, now_s: float, dt_s: float | None = None):
         """Advance body ``body_id`` by one sample; return a :class:`StressingEvent` if one ended, else None.
 
         ``contacts``: list of :class:`ContactSample` (contacts carrying a nonzero
-        normal force); ``interval_s``: time since the previous sample.
+        normal force); ``interval_s``: time since the previous sample; ``dt_s``:
+        the DEM time step (default: ``interval_s``, i.e. a sample every step).
         """
         ev = self._open.get(body_id)
         if ev is None:
@@ -135,17 +149,21 @@ class EventTracker:
                 return None
             ev = _Open(t_start_s=now_s - interval_s)
             self._open[body_id] = ev
-        # trapezoid rule per contact; a contact absent at the previous sample started at power 0
+        # trapezoid rule in displacement per contact; a new contact had no force at the previous sample
+        dt = interval_s if dt_s is None or not dt_s > 0 else min(float(dt_s), interval_s)
+        frac = 1.0 - dt / interval_s if interval_s > 0 else 0.0    # (N - 1) / N
         dw = 0.0
         new_last = {}
         for c in contacts:
-            p0 = ev.last_power.get(c.other_id, 0.0)
-            dw += 0.5 * (p0 + c.power_w) * interval_s
-            new_last[c.other_id] = c.power_w
-        for other, p0 in ev.last_power.items():   # contacts that ended during the interval
+            f_now = c.share * c.force_n
+            f0, a0 = ev.last.get(c.other_id, (0.0, c.approach_m_per_s))
+            du = interval_s * (a0 + 0.5 * (c.approach_m_per_s - a0) * frac)
+            dw += 0.5 * (f0 + f_now) * du
+            new_last[c.other_id] = (f_now, c.approach_m_per_s)
+        for other, (f0, a0) in ev.last.items():   # contacts that ended during the interval
             if other not in new_last:
-                dw += 0.5 * p0 * interval_s
-        ev.last_power = new_last
+                dw += 0.5 * f0 * a0 * interval_s
+        ev.last = new_last
         ev.work_j += dw
         ev.n_samples += 1
         if ev.work_j > ev.peak_j:

@@ -53,7 +53,7 @@ def _poly_mat(O, young_pa, length_m, poisson, density, friction):
     return m
 
 
-def _engines(O, gravity, runner_period=1, with_runner=True):
+def _engines(O, gravity, runner_period=1, with_runner=True, damping=0.0):
     eng = [ForceResetter(),
            InsertionSortCollider([Bo1_Polyhedra_Aabb(), Bo1_Sphere_Aabb()]),
            InteractionLoop([Ig2_Polyhedra_Polyhedra_PolyhedraGeom(), Ig2_Sphere_Polyhedra_ScGeom(),
@@ -61,7 +61,7 @@ def _engines(O, gravity, runner_period=1, with_runner=True):
                            [Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys(), Ip2_FrictMat_PolyhedraMat_FrictPhys(),
                             Ip2_FrictMat_FrictMat_FrictPhys()],
                            [Law2_PolyhedraGeom_PolyhedraPhys_Volumetric(), Law2_ScGeom_FrictPhys_CundallStrack()]),
-           NewtonIntegrator(gravity=gravity, damping=0.0)]
+           NewtonIntegrator(gravity=gravity, damping=damping)]
     if with_runner:
         eng.append(PyRunner(command="breakage()", iterPeriod=runner_period, label="breakage_runner"))
     O.engines = eng
@@ -90,8 +90,12 @@ def _pwave_dt(O, params, safety=0.3):
 
 
 def build_drop_weight(O, registry, params, cube_size_m=0.01, ball_speed_m_per_s=0.5, ball_diameter_m=0.088,
-                      runner_period=1, with_runner=True):
-    """Cube of side ``cube_size_m`` on a fixed steel slab; steel polyhedral ball moving down. Returns ids."""
+                      runner_period=1, with_runner=True, ball_vertices=40, particle_speed_m_per_s=0.0):
+    """Cube of side ``cube_size_m`` on a fixed steel slab; steel polyhedral ball moving down. Returns ids.
+
+    ``ball_diameter_m=0`` leaves the ball out: the cube itself moves down at
+    ``particle_speed_m_per_s`` onto the slab (E = v^2 / 2 by hand).
+    """
     s = params["impactor_material"]
     a = cube_size_m
     slab_mat = _poly_mat(O, s["young_pa"], 0.02, s["poisson"], s["density_kg_per_m3"], s["friction_static"])
@@ -100,10 +104,15 @@ def build_drop_weight(O, registry, params, cube_size_m=0.01, ball_speed_m_per_s=
     slab_id = O.bodies.append(slab)
     gap = 1e-6 * a
     rock = _add_rock(O, registry, params, box_vertices([-a / 2, -a / 2, gap], [a / 2, a / 2, a + gap]))
+    if not ball_diameter_m:
+        O.bodies[rock].state.vel = Vector3(0, 0, -particle_speed_m_per_s)
+        _engines(O, (0, 0, 0), runner_period, with_runner)
+        O.dt = _pwave_dt(O, params)
+        return {"slab": slab_id, "rock": rock}
     ball_mat = _poly_mat(O, s["young_pa"], ball_diameter_m, s["poisson"], s["density_kg_per_m3"],
                          s["friction_static"])
     r = ball_diameter_m / 2
-    ball = polyhedra_utils.polyhedralBall(r, 40, ball_mat, (0, 0, 0))
+    ball = polyhedra_utils.polyhedralBall(r, ball_vertices, ball_mat, (0, 0, 0))
     # put the lowest vertex just above the cube
     low = min((ball.state.pos + ball.state.ori * v)[2] for v in ball.shape.v)
     ball.state.pos = ball.state.pos + Vector3(0, 0, a + 2 * gap - low + 1e-6 * a)
@@ -115,8 +124,13 @@ def build_drop_weight(O, registry, params, cube_size_m=0.01, ball_speed_m_per_s=
 
 
 def build_block_drop(O, registry, params, block_size_m=0.5, speed_m_per_s=10.0, seed=0, n_vertices=14,
-                     gravity=9.81, runner_period=1, with_runner=True):
-    """An irregular convex block falling at ``speed_m_per_s`` onto a fixed rigid slab (with gravity)."""
+                     gravity=9.81, runner_period=1, with_runner=True, damping=0.2):
+    """An irregular convex block falling at ``speed_m_per_s`` onto a fixed rigid slab (with gravity).
+
+    The polyhedra law is elastic; ``damping`` (NewtonIntegrator's local damping,
+    0.2 by default, a rebound ratio of about 0.8 per the notes) stands in for the
+    scenes' contact dashpot so fragments do not bounce forever.
+    """
     s = params["impactor_material"]
     D = block_size_m
     rng = np.random.default_rng(seed)
@@ -130,6 +144,6 @@ def build_block_drop(O, registry, params, block_size_m=0.5, speed_m_per_s=10.0, 
     slab_id = O.bodies.append(slab)
     rock = _add_rock(O, registry, params, verts)
     O.bodies[rock].state.vel = Vector3(0, 0, -speed_m_per_s)
-    _engines(O, (0, 0, -gravity), runner_period, with_runner)
+    _engines(O, (0, 0, -gravity), runner_period, with_runner, damping=damping)
     O.dt = _pwave_dt(O, params)
     return {"slab": slab_id, "rock": rock}
