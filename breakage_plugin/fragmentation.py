@@ -59,6 +59,24 @@ class Fragmentation:
     merged: list = field(default_factory=list)  # (input index of an empty cell's target, input index it went to)
     converged: bool = True  # max_rel_error <= tol reached
 
+    def to_dict(self) -> dict:
+        """Plain lists and numbers (JSON-ready); cells as lists of [x, y, z] vertices."""
+        return dict(
+            cells=[np.asarray(c).tolist() for c in self.cells],
+            volumes_m3=np.asarray(self.volumes_m3).tolist(),
+            target_volumes_m3=np.asarray(self.target_volumes_m3).tolist(),
+            seeds=np.asarray(self.seeds).tolist(),
+            weights=np.asarray(self.weights).tolist(),
+            iterations=int(self.iterations),
+            max_rel_error=float(self.max_rel_error),
+            median_rel_error=float(self.median_rel_error),
+            target_index=[int(i) for i in self.target_index],
+            target_scale=float(self.target_scale),
+            parent_volume_m3=float(self.parent_volume_m3),
+            merged=[[int(a), int(b)] for a, b in self.merged],
+            converged=bool(self.converged),
+        )
+
 
 def sample_points_in_parent(parent_vertices, n, rng, name="parent_vertices"):
     """``n`` points drawn uniformly inside the convex parent (rejection sampling in its bounding box)."""

@@ -75,6 +75,16 @@ def test_reproducible_with_the_same_generator_seed():
     assert not np.array_equal(a.seeds, c.seeds)
 
 
+def test_to_dict_is_json_ready():
+    import json
+
+    frag = fragment_polyhedron(CUBE, [1.0, 2.0, 3.0], [0.0, 0.0, 0.0], np.random.default_rng(0))
+    d = json.loads(json.dumps(frag.to_dict()))
+    assert len(d["cells"]) == 3 and d["target_index"] == [0, 1, 2]
+    np.testing.assert_allclose(d["volumes_m3"], frag.volumes_m3)
+    assert d["converged"] is True and d["merged"] == []
+
+
 def test_targets_are_rescaled_to_the_parent_volume():
     # unit cube, targets summing to 2: every target is halved (target_scale = 1/2)
     frag = fragment_polyhedron(CUBE, [0.5, 1.5], [0.0, 0.0, 0.0], np.random.default_rng(0))
