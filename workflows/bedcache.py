@@ -1,8 +1,9 @@
 """Settled beds, cached by their parameters (host side).
 
 A bed is identified by the sha256 of its parameters (sphere size, extent, depth,
-polydispersity, seed, gravity), the lithology's material values, and the source of
-``yade_scripts/bed.py`` (a change to the settling code invalidates every cached bed).
+polydispersity, seed, gravity), the lithology's material values, and
+``BED_ALGORITHM_VERSION`` of ``yade_scripts/bed.py`` (read from its source: bump it
+whenever the settling changes, and every cached bed is settled anew).
 It lives in ``<cache>/<key>/bed.npz`` (+ ``bed.npz.json`` metadata), with ``<cache>``
 = ``$ROCKFRAG_BED_CACHE`` or ``~/.cache/rockfrag/beds``.
 
@@ -18,6 +19,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import time
@@ -36,11 +38,14 @@ def default_cache_dir() -> Path:
 def bed_key(bed: dict, material: dict, repo_root: Path | None = None) -> str:
     """Cache key (hex) of a bed: its parameters, the material values, the settling code."""
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
-    src = (repo_root / "yade_scripts" / "bed.py").read_bytes()
+    src = (repo_root / "yade_scripts" / "bed.py").read_text()
+    m = re.search(r"^BED_ALGORITHM_VERSION = (\d+)", src, re.M)
+    if not m:
+        raise RuntimeError("yade_scripts/bed.py lacks BED_ALGORITHM_VERSION")
     ident = {"bed": {k: bed[k] for k in sorted(("d_m", "extent_m", "depth_m", "polydispersity", "seed",
                                                  "gravity_m_per_s2"))},
              "material": {k: material[k] for k in MATERIAL_KEYS},
-             "code": hashlib.sha256(src).hexdigest()}
+             "algorithm_version": int(m.group(1))}
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:20]
 
 
@@ -69,8 +74,13 @@ def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cm
                 progress(f"settling bed {key} (once; cached in {cache_dir})")
             t0 = time.time()
             with open(work / "log.txt", "w") as log:
-                rc = subprocess.run([yade_cmd, "-j1", "-x", "-n", "bed_settle.py"], cwd=work, stdout=log,
-                                    stderr=subprocess.STDOUT, env=env).returncode
+                proc = subprocess.Popen([yade_cmd, "-j1", "-x", "-n", "bed_settle.py"], cwd=work, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, env=env, text=True, errors="replace", bufsize=1)
+                for line in proc.stdout:
+                    log.write(line)
+                    if progress and line.startswith("rockfrag-progress:"):
+                        progress(line[len("rockfrag-progress:"):].strip())
+                rc = proc.wait()
             if rc != 0 or not (work / "bed.npz").is_file():
                 tail = (work / "log.txt").read_text(errors="replace")[-2000:]
                 raise RuntimeError(f"bed settling failed (exit code {rc}); log {work / 'log.txt'}:\n{tail}")

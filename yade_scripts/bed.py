@@ -35,7 +35,7 @@ from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Sph
 
 from .contact import bed_material
 
-BED_ALGORITHM_VERSION = 1
+BED_ALGORITHM_VERSION = 2   # part of the cache key (workflows/bedcache.py): bump when settling changes
 
 
 def _walls(O, mat, extent_m: float, lateral: bool) -> list[int]:
@@ -92,6 +92,7 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     while True:
         O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
         steps += _relax(O, 400000 if factor == 1e-3 else 5000)
+        print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
         if factor == 1e-3:   # trim the top once settled soft, then stiffen
             for b in list(O.bodies):
                 if b is not None and b.dynamic and b.state.pos[2] + b.shape.radius > H:
@@ -101,7 +102,6 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
         factor *= 10.0
         mat.young = E * factor
         O.interactions.clear()
-        print(f"rockfrag-progress: bed settle stiffness E x {factor:g} after {steps} steps", flush=True)
     xyzr = np.array([[b.state.pos[0], b.state.pos[1], b.state.pos[2], b.shape.radius]
                      for b in O.bodies if b is not None and b.dynamic], dtype=float)
     top = float((xyzr[:, 2] + xyzr[:, 3]).max())
