@@ -83,6 +83,38 @@ def _fmt_ci(p, fmt=".3g"):
     return f"{p['value']:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
 
 
+def _free_corner(ax, xy, avoid_top=False, w=0.3, h=0.32):
+    """Inset bounds (axes fraction) in the corner holding the fewest data points."""
+    corners = {"upper left": [0.08, 0.64, w, h], "lower right": [0.68, 0.1, w, h],
+               "upper right": [0.68, 0.64, w, h], "lower left": [0.08, 0.1, w, h]}
+    if avoid_top:  # the fit-failure note sits at the top left
+        corners["upper left"] = [0.08, 0.45, w, h]
+    if not xy:
+        return corners["lower right" if avoid_top else "upper left"]
+    ax.figure.canvas.draw()  # settle the autoscaled limits
+    pts = ax.transLimits.transform(np.asarray(xy, dtype=float))  # data -> axes fraction
+    def count(b):
+        x0, y0, ww, hh = b
+        return int(np.sum((pts[:, 0] > x0 - 0.05) & (pts[:, 0] < x0 + ww + 0.05) &
+                          (pts[:, 1] > y0 - 0.05) & (pts[:, 1] < y0 + hh + 0.1)))
+    return min(corners.values(), key=count)  # ties: the first (upper left)
+
+
+def _log_ticks(ax, axis="x"):
+    """Plain numbers on a log axis (1, 10, 100 or 20, 30 ... when it spans less than 2 decades)."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+    a = ax.xaxis if axis == "x" else ax.yaxis
+    lo, hi = ax.get_xlim() if axis == "x" else ax.get_ylim()
+    a.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+
+    def minor(v, _):  # label 2, 3 and 5 times a power of ten only
+        if v <= 0:
+            return ""
+        mant = v / 10 ** math.floor(math.log10(v) + 1e-12)
+        return f"{v:g}" if any(abs(mant - k) < 1e-6 for k in (2, 3, 5)) else ""
+    a.set_minor_formatter(FuncFormatter(minor) if lo > 0 and hi / lo < 30 else NullFormatter())
+
+
 def _l_axis(ax, l):
     if len(l) and np.all(np.asarray(l) > 0):
         ax.set_xscale("log")
@@ -108,8 +140,8 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
         fit = fits.get("saturation", {}).get(lith, {})
         if fit.get("ok"):
             l = sub["l"].to_numpy(float)
-            lo = l[l > 0].min() if np.any(l > 0) else 1e-3
-            xs = np.geomspace(lo, l.max(), 200) if l.max() > lo else np.array([lo])
+            lo = l[l > 0].min() / 2 if np.any(l > 0) else 1e-3
+            xs = np.geomspace(lo, l.max() * 1.5, 200)
             a, b = fit["params"]["a"]["value"], fit["params"]["b"]["value"]
             ax.plot(xs, saturation(xs, a, b), "--", color=c, lw=1.5,
                     label=f"fit a = {a:.3g}, b = {b:.3g}, R² = {fit['r2']:.3f}" if fit["r2"] is not None
@@ -119,6 +151,8 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     if not liths:
         _empty(ax)
     _l_axis(ax, breakage["l"])
+    if ax.get_xscale() == "log":
+        _log_ticks(ax)
     ax.set_ylabel("relative breakage Br (-)")
     ax.set_title("Relative breakage against length ratio")
     ax.grid(True, which="both", alpha=0.3)
@@ -156,6 +190,8 @@ def fig_eta_collapse(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     if not liths:
         _empty(ax)
     _l_axis(ax, l)
+    if ax.get_xscale() == "log":
+        _log_ticks(ax)
     ax.set_ylabel("normalised breakage index η = Br / [1 − exp(−Bp)] (-)")
     ax.set_title("Collapse on the master curve η = k1 l^k2")
     ax.grid(True, which="both", alpha=0.3)
@@ -201,11 +237,12 @@ def fig_sensitivity(breakage: pd.DataFrame, fits: dict, stem, l_values=None) -> 
 def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     """Linearised Weibull plot ln ln(1/Ps) against ln Br per lithology, inset m against g h."""
     from .fits import weibull_plotting_positions
-    fig, ax = _new()
+    fig, ax = _new(figsize=(8.2, 4.8))
     ax = ax[0, 0]
     liths = sorted(breakage["lithology"].unique())
     style = _style(liths)
     fails = []
+    xy = []  # data in data coordinates, to place the inset where it hides nothing
     for lith in liths:
         c, mk = style[lith]
         b = np.sort(breakage.loc[breakage["lithology"] == lith, "Br"].to_numpy(float))
@@ -213,6 +250,7 @@ def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
         if b.size:
             y = np.log(-np.log1p(-weibull_plotting_positions(b.size)))
             ax.plot(np.log(b), y, mk, color=c, ms=5, alpha=0.8, label=f"{lithology_label(lith)} (n={b.size})")
+            xy += list(zip(np.log(b), y))
         fit = fits.get("weibull_linearised", {}).get(lith, {})
         if fit.get("ok"):
             m, br0 = fit["params"]["m"]["value"], fit["params"]["Br0"]["value"]
@@ -228,10 +266,10 @@ def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_title("Weibull linearisation (Bernard median rank)")
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7.5, loc="best")
+        ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     _fit_fail_text(ax, fails)
     pts = fits.get("weibull_m_vs_energy", {}).get("points", [])
-    ins = ax.inset_axes([0.09, 0.6, 0.27, 0.32]) if not fails else ax.inset_axes([0.09, 0.4, 0.27, 0.3])
+    ins = ax.inset_axes(_free_corner(ax, xy, avoid_top=bool(fails)))
     # x: mean g h of the lithology's runs; on a grid shared by all lithologies these are equal,
     # and the inset then uses the lithology's Emin,ref (Table 3) instead (labelled so)
     e = [p_["energy_j_per_kg"] for p_ in pts]
@@ -245,6 +283,9 @@ def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
         ins.errorbar([pnt[xkey]], [pnt["m"]], yerr=yerr, fmt=mk, color=c, ms=4, capsize=2)
     if not pts:
         ins.text(0.5, 0.5, "no m", transform=ins.transAxes, ha="center", va="center", fontsize=7)
+    if pts:  # long bootstrap intervals (few runs) must not squash the points
+        ms = np.array([p_["m"] for p_ in pts], dtype=float)
+        ins.set_ylim(0, 1.6 * np.nanmax(ms) if np.nanmax(ms) > 0 else 1)
     ins.set_xlabel(xlabel, fontsize=7)
     ins.set_ylabel("m (-)", fontsize=7)
     ins.tick_params(labelsize=6)
