@@ -184,8 +184,24 @@ def _e_min_ref(params) -> float:
 
 
 # --------------------------------------------------------------------------- one run
-def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions()) -> tuple[dict, RunDistributions]:
-    """Row of breakage.csv and the distributions (F0, Fc, Fu) of one run directory."""
+def _display_path(run_dir, out_dir) -> str:
+    """``run_dir`` relative to ``out_dir`` when it lies below it (so a study's breakage.csv does not
+    depend on where the study directory is), else absolute."""
+    run_dir = Path(run_dir).resolve()
+    if out_dir is not None:
+        try:
+            return str(run_dir.relative_to(Path(out_dir).resolve()))
+        except ValueError:
+            pass
+    return str(run_dir)
+
+
+def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=None) -> tuple[dict, RunDistributions]:
+    """Row of breakage.csv and the distributions (F0, Fc, Fu) of one run directory.
+
+    F0 is the block (see the module docstring), or the IBSD when ``params.json`` lists
+    ``initial_volumes_m3``. ``run_dir`` in the row is relative to ``out_dir`` when below it.
+    """
     run_dir = Path(run_dir)
     params = read_params(run_dir)
     density = density_from_params(params)
@@ -199,10 +215,19 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions()) -> tuple[
             raise ValueError(f"{run_dir}: fragment masses unknown and no density in params.json")
         mass = frag["volume_m3"].to_numpy(float) * density
     fines_mass = float(fines["mass_kg"].sum())
-    v0, v0_source = _initial_volume(params, frag, fines_mass, density, run_dir)
-    d0 = float(d_eq_from_volume(v0))
+    ibsd = _lookup(params, "initial_volumes_m3")
+    if ibsd is not None:  # several initial blocks (an IBSD): F0 is their distribution
+        v_init = np.asarray(ibsd, dtype=float).ravel()
+        if v_init.size == 0 or not (np.all(np.isfinite(v_init)) and np.all(v_init > 0)):
+            raise ValueError(f"{run_dir}: params.json initial_volumes_m3 must be a non-empty list of volumes > 0")
+        v0, v0_source = float(v_init.sum()), "params initial_volumes_m3 (IBSD)"
+    else:
+        v0, v0_source = _initial_volume(params, frag, fines_mass, density, run_dir)
+        v_init = np.array([v0])
+    d_init = d_eq_from_volume(v_init)
+    d0 = float(d_init.max())
     m0 = v0 * density if density else float(mass.sum() + fines_mass)
-    dist = run_distributions(frag["d_eq_m"].to_numpy(float), mass, [d0], [m0],
+    dist = run_distributions(frag["d_eq_m"].to_numpy(float), mass, d_init, v_init / v0 * m0,
                              fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
                              d_min_m=options.d_min_m, d_min_ratio=options.d_min_ratio,
                              fractal_dimension=options.fractal_dimension, n_grid=options.n_grid,
@@ -224,7 +249,8 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions()) -> tuple[
     row = dict(lithology=_lithology(params), D_m=D, h_m=h, l=length_ratio(h, D), Br=br, Bp=bp,
                eta=normalised_breakage_index(br, bp), n_fragments=int(len(frag)),
                largest_fragment_fraction=float(mass.max() / total), fines_fraction=fines_mass / total,
-               seed=_lookup(params, "seed"), run_dir=str(run_dir), scene=_lookup(params, "scene", "kind"),
+               seed=_lookup(params, "seed"), run_dir=_display_path(run_dir, out_dir),
+               scene=_lookup(params, "scene", "kind"),
                energy_j_per_kg=specific_impact_energy_j_per_kg(h), d0_m=d0, d0_source=v0_source,
                d_min_m=dist.d_min_m, fractal_dimension=dist.fractal_dimension,
                mass_balance_rel=(total - m0) / m0 if m0 > 0 else float("nan"),
@@ -318,14 +344,14 @@ def analyze(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) ->
         if status != "completed":
             reason = f"status {status!r}" if status is not None else "no run.json"
             _warn(f"skipping run {rd}: {reason}")
-            skipped.append((str(rd), reason))
+            skipped.append((_display_path(rd, out_dir), reason))
             continue
         try:
-            row, dist = analyze_run(rd, options)
+            row, dist = analyze_run(rd, options, out_dir)
         except (ValueError, KeyError, TypeError, OSError) as exc:  # one bad run must not stop the analysis
             why = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
             _warn(f"skipping run {rd}: {why}")
-            skipped.append((str(rd), why))
+            skipped.append((_display_path(rd, out_dir), why))
             continue
         rows.append(row)
         dists.append((row, dist))

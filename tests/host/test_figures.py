@@ -76,3 +76,33 @@ def test_bad_paths(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["analyze", str(tmp_path / "empty"), "--out", str(tmp_path / "o")]) == 2
     assert "no run directory" in capsys.readouterr().err
+
+
+def test_breakage_csv_does_not_depend_on_location(tmp_path):
+    """Two copies of a study give the same breakage.csv (run_dir is relative to the study directory)."""
+    import shutil
+    a = tmp_path / "a"
+    write_study(a / "runs", lithologies=("limestone",), sizes=(1.0,), heights=(2, 20, 200), replicates=1)
+    shutil.copytree(a, tmp_path / "b")
+    for d in (a, tmp_path / "b"):
+        analyze([d / "runs"], d, n_boot=0, figures=False)
+    text = (a / "breakage.csv").read_text()
+    assert text == (tmp_path / "b" / "breakage.csv").read_text()
+    assert ",runs/limestone_D1_h2_r0," in text
+
+
+def test_ibsd_initial_distribution(tmp_path):
+    """params.json initial_volumes_m3 (several blocks): F0 is their distribution; nothing broke -> Br = 0."""
+    import math
+    run = write_run(tmp_path / "r", "limestone", 1.0, 10.0, 1, 0.0)
+    p = json.loads((run / "params.json").read_text())
+    vols = [0.5, 0.2, 0.05]
+    p["initial_volumes_m3"] = vols
+    (run / "params.json").write_text(json.dumps(p))
+    d = [(6 * v / math.pi) ** (1 / 3) for v in vols]
+    pd.DataFrame(dict(id=[1, 2, 3], volume_m3=vols, mass_kg=[2710 * v for v in vols], d_eq_m=d)).to_csv(
+        run / "fragments.csv", index=False)
+    res = analyze([run], tmp_path / "out", n_boot=0, figures=False)
+    row = res.breakage.iloc[0]
+    assert row["Br"] == 0.0 and row["d0_m"] == pytest.approx(max(d)) and "IBSD" in row["d0_source"]
+    assert row["mass_balance_rel"] == pytest.approx(0.0, abs=1e-12)
