@@ -52,7 +52,7 @@ O.engines = [ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Polyhedra_Aabb(), Bo1_Wall_Aabb()]),
     InteractionLoop([Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Sphere_Polyhedra_ScGeom()],
                     [Ip2_ViscElMat_ViscElMat_ViscElPhys(), Ip2_FrictMat_PolyhedraMat_FrictPhys()],
-                    [Law2_ScGeom_ViscElPhys_Basic(), Law2_ScGeom_FrictPhys_CundallStrack()]),
+                    [Law2_ScGeom_ViscElPhys_Basic(), Law2_ScGeom_FrictPhys_CundallStrack(sphericalBodies=False)]),
     PyRunner(command="rock_contacts()", iterPeriod=1),
     NewtonIntegrator(gravity=(0, 0, -params["gravity_m_per_s2"]), damping=0.0)]
 O.trackEnergy = True

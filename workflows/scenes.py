@@ -69,7 +69,7 @@ class _SceneSpec:
     max_time_s: float | None = None         # None: scene default
     record_period_steps: int | None = None  # energy.csv row / monitor check every N steps (None: scene default)
     vtk_frames: int = 20                    # VTK snapshots over max_time_s (plus first and last)
-    guard_speed_factor: float = 3.0         # stop if a rock body is faster than this x impact speed
+    guard_speed_factor: float = 10.0        # stop if a rock body is faster than this x impact speed (blow-up guard)
 
     kind = ""
     FIDELITY_FIELDS = COMMON_FIDELITY

@@ -53,9 +53,23 @@ def functors(params: dict) -> dict:
     return {"bound": bound, "ig2": ig2, "ip2": ip2, "law2": law2}
 
 
+#: constructor arguments of functors that need them
+FUNCTOR_ARGS = {
+    # the polyhedron of a sphere-polyhedron contact is no sphere: apply the force at the
+    # contact point (torque from the true lever arm), not with YADE's sphere shortcut
+    "Law2_ScGeom_FrictPhys_CundallStrack": "sphericalBodies=False",
+    # its friction work is kept in the functor only with traceEnergy (energy.csv reads it)
+    "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric": "traceEnergy=True",
+}
+
+
+def _call(name):
+    return f"{name}({FUNCTOR_ARGS.get(name, '')})"
+
+
 def _list(names, indent):
-    return ("[" + ", ".join(f"{n}()" for n in names) + "]") if len(names) < 3 else (
-        "[\n" + "".join(f"{indent}    {n}(),\n" for n in names) + f"{indent}]")
+    return ("[" + ", ".join(_call(n) for n in names) + "]") if len(names) < 3 else (
+        "[\n" + "".join(f"{indent}    {_call(n)},\n" for n in names) + f"{indent}]")
 
 
 def _header(title: str, repo_root: Path) -> str:

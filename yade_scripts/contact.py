@@ -9,7 +9,11 @@ Contact model (documented in docs/scenes.md):
   gets its own material with y_i = E_i / L_i, L_i its equivalent diameter, so
   k_v = 1 / (L_1/E_1 + L_2/E_2): two elastic bars of lengths L_i in series over the
   overlap area. The contact stiffness then scales as E d and the critical step as
-  d sqrt(rho/E), as for spheres.
+  d sqrt(rho/E), as for spheres. YADE would also take ks = young * poisson, a shear
+  spring in N/m three orders above the normal contact stiffness of a 2 cm particle (an
+  unstable tangential oscillation that created energy); :class:`RockContactLaw` sets
+  ks = nu k (nu the lithology's Poisson ratio as YADE's ks/kn ratio, k the normal
+  tangent stiffness below) on every polyhedron contact of a rock, each step.
 * Sphere-polyhedron (ball-rock, bed-rock): ``Ig2_Sphere_Polyhedra_ScGeom`` +
   ``Law2_ScGeom_FrictPhys_CundallStrack``. YADE's Ip2 would mix the sphere's modulus
   (Pa) with the polyhedron's volumetric stiffness (N/m^3), so :class:`RockContactLaw`
@@ -53,17 +57,24 @@ def damping_ratio(restitution: float) -> float:
     return -le / math.sqrt(math.pi ** 2 + le ** 2)
 
 
+#: PolyhedraMat.poisson of rock materials: YADE's ks = young * poisson would be a shear
+#: stiffness in N/m from a volumetric one in N/m^3 (1000x the normal contact stiffness of
+#: a 2 cm particle, unstable); RockContactLaw sets ks = nu * k on every rock contact, and
+#: this tiny ratio only serves the first step of a contact.
+SHEAR_PLACEHOLDER = 1e-6
+
+
 def rock_material(params: dict, length_m: float, O=None) -> PolyhedraMat:
     """A new PolyhedraMat for one rock body of size ``length_m`` (its d_eq), added to O.materials.
 
-    young = E / L (volumetric stiffness, N/m^3, see the module doc), poisson = YADE's
-    ks/kn ratio (the lithology's Poisson ratio), density and friction from the lithology.
+    young = E / L (volumetric stiffness, N/m^3, see the module doc), density and friction
+    from the lithology; poisson = :data:`SHEAR_PLACEHOLDER` (the shear stiffness is set per
+    contact by :class:`RockContactLaw`).
     """
     O = O or yade.O
     m = params["material"]
-    mat = PolyhedraMat(young=m["young_pa"] / length_m, poisson=m["poisson"],
-                       density=m["density_kg_per_m3"], frictionAngle=math.atan(m["friction_static"]),
-                       label="")
+    mat = PolyhedraMat(young=m["young_pa"] / length_m, poisson=SHEAR_PLACEHOLDER,
+                       density=m["density_kg_per_m3"], frictionAngle=math.atan(m["friction_static"]))
     O.materials.append(mat)
     return mat
 
@@ -72,7 +83,7 @@ def steel_polyhedra_material(params: dict, length_m: float, O=None) -> Polyhedra
     """PolyhedraMat of the steel anvil, volumetric stiffness E_steel / length_m."""
     O = O or yade.O
     s = params["impactor_material"]
-    mat = PolyhedraMat(young=s["young_pa"] / length_m, poisson=s["poisson"],
+    mat = PolyhedraMat(young=s["young_pa"] / length_m, poisson=SHEAR_PLACEHOLDER,
                        density=s["density_kg_per_m3"], frictionAngle=math.atan(s["friction_static"]))
     O.materials.append(mat)
     return mat
@@ -199,6 +210,8 @@ class RockContactLaw:
                             k = k_t
                 if isinstance(geom, ScGeom):
                     k = phys.kn
+                elif k > 0.0:
+                    phys.ks = self.poisson * k    # shear stiffness follows the normal one (module doc)
                 delta_new[key] = (d, fel, k)
                 work_new[key] = self._work.get(key, 0.0) + 0.5 * (fel + f_old) * (d - d_old)
                 if k <= 0.0:

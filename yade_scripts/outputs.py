@@ -72,6 +72,8 @@ class EnergyRecorder:
     pe_impactor_j, pe_bed_j (gravity potential m g z of the same groups, z from the scene's
     origin); elastic_rock_contacts_j (stored in the contacts of rock bodies, from
     RockContactLaw); dashpot_dissipated_j (cumulative work of the rock dashpot);
+    poly_friction_dissipated_j (cumulative friction work of the polyhedron-polyhedron
+    law, which YADE keeps out of O.energy);
     yade_<name> for every entry of YADE's O.energy (e.g. plastDissip: friction work,
     viscDamp: bed viscosity, elastPotential, gravWork) when O.trackEnergy is on;
     n_rock (number of rock bodies); v_rock_max_m_per_s (fastest rock body's speed).
@@ -86,6 +88,9 @@ class EnergyRecorder:
         self.g = float(params.get("gravity_m_per_s2", 9.81))
         self.rows: list[dict] = []
         self._yade_keys: list[str] = []
+        # the polyhedra law keeps its friction work in its own accumulator (traceEnergy=True)
+        self._poly_laws = [f for e in self.O.engines if hasattr(e, "lawDispatcher") for f in e.lawDispatcher.functors
+                           if type(f).__name__ == "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric" and f.traceEnergy]
 
     def _group(self, ids):
         ke = pe = 0.0
@@ -108,6 +113,7 @@ class EnergyRecorder:
                "pe_rock_j": pe_r, "pe_impactor_j": pe_i, "pe_bed_j": pe_b,
                "elastic_rock_contacts_j": self.law.elastic_energy_j() if self.law else 0.0,
                "dashpot_dissipated_j": self.law.dissipated_j if self.law else 0.0,
+               "poly_friction_dissipated_j": sum(f.plasticDissipation() for f in self._poly_laws),
                "n_rock": len(self.registry), "v_rock_max_m_per_s": vmax}
         if O.trackEnergy:
             for k, v in O.energy.items():
@@ -119,7 +125,8 @@ class EnergyRecorder:
 
     def write(self, path: str) -> None:
         cols = ["step", "time_s", "ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j",
-                "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "n_rock", "v_rock_max_m_per_s"]
+                "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "poly_friction_dissipated_j", "n_rock",
+                "v_rock_max_m_per_s"]
         cols += ["yade_" + k for k in self._yade_keys]
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")

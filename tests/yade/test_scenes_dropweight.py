@@ -18,7 +18,7 @@ if shutil.which("yade") is None:  # pragma: no cover - CI installs yade (.ci/set
 def _energy_total(e: pd.DataFrame) -> pd.Series:
     """Kinetic + potential + stored elastic + dissipated (dashpot, friction) energy (J)."""
     return (e.ke_rock_j + e.ke_impactor_j + e.pe_rock_j + e.pe_impactor_j + e.elastic_rock_contacts_j
-            + e.dashpot_dissipated_j + e.get("yade_plastDissip", 0.0))
+            + e.dashpot_dissipated_j + e.get("yade_plastDissip", 0.0) + e.poly_friction_dissipated_j)
 
 
 @pytest.fixture(scope="module")
