@@ -1,0 +1,479 @@
+"""Error against run time of the rockfall scene's fidelity knobs (issue 8): ``rockfrag accuracy``.
+
+A fidelity ladder on reference scenes: every knob is varied alone from a reference
+setting (the other knobs stay at the reference), and the reference itself is run with
+several seeds; the spread of Br over those replicates is the noise floor (the model
+is stochastic: block shape and breakage draws follow the seed). The runs go through
+the sweep driver (``workflows.sweep_run.run_sweep``: parallel, resumable, one run
+directory per point named by the hash of its parameters, so a setting shared by two
+ladders is run once).
+
+Outputs in DIR: ``accuracy.csv`` (one row per scene, knob, value, replicate; columns
+:data:`CSV_COLUMNS`), ``accuracy.json`` (ladders, noise floors, per-knob errors and
+costs, the recommended setting), ``accuracy.png`` (|Br error| against wall time per
+knob, noise floor drawn). Errors are against the finest setting of the knob: Br
+error = Br - mean Br of the finest setting (absolute, Br is a fraction), d50 error
+relative. Cost = the stepping loop's wall time (run.json ``loop.loop_wall_s``: bed
+settling, YADE start-up and output writing excluded).
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .analysis import AnalysisOptions, analyze_run
+from .runner import read_run_json
+from .scenes import G_M_PER_S2, RockfallSpec
+from .sweep import Sweep, SweepPoint, params_hash, run_name, spec_identity
+
+CSV_COLUMNS = ["scene", "lithology", "D_m", "h_m", "knob", "value", "is_reference", "is_finest", "seed", "status",
+               "Br", "d50_m", "n_fragments", "largest_fragment_fraction", "mass_closure_rel", "energy_closure_rel",
+               "steps", "wall_s", "Br_error", "d50_rel_error", "run_dir", "message"]
+
+
+@dataclass(frozen=True)
+class RefScene:
+    name: str
+    lithology: str
+    block_size_m: float
+    height_m: float
+
+
+#: the reference scenes of issue 8
+SCENES = (RefScene("limestone_D1_h10", "limestone", 1.0, 10.0),
+          RefScene("hs_sandstone_D0.5_h100", "hs_sandstone", 0.5, 100.0),
+          RefScene("ls_sandstone_D2_h4", "ls_sandstone", 2.0, 4.0))
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One fidelity knob: its ladder of values, the reference value and the finest value.
+
+    Values are in the knob's own unit: ``min_fragment_fraction`` is min_fragment_size_m / D;
+    ``bed_far_field`` "fixed" keeps a wider bed (extent + 2 D) whose spheres beyond the
+    reference extent are fixed, "omitted" cuts it off behind rigid walls.
+    """
+
+    name: str
+    values: tuple
+    reference: object
+    finest: object
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    scenes: tuple
+    knobs: tuple
+    reference: dict          # spec fields of the reference setting (besides the knobs' own)
+    seeds_reference: tuple   # replicates at the reference setting (noise floor)
+    seeds_other: tuple       # replicates at every other setting
+    window_fraction: float | None = 0.5   # run for this x D / v_impact (None: the scene's own end)
+    timeout_s: float = 1800.0
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+REFERENCE_QUICK = dict(timestep_safety=0.3, bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5,
+                       bed_far_field="omitted", min_fragment_fraction=0.3, breakage_period_steps=100,
+                       fragment_representation="polyhedron")
+REFERENCE_FULL = dict(timestep_safety=0.3, bed_size_ratio=10.0, bed_extent_factor=3.0, bed_depth_factor=1.0,
+                      bed_far_field="omitted", min_fragment_fraction=0.1, breakage_period_steps=100,
+                      fragment_representation="polyhedron")
+
+
+def quick_study() -> Study:
+    """The ``--quick`` ladder: a cheap reference, one finer (or coarser) value per knob."""
+    knobs = (Knob("timestep_safety", (0.3, 0.15), 0.3, 0.15),
+             Knob("bed_size_ratio", (4.0, 6.0), 4.0, 6.0),
+             Knob("bed_extent_factor", (2.0, 3.0), 2.0, 3.0),
+             Knob("bed_depth_factor", (0.5, 1.0), 0.5, 1.0),
+             Knob("bed_far_field", ("omitted", "fixed"), "omitted", "fixed"),
+             Knob("min_fragment_fraction", (0.3, 0.2), 0.3, 0.2),
+             Knob("breakage_period_steps", (100, 20), 100, 20),
+             Knob("fragment_representation", ("sphere", "polyhedron"), "polyhedron", "polyhedron"))
+    return Study("quick", SCENES, knobs, dict(REFERENCE_QUICK), (1, 2, 3), (1,), 0.5, 900.0)
+
+
+def full_study() -> Study:
+    """The full ladder of issue 8 (D/5, D/10, D/15 bed particles etc.), three seeds everywhere."""
+    knobs = (Knob("timestep_safety", (0.6, 0.3, 0.15), 0.3, 0.15),
+             Knob("bed_size_ratio", (5.0, 10.0, 15.0), 10.0, 15.0),
+             Knob("bed_extent_factor", (2.0, 3.0, 5.0), 3.0, 5.0),
+             Knob("bed_depth_factor", (0.5, 1.0, 2.0), 1.0, 2.0),
+             Knob("bed_far_field", ("omitted", "fixed"), "omitted", "fixed"),
+             Knob("min_fragment_fraction", (0.2, 0.1, 0.05), 0.1, 0.05),
+             Knob("breakage_period_steps", (200, 100, 20), 100, 20),
+             Knob("fragment_representation", ("sphere", "polyhedron"), "polyhedron", "polyhedron"))
+    return Study("full", SCENES, knobs, dict(REFERENCE_FULL), (1, 2, 3), (1, 2, 3), None, 7200.0)
+
+
+# --------------------------------------------------------------------------- points
+def setting_fields(setting: dict, scene: RefScene, window_fraction) -> dict:
+    """Spec fields (workflows.scenes.RockfallSpec) of a knob setting for a scene."""
+    s = dict(setting)
+    D = scene.block_size_m
+    f = {k: s[k] for k in ("timestep_safety", "bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
+                           "breakage_period_steps", "fragment_representation")}
+    f["min_fragment_size_m"] = float(s["min_fragment_fraction"]) * D
+    f["bed_far_field"] = s["bed_far_field"]
+    if s["bed_far_field"] == "fixed":
+        f["bed_free_zone_factor"] = float(s["bed_extent_factor"])
+        f["bed_extent_factor"] = float(s["bed_extent_factor"]) + 2.0
+    f["breakage_enabled"] = True
+    f["vtk_frames"] = 0
+    if window_fraction is not None:
+        v = math.sqrt(2.0 * G_M_PER_S2 * scene.height_m)
+        f["max_time_s"] = max(window_fraction * D / v, 2e-3)
+    return f
+
+
+@dataclass
+class Setting:
+    scene: RefScene
+    knob: str
+    value: object
+    is_reference: bool
+    is_finest: bool
+    seed: int
+    point: SweepPoint
+
+
+def settings(study: Study) -> list[Setting]:
+    """Every (scene, knob, value, seed) of the study, with its sweep point."""
+    out = []
+    for sc in study.scenes:
+        for kb in study.knobs:
+            for val in kb.values:
+                setting = dict(study.reference)
+                setting[kb.name] = val
+                is_ref = val == kb.reference
+                seeds = study.seeds_reference if is_ref else study.seeds_other
+                fid = setting_fields(setting, sc, study.window_fraction)
+                for seed in seeds:
+                    axes = {"block_size_m": sc.block_size_m, "height_m": sc.height_m}
+                    spec = RockfallSpec(sc.lithology, seed=seed, **axes, **fid).validate()
+                    ph = params_hash(spec_identity("rockfall", spec))
+                    pt = SweepPoint("rockfall", sc.lithology, axes, seed, fid, study.timeout_s,
+                                    run_name("rockfall", sc.lithology, axes, seed, ph), ph)
+                    out.append(Setting(sc, kb.name, val, is_ref, val == kb.finest, seed, pt))
+    return out
+
+
+def as_sweep(study: Study, sets: list[Setting]) -> Sweep:
+    """A Sweep whose points are the study's distinct points (shared settings run once)."""
+    uniq = {}
+    for s in sets:
+        uniq.setdefault(s.point.name, s.point)
+    sw = Sweep(name=f"accuracy-{study.name}", kind="rockfall", lithologies=sorted({s.scene.lithology for s in sets}),
+               grid={}, seeds=sorted({s.seed for s in sets}), fidelity={}, timeout_s=study.timeout_s,
+               description="fidelity ladder of rockfrag accuracy (workflows/accuracy.py)")
+    sw._points = list(uniq.values())
+    return sw
+
+
+# --------------------------------------------------------------------------- measures of one run
+def d50_m(dist) -> float:
+    """Mass-median size (m) of the current distribution (fragments and fines), log interpolation."""
+    F, x = np.asarray(dist.Fc, float), np.log(np.asarray(dist.sizes_m, float))
+    if not np.any(F >= 0.5):
+        return float("nan")
+    i = int(np.argmax(F >= 0.5))
+    if i == 0:
+        return float(np.exp(x[0]))
+    f0, f1 = F[i - 1], F[i]
+    t = (0.5 - f0) / (f1 - f0) if f1 > f0 else 0.0
+    return float(np.exp(x[i - 1] + t * (x[i] - x[i - 1])))
+
+
+def energy_closure(run_dir: Path) -> float:
+    """(final - initial) / initial of kinetic + potential + stored elastic + dissipated energy
+    (dashpot, friction, viscous damping) from energy.csv; the rest went with the fines and
+    into fracture (breakage replaces bodies: their energy at that moment leaves the books)."""
+    e = pd.read_csv(run_dir / "energy.csv")
+    tot = pd.Series(0.0, index=e.index)
+    for c in ("ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j", "pe_bed_j",
+              "elastic_rock_contacts_j", "dashpot_dissipated_j"):
+        if c in e:
+            tot += e[c]
+    for c in e.columns:
+        if c.startswith("yade_") and c not in ("yade_kinetic", "yade_gravWork", "yade_elastPotential") and \
+                ("Dissip" in c or "Damp" in c):
+            tot += e[c]
+    ke0 = float(e["ke_rock_j"].iloc[0])
+    return float((tot.iloc[-1] - tot.iloc[0]) / ke0) if ke0 > 0 else float("nan")
+
+
+def measure(run_dir: Path) -> dict:
+    """Br, d50, counts, closures, steps and wall time of one completed run directory."""
+    row, dist = analyze_run(run_dir, AnalysisOptions(figures=False))
+    info = read_run_json(run_dir) or {}
+    loop = info.get("loop") or {}
+    return {"Br": float(row["Br"]), "d50_m": d50_m(dist), "n_fragments": int(row["n_fragments"]),
+            "largest_fragment_fraction": float(row["largest_fragment_fraction"]),
+            "mass_closure_rel": float(row["mass_balance_rel"]), "energy_closure_rel": energy_closure(run_dir),
+            "steps": info.get("steps"), "wall_s": float(loop.get("loop_wall_s", info.get("wall_s", math.nan)))}
+
+
+# --------------------------------------------------------------------------- the table
+def table(study: Study, sets: list[Setting], sweep_dir: Path) -> pd.DataFrame:
+    """accuracy.csv as a DataFrame (errors against each knob's finest setting)."""
+    rows, cache = [], {}
+    for s in sets:
+        rd = Path(sweep_dir) / "runs" / s.point.name
+        info = read_run_json(rd) or {}
+        status = info.get("status", "missing")
+        rec = {"scene": s.scene.name, "lithology": s.scene.lithology, "D_m": s.scene.block_size_m,
+               "h_m": s.scene.height_m, "knob": s.knob, "value": s.value, "is_reference": s.is_reference,
+               "is_finest": s.is_finest, "seed": s.seed, "status": status, "run_dir": str(rd),
+               "message": info.get("message", "")}
+        if status == "completed":
+            if s.point.name not in cache:
+                try:
+                    cache[s.point.name] = measure(rd)
+                except (ValueError, KeyError, OSError) as exc:
+                    cache[s.point.name] = {"status": "invalid", "message": f"{type(exc).__name__}: {exc}"}
+            m = dict(cache[s.point.name])
+            if "status" in m:
+                rec.update(status=m.pop("status"), message=m.pop("message"))
+            rec.update(m)
+        rows.append(rec)
+    df = pd.DataFrame(rows)
+    for c in CSV_COLUMNS:
+        if c not in df:
+            df[c] = np.nan
+    df["value"] = df["value"].astype(str)
+    ok = df["status"] == "completed"
+    for (sc, kb), g in df.groupby(["scene", "knob"]):
+        fin = g[g["is_finest"] & ok.loc[g.index]]
+        br_f, d50_f = fin["Br"].mean(), fin["d50_m"].mean()
+        df.loc[g.index, "Br_error"] = g["Br"] - br_f
+        df.loc[g.index, "d50_rel_error"] = g["d50_m"] / d50_f - 1.0
+    return df[CSV_COLUMNS]
+
+
+def noise_floor(df: pd.DataFrame) -> dict:
+    """Per scene: standard deviation (ddof 1) of Br and of d50 over the reference replicates."""
+    out = {}
+    ref = df[df["is_reference"] & (df["status"] == "completed")].drop_duplicates("run_dir")
+    for sc, g in ref.groupby("scene"):
+        out[sc] = {"n": int(len(g)), "Br_mean": float(g["Br"].mean()),
+                   "Br_std": float(g["Br"].std(ddof=1)) if len(g) > 1 else float("nan"),
+                   "d50_mean_m": float(g["d50_m"].mean()),
+                   "d50_rel_std": float(g["d50_m"].std(ddof=1) / g["d50_m"].mean()) if len(g) > 1 else float("nan"),
+                   "wall_s_mean": float(g["wall_s"].mean())}
+    return out
+
+
+#: smallest noise floor used in the decision (a Br spread of exactly 0 would accept nothing)
+MIN_NOISE_BR = 0.005
+
+
+def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
+    """Per knob and value: mean Br error (worst scene), cost against the finest, acceptability."""
+    out = {}
+    for kb, g in df.groupby("knob", sort=False):
+        vals = {}
+        for val, gv in g.groupby("value", sort=False):
+            per_scene = {}
+            for sc, gs in gv.groupby("scene"):
+                okr = gs[gs["status"] == "completed"]
+                fin = g[(g["scene"] == sc) & g["is_finest"] & (g["status"] == "completed")]
+                floor = floors.get(sc, {}).get("Br_std", float("nan"))
+                floor = max(floor if floor == floor else 0.0, MIN_NOISE_BR)
+                err = float(okr["Br"].mean() - fin["Br"].mean()) if len(okr) and len(fin) else float("nan")
+                cost = float(okr["wall_s"].mean() / fin["wall_s"].mean()) if len(okr) and len(fin) else float("nan")
+                per_scene[sc] = {"Br_error": err, "d50_rel_error": float(okr["d50_rel_error"].mean()) if len(okr)
+                                 else float("nan"), "wall_s": float(okr["wall_s"].mean()) if len(okr) else float("nan"),
+                                 "cost_vs_finest": cost, "noise_floor_Br": floor,
+                                 "within_noise": bool(abs(err) <= floor) if err == err else False,
+                                 "n_completed": int(len(okr)), "n": int(len(gs)),
+                                 "failed_messages": sorted(set(gs.loc[gs["status"] != "completed", "message"]))}
+            vals[val] = {"is_finest": bool(gv["is_finest"].iloc[0]), "is_reference": bool(gv["is_reference"].iloc[0]),
+                         "scenes": per_scene,
+                         "worst_abs_Br_error": max((abs(p["Br_error"]) for p in per_scene.values()
+                                                    if p["Br_error"] == p["Br_error"]), default=float("nan")),
+                         "mean_cost_vs_finest": float(np.nanmean([p["cost_vs_finest"] for p in per_scene.values()]))
+                         if per_scene else float("nan"),
+                         "acceptable": all(p["within_noise"] and p["n_completed"] == p["n"]
+                                           for p in per_scene.values())}
+        out[kb] = vals
+    return out
+
+
+def recommend(summary: dict) -> dict:
+    """Per knob: the cheapest value that is acceptable everywhere (else the finest)."""
+    rec = {}
+    for kb, vals in summary.items():
+        cands = [(v["mean_cost_vs_finest"], k) for k, v in vals.items() if v["acceptable"] or v["is_finest"]]
+        cands = [c for c in cands if c[0] == c[0]]
+        if not cands:
+            rec[kb] = {"value": None, "why": "no value completed in every scene"}
+            continue
+        cost, val = min(cands)
+        v = vals[val]
+        rec[kb] = {"value": val, "worst_abs_Br_error": v["worst_abs_Br_error"], "cost_vs_finest": cost,
+                   "why": "finest" if v["is_finest"] else "cheapest value within the noise floor in every scene"}
+    return rec
+
+
+def bed_parts(summary: dict) -> list[str]:
+    """Plain statements on which parts of the bed can go without changing Br beyond the noise floor."""
+    lines = []
+    for kb, what in (("bed_far_field", "the far-field bed (omitted instead of fixed)"),
+                     ("bed_extent_factor", "bed extent"), ("bed_depth_factor", "bed depth")):
+        if kb not in summary:
+            continue
+        for val, v in summary[kb].items():
+            if v["is_finest"]:
+                continue
+            verdict = "can go" if v["acceptable"] else "changes Br beyond the noise floor"
+            lines.append(f"{kb} = {val} instead of the finest: {what} {verdict} "
+                         f"(worst |dBr| = {v['worst_abs_Br_error']:.4f}, cost x{v['mean_cost_vs_finest']:.2f})")
+    return lines
+
+
+# --------------------------------------------------------------------------- figure
+def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
+    """accuracy.png: |Br error| against wall time, one panel per knob, noise floor dashed."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    knobs = list(dict.fromkeys(df["knob"]))
+    n = len(knobs)
+    cols = 4
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False)
+    scenes = list(dict.fromkeys(df["scene"]))
+    colors = dict(zip(scenes, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    ok = df[df["status"] == "completed"]
+    for ax, kb in zip(axes.flat, knobs):
+        g = ok[ok["knob"] == kb]
+        for sc in scenes:
+            gs = g[g["scene"] == sc]
+            if not len(gs):
+                continue
+            m = gs.groupby("value", sort=False).agg(wall=("wall_s", "mean"), err=("Br_error", "mean"))
+            ax.scatter(m["wall"], m["err"].abs(), color=colors[sc], label=sc, s=25)
+            for val, r in m.iterrows():
+                ax.annotate(str(val), (r["wall"], abs(r["err"])), fontsize=7, xytext=(3, 3),
+                            textcoords="offset points")
+            fl = max(floors.get(sc, {}).get("Br_std", 0.0) or 0.0, MIN_NOISE_BR)
+            ax.axhline(fl, color=colors[sc], ls="--", lw=0.8)
+        failed = df[(df["knob"] == kb) & (df["status"] != "completed")]
+        if len(failed):
+            ax.text(0.02, 0.95, "failed: " + ", ".join(sorted(set(failed["value"]))), transform=ax.transAxes,
+                    fontsize=7, va="top", color="red")
+        ax.set_title(kb, fontsize=9)
+        ax.set_xscale("log")
+        ax.set_xlabel("wall time of the stepping loop (s)", fontsize=8)
+        ax.set_ylabel("|Br - Br(finest)|", fontsize=8)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle("rockfrag accuracy: Br error against cost per knob (dashed: noise floor, std of Br over seeds)",
+                 fontsize=10)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+# --------------------------------------------------------------------------- driver
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _clean(o):
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    if isinstance(o, dict):
+        return {str(k): _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return _clean(o.item())
+    return o
+
+
+@dataclass
+class AccuracyResult:
+    out_dir: Path
+    table: pd.DataFrame
+    summary: dict = field(default_factory=dict)
+    sweep_result: object = None
+
+
+def run_accuracy(out_dir, study: Study | None = None, executor=None, retry_failed: bool = False,
+                 progress: bool = True) -> AccuracyResult:
+    """Run ``study`` (default :func:`quick_study`) through the sweep driver into ``out_dir/sweep``
+    and write accuracy.csv, accuracy.json and accuracy.png into ``out_dir``."""
+    from .sweep_run import run_sweep
+
+    study = study or quick_study()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sets = settings(study)
+    sw = as_sweep(study, sets)
+    res = run_sweep(sw, out / "sweep", executor=executor, retry_failed=retry_failed, progress=progress)
+    return analyse(out, study, sets, res)
+
+
+def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> AccuracyResult:
+    df = table(study, sets, out / "sweep")
+    buf = io.StringIO()
+    df.to_csv(buf, index=False)
+    _write_atomic(out / "accuracy.csv", buf.getvalue())
+    floors = noise_floor(df)
+    summ = knob_summary(df, floors)
+    rec = recommend(summ)
+    ref_cost = {sc: f["wall_s_mean"] for sc, f in floors.items()}
+    doc = {"study": study.to_dict(), "noise_floor": floors, "knobs": summ, "recommended": rec,
+           "recommended_spec_fields": {k: v["value"] for k, v in rec.items()},
+           "bed_parts": bed_parts(summ), "reference_wall_s": ref_cost,
+           "n_runs": int(df["run_dir"].nunique()),
+           "n_failed": int(df.drop_duplicates("run_dir")["status"].ne("completed").sum()),
+           "notes": ["Br error = mean Br of the setting - mean Br of the knob's finest setting (absolute)",
+                     "noise floor = std of Br over the reference replicates (at least %.3f)" % MIN_NOISE_BR,
+                     "min_fragment_fraction is min_fragment_size_m / D",
+                     "wall_s = the stepping loop's wall time (run.json loop.loop_wall_s), 2 shared cores"]}
+    _write_atomic(out / "accuracy.json", json.dumps(_clean(doc), indent=2, default=str) + "\n")
+    figure(df, floors, out / "accuracy.png")
+    return AccuracyResult(out, df, doc, sweep_result)
+
+
+def restrict(study: Study, scenes=None, knobs=None, seeds_reference=None) -> Study:
+    """A smaller study: only the named scenes / knobs, fewer reference replicates (ValueError on unknown names)."""
+    sc, kb = study.scenes, study.knobs
+    if scenes:
+        known = {s.name: s for s in study.scenes}
+        bad = [n for n in scenes if n not in known]
+        if bad:
+            raise ValueError(f"scene must be one of {', '.join(known)}, got {bad[0]!r}")
+        sc = tuple(known[n] for n in scenes)
+    if knobs:
+        known = {k.name: k for k in study.knobs}
+        bad = [n for n in knobs if n not in known]
+        if bad:
+            raise ValueError(f"knob must be one of {', '.join(known)}, got {bad[0]!r}")
+        kb = tuple(known[n] for n in knobs)
+    seeds = study.seeds_reference
+    if seeds_reference is not None:
+        if not isinstance(seeds_reference, int) or seeds_reference < 2:
+            raise ValueError(f"seeds_reference must be an integer >= 2 (a spread needs two), got {seeds_reference!r}")
+        seeds = tuple(range(1, seeds_reference + 1))
+    return dataclasses.replace(study, scenes=sc, knobs=kb, seeds_reference=seeds)
