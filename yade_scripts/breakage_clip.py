@@ -123,3 +123,15 @@ def inscribed_radius_at(point, verts) -> float:
     hs = halfspaces(verts)
     d = -(hs[:, :3] @ np.asarray(point, dtype=float) + hs[:, 3])
     return max(float(d.min()), 0.0)
+
+
+def chebyshev_ball(verts):
+    """(centre, radius) of the largest ball inside a convex polytope (linear programme, HiGHS)."""
+    hs = halfspaces(verts)
+    A, b = hs[:, :3], -hs[:, 3]
+    A1 = np.hstack([A, np.linalg.norm(A, axis=1)[:, None]])
+    r = linprog(c=[0, 0, 0, -1.0], A_ub=A1, b_ub=b, bounds=[(None, None)] * 3 + [(0, None)], method="highs")
+    if r.status != 0:
+        c = centroid(verts)
+        return c, inscribed_radius_at(c, verts)
+    return np.asarray(r.x[:3], dtype=float), float(r.x[3])

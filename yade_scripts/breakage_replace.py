@@ -22,10 +22,11 @@ Placement rules (docs/breakage-callback.md):
 5. Fragments inherit the parent's rigid-body motion: v_k = v + w x (c_k - c),
    w_k = w.
 
-Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (a sphere at
-the clipped cell's centroid, radius = the largest sphere there inside the
-clipped cell, so spheres never overlap each other nor outside bodies; mass
-again that of the whole cell). ``"polyhedron_above"`` keeps polyhedra for cells
+Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (the
+largest ball inside the clipped cell, its Chebyshev ball, so spheres never
+overlap each other nor outside bodies; mass again that of the whole cell, so
+its density is raised by V_cell / V_ball; its velocity is the parent's field at
+the ball's centre). ``"polyhedron_above"`` keeps polyhedra for cells
 larger than ``sphere_below_m`` and spheres below.
 """
 from __future__ import annotations
@@ -193,7 +194,8 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             vol_shape = float(body.shape.GetVolume())
             body.state.inertia = body.shape.GetInertia() * (m_k / vol_shape)
         else:
-            r = clip.inscribed_radius_at(cen, verts) * (1.0 - gap_rel)
+            cen, r = clip.chebyshev_ball(verts)
+            r *= 1.0 - gap_rel
             if not r > 0:
                 res.crushed_mass_kg += m_k
                 fines.append(m_k)

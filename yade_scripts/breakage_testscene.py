@@ -23,7 +23,7 @@ from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Polyhedra_Aa
                           Ig2_Sphere_Sphere_ScGeom, Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys,
                           Ip2_FrictMat_PolyhedraMat_FrictPhys, Ip2_FrictMat_FrictMat_FrictPhys,
                           Law2_PolyhedraGeom_PolyhedraPhys_Volumetric, Law2_ScGeom_FrictPhys_CundallStrack,
-                          NewtonIntegrator, PolyhedraMat, PyRunner)
+                          NewtonIntegrator, PolyhedraMat, PyRunner, FrictMat)
 
 from breakage_plugin import load_material
 
@@ -83,6 +83,9 @@ def _pwave_dt(O, params, safety=0.3):
     for b in O.bodies:
         if b is None or not b.dynamic:
             continue
+        if isinstance(b.shape, yade.wrapper.Sphere):
+            dt = min(dt, safety * b.shape.radius * math.sqrt(b.material.density / b.material.young))
+            continue
         d = _d_eq(b.shape.GetVolume())
         e = b.material.young * d
         dt = min(dt, safety * 0.5 * d * math.sqrt(b.state.mass / (b.shape.GetVolume() * e)))
@@ -124,12 +127,17 @@ def build_drop_weight(O, registry, params, cube_size_m=0.01, ball_speed_m_per_s=
 
 
 def build_block_drop(O, registry, params, block_size_m=0.5, speed_m_per_s=10.0, seed=0, n_vertices=14,
-                     gravity=9.81, runner_period=1, with_runner=True, damping=0.2):
+                     gravity=9.81, runner_period=1, with_runner=True, damping=0.2, bed_sphere_ratio=0.0,
+                     bed_n=6, bed_layers=2):
     """An irregular convex block falling at ``speed_m_per_s`` onto a fixed rigid slab (with gravity).
 
     The polyhedra law is elastic; ``damping`` (NewtonIntegrator's local damping,
     0.2 by default, a rebound ratio of about 0.8 per the notes) stands in for the
     scenes' contact dashpot so fragments do not bounce forever.
+    ``bed_sphere_ratio`` > 0 adds a loose layer of ``bed_n`` x ``bed_n`` x ``bed_layers``
+    rock spheres of diameter ratio * D on the slab (not breakable, not in the registry):
+    the block then breaks on its first sphere contacts while still fast, and its
+    fragments hit more spheres and the slab (re-breaking).
     """
     s = params["impactor_material"]
     D = block_size_m
@@ -142,8 +150,29 @@ def build_block_drop(O, registry, params, block_size_m=0.5, speed_m_per_s=10.0, 
     slab = polyhedra_utils.polyhedra(slab_mat, v=box_vertices([-20 * D, -20 * D, -D], [20 * D, 20 * D, 0.0]),
                                      fixed=True)
     slab_id = O.bodies.append(slab)
+    out = {"slab": slab_id}
+    z0 = 0.0
+    if bed_sphere_ratio > 0:
+        m = params["material"]
+        smat = FrictMat(young=m["young_pa"], poisson=m["poisson"], density=m["density_kg_per_m3"],
+                        frictionAngle=math.atan(m["friction_static"]))
+        O.materials.append(smat)
+        ds = bed_sphere_ratio * D
+        bed = []
+        for L in range(bed_layers):
+            for i in range(bed_n):
+                for j in range(bed_n):
+                    c = ((i - (bed_n - 1) / 2) * ds * 1.001 + (0.5 * ds if L % 2 else 0.0),
+                         (j - (bed_n - 1) / 2) * ds * 1.001 + (0.5 * ds if L % 2 else 0.0),
+                         0.5 * ds + L * ds * 0.8 + 1e-6 * ds + L * 1e-3 * ds)
+                    bed.append(O.bodies.append(yade.utils.sphere(c, 0.5 * ds * (1 - 0.25 * (L % 2) * 0.0),
+                                                                 material=smat)))
+        out["bed"] = bed
+        z0 = bed_layers * ds
+    verts[:, 2] += z0 + 0.01 * D
     rock = _add_rock(O, registry, params, verts)
     O.bodies[rock].state.vel = Vector3(0, 0, -speed_m_per_s)
+    out["rock"] = rock
     _engines(O, (0, 0, -gravity), runner_period, with_runner, damping=damping)
     O.dt = _pwave_dt(O, params)
-    return {"slab": slab_id, "rock": rock}
+    return out

@@ -67,6 +67,11 @@ def run_trial(spec: dict, k: int) -> dict:
     max_speed = 0.0
     finite = True
     t0 = time.time()
+    # step singly until the rock first touches something: its speed then is the impact speed
+    rock = O.bodies[ids["rock"]]
+    while O.iter < max_steps and not any(i.isReal for i in rock.intrs()):
+        O.run(1, True)
+    v_touch = float(rock.state.vel.norm())
     while O.iter < max_steps:
         O.run(chunk, True)
         finite = _finite_state(O, reg)
@@ -83,19 +88,32 @@ def run_trial(spec: dict, k: int) -> dict:
                 break
     cb.finish()
     return dict(trial=k, steps=int(O.iter), wall_s=time.time() - t0, finite=finite, ke0_j=ke0,
-                v_impact_m_per_s=v_impact, max_rock_speed_m_per_s=max_speed,
+                v_impact_m_per_s=v_impact, v_first_touch_m_per_s=v_touch, max_rock_speed_m_per_s=max_speed,
                 events=cb.ledger.events, ledger=cb.ledger.ledger, summary=cb.summary(),
                 registry=[dict(id=i, parent_id=reg[i].parent_id, generation=reg[i].generation,
                                mass_kg=float(O.bodies[i].state.mass)) for i in reg.ids()])
 
 
+def run_spec(spec: dict) -> list:
+    return [run_trial(spec, k) for k in range(int(spec.get("trials", 1)))]
+
+
 def main(argv):
+    """Run the spec file argv[1]; a spec with ``cases`` (a list of overrides) runs each case in turn."""
     with open(argv[1]) as fh:
         spec = json.load(fh)
-    results = [run_trial(spec, k) for k in range(int(spec.get("trials", 1)))]
+    if "cases" in spec:
+        out = {"spec": spec, "cases": []}
+        for k, over in enumerate(spec["cases"]):
+            sub = {key: val for key, val in spec.items() if key != "cases"}
+            sub.update(over)
+            sub["out_dir"] = os.path.join(spec.get("out_dir", "."), f"case_{k}")
+            out["cases"].append({"case": over, "trials": run_spec(sub)})
+    else:
+        out = {"spec": spec, "trials": run_spec(spec)}
     tmp = spec["out"] + ".tmp"
     with open(tmp, "w") as fh:
-        json.dump({"spec": spec, "trials": results}, fh, default=float)
+        json.dump(out, fh, default=float)
     os.replace(tmp, spec["out"])
 
 

@@ -122,3 +122,10 @@ def test_max_projection_overlap_and_distance():
     assert clip.distance_point_polytope([0.5, 0.5, 0.5], a) == 0.0
     assert clip.inscribed_radius_at([0.5, 0.5, 0.5], a) == pytest.approx(0.5)
     np.testing.assert_allclose(clip.centroid(a), [0.5, 0.5, 0.5], atol=1e-12)
+
+
+def test_chebyshev_ball_of_a_box():
+    box = np.array([[x, y, z] for x in (0, 4.0) for y in (0, 2.0) for z in (0, 1.0)])
+    c, r = clip.chebyshev_ball(box)
+    assert r == pytest.approx(0.5, rel=1e-9)
+    assert c[2] == pytest.approx(0.5, rel=1e-9)

@@ -1,0 +1,183 @@
+"""The breakage callback inside real YADE (issue 4), on tiny scenes.
+
+Scenes: yade_scripts/breakage_testscene.py (a cube on a fixed steel slab, hit by a
+steel polyhedral ball or dropped itself; a block falling onto a layer of spheres
+on a slab), several trials per YADE process (yade_scripts/breakage_trials.py).
+Limestone cube of side 1 cm: d_eq = 0.012407 m, Emin = 15.8 * 0.011 / d = 14.008 J/kg
+(Vogel-Peukert), S d/dref = 0.033 * d / 0.011 = 0.037221 kg/J.
+"""
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+TRIALS = REPO / "yade_scripts" / "breakage_trials.py"
+pytestmark = pytest.mark.yade
+
+D_CUBE = (6 / math.pi) ** (1 / 3) * 0.01
+EMIN = 15.8 * 0.011 / D_CUBE
+SD = 0.033 * D_CUBE / 0.011
+
+
+def run_trials(tmp_path, spec, timeout=600):
+    spec = dict(spec)
+    spec.setdefault("out", str(tmp_path / "result.json"))
+    spec.setdefault("out_dir", str(tmp_path / "runs"))
+    spec_file = tmp_path / "spec.json"
+    spec_file.write_text(json.dumps(spec))
+    assert shutil.which("yade"), "YADE (yade) is required for tests/yade"
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    proc = subprocess.run(["yade", "-x", "-n", "-j1", str(TRIALS), str(spec_file)], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    out = Path(spec["out"])
+    assert proc.returncode == 0 and out.is_file(), proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads(out.read_text())
+
+
+def check_ledger(trial, rel_mass=1e-9, energy_slack=0.01):
+    """Per-row mass closure and energy non-growth; whole-run mass closure from the final bodies."""
+    for row in trial["ledger"]:
+        m = row["parent_mass_kg"]
+        assert abs(row["fragments_mass_kg"] + row["fines_mass_kg"] - m) <= rel_mass * m, row
+        before = row["kinetic_before_j"] + row["elastic_before_j"]
+        after = row["kinetic_after_j"] + row["elastic_after_j"]
+        assert after <= (1 + energy_slack) * before, row
+        assert all(math.isfinite(row[k]) for k in ("kinetic_after_j", "elastic_after_j", "t10", "pb"))
+    s = trial["summary"]
+    bodies = math.fsum(r["mass_kg"] for r in trial["registry"])
+    fines = math.fsum(row["fines_mass_kg"] for row in trial["ledger"])
+    assert abs(bodies + fines - s["initial_rock_mass_kg"]) <= rel_mass * s["initial_rock_mass_kg"]
+    assert abs(s["mass_rel_error"]) <= rel_mass
+
+
+def test_particle_drop_energy_by_hand_and_no_breakage_below_emin(tmp_path):
+    """A rock dropped at v on a fixed slab stores m v^2/2: E = v^2/2 (hand value); far below Emin it never breaks."""
+    res = run_trials(tmp_path, {
+        "scene": "drop_weight", "trials": 1, "seed": 5, "lithology": "limestone", "max_steps": 400, "chunk": 5,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006},
+        "cases": [
+            {"scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 6.0}},
+            {"scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 2.0}, "trials": 3},
+        ]})
+    hand = res["cases"][0]["trials"][0]
+    ev = hand["events"][0]
+    assert ev["d_m"] == pytest.approx(D_CUBE, rel=1e-12)
+    assert ev["e_min_j_per_kg"] == pytest.approx(EMIN, rel=1e-12)
+    assert ev["specific_energy_j_per_kg"] == pytest.approx(0.5 * 6.0**2, rel=0.03)
+    assert ev["pb"] == pytest.approx(1 - math.exp(-SD * (ev["specific_energy_j_per_kg"] - EMIN)), rel=1e-9)
+    for t in res["cases"][1]["trials"]:
+        assert t["events"], "the impact was not detected"
+        for e in t["events"]:
+            assert e["specific_energy_j_per_kg"] == pytest.approx(2.0, rel=0.03)
+            assert e["pb"] == 0.0 and e["broke"] == 0
+        assert t["ledger"] == [] and t["summary"]["n_rock_bodies"] == 1
+
+
+def test_drop_weight_ball_never_breaks_well_below_emin_always_far_above(tmp_path):
+    """Steel ball (30 mm, 24 vertices) onto the cube on the anvil: E ~ 0.2 Emin never breaks, E > 10 Emin always does."""
+    base = {"scene": "drop_weight", "seed": 11, "lithology": "limestone", "max_steps": 6000, "chunk": 20,
+            "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006}, "after_break_steps": 2}
+    kw = {"cube_size_m": 0.01, "ball_diameter_m": 0.03, "ball_vertices": 24}
+    res = run_trials(tmp_path, dict(base, cases=[
+        {"trials": 2, "scene_kwargs": dict(kw, ball_speed_m_per_s=0.35)},
+        {"trials": 3, "scene_kwargs": dict(kw, ball_speed_m_per_s=5.0)},
+    ]))
+    low, high = res["cases"]
+    for t in low["trials"]:
+        main = max(t["events"], key=lambda e: e["specific_energy_j_per_kg"])
+        assert main["specific_energy_j_per_kg"] < 0.5 * EMIN
+        assert all(e["broke"] == 0 and e["pb"] == 0.0 for e in t["events"])
+        assert t["ledger"] == []
+    for t in high["trials"]:
+        assert len(t["ledger"]) >= 1, t["events"]
+        row = t["ledger"][0]
+        assert row["specific_energy_j_per_kg"] > 10 * EMIN
+        assert row["generation"] == 0 and row["pb"] > 0.999
+        check_ledger(t)
+        gens = {r["generation"] for r in t["registry"]}
+        assert gens == {1} or not t["registry"]
+        assert all(r["parent_id"] == row["parent_id"] for r in t["registry"])
+
+
+def test_breakage_frequency_follows_pb(tmp_path):
+    """Cube dropped at 8.08 m/s: E ~ 32.6 J/kg, Pb ~ 0.5; 40 seeded trials break at a binomial frequency."""
+    n = 40
+    res = run_trials(tmp_path, {
+        "scene": "drop_weight", "trials": n, "seed": 2026, "lithology": "limestone", "max_steps": 400, "chunk": 5,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006}, "after_break_steps": 2,
+        "scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 8.078}})
+    pbs, broke = [], 0
+    for t in res["trials"]:
+        first = t["events"][0]
+        pbs.append(first["pb"])
+        broke += first["broke"]
+        assert (len(t["ledger"]) > 0) == bool(first["broke"])
+        check_ledger(t)
+    p = sum(pbs) / n
+    assert 0.35 < p < 0.65, p                       # the energy lands where Pb ~ 0.5
+    assert max(pbs) - min(pbs) < 0.01               # deterministic scene: one Pb for every trial
+    sd = math.sqrt(n * p * (1 - p))
+    assert abs(broke - n * p) <= 3.3 * sd, (broke, n * p, sd)
+    try:
+        from scipy.stats import binomtest
+        assert binomtest(broke, n, p).pvalue > 1e-3
+    except ImportError:   # scipy < 1.7 has no binomtest: the 3.3-sigma bound above is the test
+        pass
+
+
+def test_block_on_sphere_layer_fragments_break_again(tmp_path):
+    """A 0.5 m limestone block at 30 m/s onto a layer of spheres: it breaks while fast, and fragments break again."""
+    res = run_trials(tmp_path, {
+        "scene": "block_drop", "trials": 1, "seed": 1, "shape_seed": 2, "lithology": "limestone",
+        "max_steps": 1500, "chunk": 50, "after_break_steps": 10**6, "stop_on_first_event": False,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.03, "representation": "polyhedron_above",
+                     "sphere_below_m": 0.15},
+        "scene_kwargs": {"block_size_m": 0.5, "speed_m_per_s": 30.0, "bed_sphere_ratio": 0.2}})
+    t = res["trials"][0]
+    assert t["finite"]
+    check_ledger(t)
+    gens = [row["generation"] for row in t["ledger"]]
+    assert 0 in gens and max(gens) >= 1, gens          # a fragment (generation 1) broke again
+    assert t["summary"]["max_generation"] >= 2         # ... into bodies of generation 2
+    parents = {row["parent_id"] for row in t["ledger"]}
+    for r in t["registry"]:
+        assert r["generation"] >= 1 and (r["parent_id"] in parents)
+
+
+@pytest.mark.parametrize("representation", ["polyhedron_above"])
+def test_rockfall_200m_4m_hs_sandstone_fast_variant(tmp_path, representation):
+    """h = 200 m (v = sqrt(2 g h) = 62.6 m/s), D = 4 m, hs_sandstone (52 GPa), onto spheres of D/5 on a slab."""
+    v = math.sqrt(2 * 9.81 * 200.0)
+    res = run_trials(tmp_path, {
+        "scene": "block_drop", "trials": 1, "seed": 3, "shape_seed": 4, "lithology": "hs_sandstone",
+        "max_steps": 1200, "chunk": 50, "after_break_steps": 10**6, "stop_on_first_event": False,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.4, "representation": representation,
+                     "sphere_below_m": 1.2},
+        "scene_kwargs": {"block_size_m": 4.0, "speed_m_per_s": v, "bed_sphere_ratio": 0.2}})
+    t = res["trials"][0]
+    assert t["finite"]
+    assert t["ledger"], "the block did not break"
+    check_ledger(t)
+    # impact speed: the block's speed at first touch (v plus the short free fall over the initial gap)
+    v_impact = t["v_first_touch_m_per_s"]
+    assert v <= v_impact < v * 1.001
+    assert t["max_rock_speed_m_per_s"] <= v_impact * (1 + 1e-6)
+    for row in t["ledger"]:
+        assert row["max_fragment_speed_m_per_s"] <= v_impact * (1 + 1e-6)
+    # the callback's files are in the run directory and agree with the ledger
+    rd = Path(res["spec"]["out_dir"]) / "trial_0"
+    for name in ("ledger.csv", "events.csv", "fines.csv", "breakage.json"):
+        assert (rd / name).is_file()
+    import csv
+    fines = list(csv.DictReader(open(rd / "fines.csv")))
+    ledger = list(csv.DictReader(open(rd / "ledger.csv")))
+    assert len(ledger) == len(t["ledger"])
+    for row in ledger:
+        fm = math.fsum(float(f["mass_kg"]) for f in fines if f["event"] == row["event"])
+        assert fm == pytest.approx(float(row["fines_mass_kg"]), rel=1e-9, abs=1e-12)
