@@ -1,0 +1,77 @@
+"""The breakage callback inside the generated scenes of workflows/ (run through workflows.runner.run_scene)."""
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from workflows.runner import run_scene
+from workflows.scenes import DropWeightSpec, RockfallSpec
+
+pytestmark = pytest.mark.yade
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _check_run(run_dir: Path, v_impact=None):
+    run = json.loads((run_dir / "run.json").read_text())
+    assert run["status"] == "completed", (run_dir / "log.txt").read_text()[-3000:]
+    summary = json.loads((run_dir / "breakage.json").read_text())
+    ledger = _rows(run_dir / "ledger.csv")
+    fines = _rows(run_dir / "fines.csv")
+    frags = _rows(run_dir / "fragments.csv")
+    for row in ledger:
+        m = float(row["parent_mass_kg"])
+        assert abs(float(row["fragments_mass_kg"]) + float(row["fines_mass_kg"]) - m) <= 1e-9 * m
+        before = float(row["kinetic_before_j"]) + float(row["elastic_before_j"])
+        after = float(row["kinetic_after_j"]) + float(row["elastic_after_j"])
+        assert after <= 1.01 * before, row
+        fm = math.fsum(float(f["mass_kg"]) for f in fines if f["event"] == row["event"])
+        assert fm == pytest.approx(float(row["fines_mass_kg"]), rel=1e-9, abs=1e-15)
+        if v_impact is not None:
+            assert float(row["max_fragment_speed_m_per_s"]) <= v_impact * (1 + 1e-3)
+    # final bodies (fragments.csv, written from the registry) plus all fines = the initial rock mass
+    body_mass = math.fsum(float(f["mass_kg"]) for f in frags)
+    fines_mass = math.fsum(float(r["fines_mass_kg"]) for r in ledger)
+    assert body_mass + fines_mass == pytest.approx(summary["initial_rock_mass_kg"], rel=1e-9)
+    # the family tree: every fragment's parent is a body that broke
+    parents = {int(r["parent_id"]) for r in ledger}
+    for f in frags:
+        if int(f["generation"]) > 0:
+            assert int(f["parent_id"]) in parents
+    return ledger, frags, summary
+
+
+def test_drop_weight_scene_breaks_far_above_emin(tmp_path):
+    """Generated drop-weight scene (88 mm ball at 2.5 m/s onto a 2 cm limestone particle): breaks; files consistent."""
+    spec = DropWeightSpec(lithology="limestone", particle_size_m=0.02, velocity_m_per_s=2.5, seed=1,
+                          breakage_enabled=True, breakage_period_steps=1, min_fragment_size_m=0.01, vtk_frames=0)
+    res = run_scene(spec, tmp_path / "dw", timeout_s=900)
+    assert res.status == "completed", res.message
+    ledger, frags, summary = _check_run(tmp_path / "dw")
+    assert len(ledger) >= 1
+    first = ledger[0]
+    assert int(first["generation"]) == 0 and float(first["pb"]) > 0.999
+    # E ~ share * ball energy / particle mass (steel ball on a rock: 200/(200 + 20) of the contact work)
+    e = float(first["specific_energy_j_per_kg"])
+    assert 10 * float(first["e_min_j_per_kg"]) < e
+    assert any(int(f["generation"]) == 1 for f in frags) or float(first["fines_mass_kg"]) > 0
+
+
+@pytest.mark.slow
+def test_rockfall_scene_200m_4m_hs_sandstone(tmp_path):
+    """Generated rockfall scene, h = 200 m, D = 4 m, hs_sandstone: no NaN, no fragment faster than impact, ledger checks."""
+    spec = RockfallSpec(lithology="hs_sandstone", block_size_m=4.0, height_m=200.0, seed=1, breakage_enabled=True,
+                        breakage_period_steps=1, min_fragment_size_m=0.8, vtk_frames=2)
+    res = run_scene(spec, tmp_path / "rf", timeout_s=3000)
+    assert res.status == "completed", res.message
+    v = spec.impact_velocity_m_per_s()
+    ledger, frags, summary = _check_run(tmp_path / "rf", v_impact=v)
+    assert ledger, "the block did not break"
+    for f in frags:
+        vel = math.sqrt(sum(float(f[k]) ** 2 for k in ("vx_m_per_s", "vy_m_per_s", "vz_m_per_s")))
+        assert math.isfinite(vel) and vel <= v * (1 + 1e-3)
