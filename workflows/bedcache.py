@@ -7,6 +7,15 @@ whenever the settling changes, and every cached bed is settled anew).
 It lives in ``<cache>/<key>/bed.npz`` (+ ``bed.npz.json`` metadata), with ``<cache>``
 = ``$ROCKFRAG_BED_CACHE`` or ``~/.cache/rockfrag/beds``.
 
+Scaling: beds of different block sizes but the same ratios (sphere size, extent and
+depth over the sphere size) are geometrically similar up to the gravity overlaps, which
+are ~1e-5 of a diameter (rho g d / E for a column of 10 spheres). So only a reference
+bed with sphere diameter ``REFERENCE_D_M`` = 0.1 m is settled and cached, and
+:func:`install_bed` writes it into a run directory scaled by d / 0.1: one bed per
+lithology and ratio set instead of one per block size. The scaled bed starts with
+overlaps off its equilibrium by that ~1e-5 d (released in the first steps, damped by
+the bed's viscosity).
+
 Concurrency: the first run needing a bed takes an exclusive ``flock`` on
 ``<cache>/<key>.lock``, settles it in a private temporary directory with YADE
 (``bed_settle.py``) and renames that directory into place; runs arriving meanwhile
@@ -47,6 +56,34 @@ def bed_key(bed: dict, material: dict, repo_root: Path | None = None) -> str:
              "material": {k: material[k] for k in MATERIAL_KEYS},
              "algorithm_version": int(m.group(1))}
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:20]
+
+
+REFERENCE_D_M = 0.1
+
+
+def reference_bed(bed: dict) -> dict:
+    """The reference-size bed (sphere diameter REFERENCE_D_M) similar to ``bed``."""
+    f = REFERENCE_D_M / bed["d_m"]
+    return {"d_m": REFERENCE_D_M, "extent_m": bed["extent_m"] * f, "depth_m": bed["depth_m"] * f,
+            "polydispersity": bed["polydispersity"], "seed": bed["seed"], "gravity_m_per_s2": bed["gravity_m_per_s2"]}
+
+
+def install_bed(bed: dict, material: dict, run_dir: Path, cache_dir: Path | None = None, yade_cmd: str = "yade",
+                progress=None, repo_root: Path | None = None, env: dict | None = None) -> dict:
+    """Write ``run_dir/bed.npz`` for ``bed`` (scaled from the cached reference bed); returns its metadata."""
+    import numpy as np
+
+    ref = ensure_bed(reference_bed(bed), material, cache_dir, yade_cmd, progress, repo_root, env)
+    with np.load(ref) as z:
+        xyzr = np.array(z["xyzr"]) * (bed["d_m"] / REFERENCE_D_M)
+    tmp = Path(run_dir) / f".bed.npz.tmp{os.getpid()}.npz"
+    np.savez(tmp, xyzr=xyzr)
+    os.replace(tmp, Path(run_dir) / "bed.npz")
+    meta_file = Path(str(ref) + ".json")
+    meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
+    meta.update({"cache": str(ref.parent), "scale": bed["d_m"] / REFERENCE_D_M, "n_spheres": int(len(xyzr)),
+                 "top_z_m": float((xyzr[:, 2] + xyzr[:, 3]).max())})
+    return meta
 
 
 def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cmd: str = "yade",

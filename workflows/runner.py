@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from . import __version__
-from .bedcache import ensure_bed
+from .bedcache import install_bed
 from .scriptgen import REPO_ROOT, scene_script
 
 #: files and directories a run writes (removed before a forced re-run)
@@ -136,13 +136,10 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     _write_json_atomic(run_dir / "run.json", info)
     if spec.kind == "rockfall":
         try:
-            bed_file = ensure_bed(params["bed"], params["material"], bed_cache_dir, yade_cmd, progress,
-                                  repo_root, env)
+            info["bed"] = install_bed(params["bed"], params["material"], run_dir, bed_cache_dir, yade_cmd, progress,
+                                      repo_root, env)
         except RuntimeError as exc:
             return _finish(run_dir, info, t0, None, f"bed settling failed: {exc}")
-        shutil.copyfile(bed_file, run_dir / "bed.npz")
-        meta_file = Path(str(bed_file) + ".json")
-        info["bed"] = {"cache": str(bed_file.parent), **(json.loads(meta_file.read_text()) if meta_file.is_file() else {})}
     _write_json_atomic(run_dir / "params.json", params)
     _write_text_atomic(run_dir / "scene.py", scene_script(params, repo_root))
     _write_json_atomic(run_dir / "run.json", info)

@@ -4,6 +4,7 @@ import json
 import math
 import shutil
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -63,7 +64,13 @@ def test_bed_is_settled_once_and_reused(run, cache, tmp_path):
     assert other.status == "completed", other.message
     assert (entries[0] / "bed.npz").stat().st_mtime_ns == mtime
     assert (tmp_path / "r2" / "bed.npz").read_bytes() == (res.run_dir / "bed.npz").read_bytes()
-    assert "settling bed" not in (tmp_path / "r2" / "log.txt").read_text()
+    # a bigger block with the same ratios reuses the same (reference) bed, scaled
+    big = run_scene(spec.replace(block_size_m=0.3, max_time_s=0.002), tmp_path / "r3", timeout_s=300,
+                    bed_cache_dir=cache)
+    assert big.status == "completed", big.message
+    assert [p for p in cache.iterdir() if p.is_dir()] == entries
+    with np.load(res.run_dir / "bed.npz") as a, np.load(tmp_path / "r3" / "bed.npz") as b:
+        np.testing.assert_allclose(b["xyzr"], 1.5 * a["xyzr"], rtol=1e-12)
 
 
 @pytest.mark.parametrize("field, value", [("block_size_m", 0.0), ("block_size_m", -1.0), ("height_m", -1.0),
