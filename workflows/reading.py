@@ -16,6 +16,11 @@ VTK files written by YADE's ``yade.export.VTKExporter`` are legacy ASCII ``POLYD
   and orienting the triangles consistently.
 * ``exportSpheres``: one point per sphere with point data ``radius``; V = 4/3 pi r^3.
 
+The geometric volume is kept as ``volume_geometry_m3``. When a file carries a per-body
+``volume_m3`` field (the project's scenes write the registry volume), ``volume_m3`` is
+that field: fragments clipped against their neighbours on insertion keep their registry
+volume and mass while their YADE shape is smaller.
+
 meshio 5.3 does not read legacy ``POLYDATA`` (and exits the interpreter on some failures),
 so legacy ASCII files are parsed here; other mesh formats (``.vtu``, binary legacy
 unstructured grids) are handed to meshio. A file that is not VTK, is truncated, or holds a
@@ -406,7 +411,18 @@ def read_vtk_bodies(path) -> pd.DataFrame:
         df = _meshio_bodies(path)
     else:
         raise ValueError(f"{path}: not a VTK file (expected a legacy .vtk, .vtu or .vtp file)")
+    # The geometry's volume is always kept (volume_geometry_m3). When the file carries the
+    # body's own volume as a field (the scenes write the registry's volume_m3), that is the
+    # body's volume: a fragment clipped against its neighbours on insertion keeps its mass
+    # and registry volume while its YADE shape is smaller (up to 44 % for 2 mm fragments).
+    df["volume_geometry_m3"] = df["volume_m3"]
+    if "volume_m3_field" in df.columns:
+        fv = df["volume_m3_field"].astype(float)
+        ok = np.isfinite(fv) & (fv > 0)
+        df["volume_m3"] = np.where(ok, fv, df["volume_geometry_m3"])
+        df = df.drop(columns="volume_m3_field")
     df["d_eq_m"] = d_eq_from_volume(df["volume_m3"].to_numpy())
+    df = df.drop(columns=[c for c in ("d_eq_m_field",) if c in df.columns])
     df["source_file"] = str(path)
     return df
 

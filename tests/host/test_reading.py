@@ -212,3 +212,14 @@ def test_other_formats_through_meshio(tmp_path, name, binary):
     meshio.Mesh(v, [("triangle", t)], cell_data={"id": [np.full(len(t), 5.0)]}).write(f, binary=binary)
     df = read_fragments(f)
     assert list(df["id"]) == [5] and df["volume_m3"].iloc[0] == pytest.approx(6.0, rel=1e-12)
+
+
+def test_volume_field_is_the_body_volume_geometry_kept(tmp_path):
+    """The scenes write the registry volume as a field; a clipped fragment's shape is smaller."""
+    bodies, vols = _bodies()
+    f = write_polyhedra_vtk(tmp_path / "p.vtk", bodies, extra={"volume_m3": {7: 1.25, 9: 0.25, 12: 0.2}})
+    df = read_fragments(f)
+    np.testing.assert_allclose(df["volume_m3"], [1.25, 0.25, 0.2])
+    np.testing.assert_allclose(df["volume_geometry_m3"], vols, rtol=1e-12)
+    np.testing.assert_allclose(df["d_eq_m"], np.cbrt(6 * np.array([1.25, 0.25, 0.2]) / math.pi))
+    assert "volume_m3_field" not in df.columns
