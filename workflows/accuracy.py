@@ -278,6 +278,11 @@ def noise_floor(df: pd.DataFrame) -> dict:
 MIN_NOISE_BR = 0.005
 
 
+def _nanmean(xs) -> float:
+    xs = [x for x in xs if x == x]
+    return float(np.mean(xs)) if xs else float("nan")
+
+
 def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
     """Per knob and value: mean Br error (worst scene), cost against the finest, acceptability."""
     out = {}
@@ -302,8 +307,7 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
                          "scenes": per_scene,
                          "worst_abs_Br_error": max((abs(p["Br_error"]) for p in per_scene.values()
                                                     if p["Br_error"] == p["Br_error"]), default=float("nan")),
-                         "mean_cost_vs_finest": float(np.nanmean([p["cost_vs_finest"] for p in per_scene.values()]))
-                         if per_scene else float("nan"),
+                         "mean_cost_vs_finest": _nanmean([p["cost_vs_finest"] for p in per_scene.values()]),
                          "acceptable": all(p["within_noise"] and p["n_completed"] == p["n"]
                                            for p in per_scene.values())}
         out[kb] = vals
