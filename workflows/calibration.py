@@ -512,7 +512,7 @@ def run_campaign_trials(plan: pd.DataFrame, out_dir, workers: int | None = None,
     import json
     import shutil
 
-    from .scriptgen import REPO_ROOT, functors
+    from .scriptgen import REPO_ROOT, scene_script
 
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
     workers = workers or os.cpu_count() or 1
@@ -525,12 +525,15 @@ def run_campaign_trials(plan: pd.DataFrame, out_dir, workers: int | None = None,
         first = plan.loc[idx[0]]
         cdir = base / f"{first['lithology']}_d{first['particle_size_m']:g}_c{j:02d}"
         trials = []
-        fn = None
+        scene = None
         for i in idx:
             params = specs[plan.index.get_loc(i)].to_params(repo_root)
-            fn = fn or functors(params)
+            text_i = scene_script(params, repo_root)
+            if scene is not None and text_i != scene:
+                raise RuntimeError(f"trials of chunk {cdir.name} need different scene scripts")
+            scene = text_i
             trials.append({"key": plan.at[i, "key"], "params": params})
-        cfg = {"functors": fn, "trials": trials}
+        cfg = {"trials": trials}
         text = json.dumps(cfg, indent=1, sort_keys=True)
         cpath = cdir / "campaign.json"
         if cpath.is_file() and cpath.read_text() != text:
@@ -542,6 +545,7 @@ def run_campaign_trials(plan: pd.DataFrame, out_dir, workers: int | None = None,
         cdir.mkdir(parents=True, exist_ok=True)
         if not cpath.is_file():
             _atomic_text(cpath, text)
+        _atomic_text(cdir / "scene_template.py", scene)
         _atomic_text(cdir / "campaign.py", CAMPAIGN_SCRIPT.format(repo=str(repo_root)))
         chunk_dirs.append(cdir)
         if not (cdir / "campaign_done.json").is_file():
@@ -573,7 +577,12 @@ def _atomic_text(path: Path, text: str) -> None:
 
 def assemble_trials(plan: pd.DataFrame, results: pd.DataFrame, frags: pd.DataFrame, fines: pd.DataFrame,
                     emin_scaling: str) -> tuple:
-    """``trials.csv`` rows (:data:`TRIAL_COLUMNS`, done trials only) and the per-trial passing curves."""
+    """``trials.csv`` rows (:data:`TRIAL_COLUMNS`, done trials only) and the per-trial passing curves.
+
+    Trials whose run failed inside the campaign (``end_reason`` "failed: ...") are left out.
+    """
+    if len(results) and "end_reason" in results:
+        results = results[~results["end_reason"].astype(str).str.startswith("failed")]
     merged = plan.merge(results.drop(columns=[c for c in ("seed", "velocity_m_per_s") if c in results]),
                         on="key", how="inner")
     fr_by = {k: g for k, g in frags.groupby("key")}
@@ -632,7 +641,9 @@ def run_calibration(lithologies, out_dir, particle_sizes_m=(DEFAULT_PARTICLE_SIZ
         files.append(atomic_write_csv(psd, out_dir / "psd_3J.csv", note + "; broken trials of the level nearest 3 J"))
         files += plot_calibration(pb, psd, out_dir / "calibration", reference=reference, emin_scaling=emin_scaling)
     wall = time.monotonic() - t0
-    summary = {"trials_planned": int(len(plan)), "trials_done": int(len(tr)), "wall_s_this_call": wall,
+    n_failed = int(results["end_reason"].astype(str).str.startswith("failed").sum()) if len(results) else 0
+    summary = {"trials_planned": int(len(plan)), "trials_done": int(len(tr)), "trials_failed": n_failed,
+               "wall_s_this_call": wall,
                "yade_processes_run_now": len(outcomes), "chunks": outcomes,
                "trial_wall_s_median": float(results["wall_s"].median()) if len(results) else None,
                "lithologies": list(lithologies), "particle_sizes_m": [float(d) for d in particle_sizes_m],

@@ -540,13 +540,14 @@ def calibrated_material(material, pb_fit: PbFit | None = None, a_fit: AFit | Non
                         name: str | None = None) -> Material:
     """The base material with the fitted S, Emin,ref and A put in (other fields unchanged)."""
     material = as_material(material)
-    return _with_params(
+    out = _with_params(
         material,
         s=pb_fit.s_kg_per_j if pb_fit else None,
         emin_ref=pb_fit.e_min_ref_j_per_kg if pb_fit else None,
         a=a_fit.t10_max if a_fit else None,
         name=name or f"{material.name}_calibrated",
     )
+    return dataclasses.replace(out, label=f"{material.label}, calibrated by rockfrag calibrate")
 
 
 def _fmt(x) -> str:

@@ -1,0 +1,40 @@
+"""A one-event field validation on a tiny IBSD, in real YADE, through the sweep driver."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from workflows.cli import main as cli_main
+
+pytestmark = pytest.mark.yade
+
+
+def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("ROCKFRAG_BED_CACHE", str(tmp_path / "beds"))   # hermetic: settle the tiny bed here
+    ibsd = tmp_path / "ibsd.csv"
+    ibsd.write_text("volume_m3\n0.001\n0.0006\n")  # two blocks of d_eq 0.124 and 0.105 m
+    out = tmp_path / "val"
+    args = ["validate", "--event", "vallirana", "--ibsd", str(ibsd), "--bed-size-ratio", "3",
+            "--bed-extent-factor", "2", "--bed-depth-factor", "0.5", "--min-fragment-fraction", "0.3",
+            "--workers", "2", "--timeout", "600", "--no-progress", "--out", str(out)]
+    assert cli_main(args) == 0
+    text = (out / "validation.csv").read_text()
+    assert text.startswith("# IBSD from user files")
+    df = pd.read_csv(out / "validation.csv", comment="#")
+    assert len(df) == 1
+    row = df.iloc[0]
+    assert row["event"] == "vallirana" and not row["ibsd_synthetic"]
+    assert row["runs"] == 2 and row["runs_failed"] == 0
+    assert row["reported_measured_blocks"] == 63 and row["reported_max_volume_m3"] == 0.2
+    # mass closure across breakage: bodies + fines = the IBSD (volumes, one density)
+    assert row["simulated_total_volume_m3"] == pytest.approx(0.0016, rel=1e-6)
+    assert row["simulated_max_volume_m3"] <= 0.001 * (1 + 1e-9)
+    assert row["simulated_bodies_all"] >= 2
+    assert (out / "validation.png").stat().st_size > 5000
+    points = pd.read_csv(out / "vallirana" / "sweep" / "points.csv")
+    assert (points["status"] == "completed").all() and len(points) == 2
+    mtimes = [p.stat().st_mtime for p in (out / "vallirana" / "sweep" / "runs").glob("*/run.json")]
+    # running again resumes: both runs are complete, nothing is re-run
+    capsys.readouterr()
+    assert cli_main(args) == 0
+    assert "0 to run" in capsys.readouterr().err
+    assert [p.stat().st_mtime for p in (out / "vallirana" / "sweep" / "runs").glob("*/run.json")] == mtimes
