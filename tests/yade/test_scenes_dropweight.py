@@ -108,9 +108,10 @@ def test_bad_input_is_refused_before_yade_starts(tmp_path):
 
 
 def test_killed_run_is_recorded_as_failed(tmp_path):
-    spec = DropWeightSpec("limestone", 0.02, 2.5, 1, max_time_s=10.0, post_separation_steps=10 ** 9)
+    spec = DropWeightSpec("limestone", 0.02, 1.0, 1, impactor="none", particle_shape="cube", max_time_s=10.0,
+                          post_separation_steps=10 ** 9)
     res = run_scene(spec, tmp_path / "k", timeout_s=8)
-    assert res.status == "failed" and "timed out" in res.message
+    assert res.status == "failed" and "timed out" in res.message, res.message
     info = read_run_json(tmp_path / "k")
     assert info["status"] == "failed" and not is_completed(tmp_path / "k")
     assert (tmp_path / "k" / "log.txt").stat().st_size > 0
