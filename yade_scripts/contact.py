@@ -228,8 +228,7 @@ class RockContactLaw:
                 O.forces.addT(i.id1, (c - s1.pos).cross(-f))
                 self.dissipated_j += cn * vn * vn * dt
         self._delta, self._work = delta_new, work_new
-        if len(self._stiff) > 4 * len(seen) + 1000:
-            self._stiff &= seen
+        self._stiff &= seen    # a contact that ended gets YADE's phys again when it re-forms
 
     def _set_sphere_rock_stiffness(self, i, b1, b2):
         sph, rock = (b1, b2) if isinstance(b1.shape, Sphere) else (b2, b1)
