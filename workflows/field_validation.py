@@ -44,7 +44,7 @@ import math
 import os
 import tempfile
 import tomllib
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -265,17 +265,38 @@ def count_large_fragments(fragment_volumes_m3, initial_volume_m3: float,
 # --------------------------------------------------------------------------- comparison
 @dataclass
 class BlockResult:
-    """What one in-situ block became: its final rock bodies and its fines."""
+    """What one in-situ block became: its final rock bodies and its fines.
+
+    ``fines_class_upper_m`` / ``fines_class_volume_m3``: the fines by size class
+    (the breakage callback's classes: class j holds sizes in (upper/2, upper]).
+    """
 
     initial_volume_m3: float
     fragment_volumes_m3: np.ndarray
     fines_volume_m3: float = 0.0
     run_dir: str = ""
     status: str = "completed"
+    fines_class_upper_m: np.ndarray = field(default_factory=lambda: np.empty(0))
+    fines_class_volume_m3: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     @property
     def n_large(self) -> int:
         return count_large_fragments(self.fragment_volumes_m3, self.initial_volume_m3)
+
+
+def fines_block_estimate(class_upper_m, class_volume_m3, class_ratio: float = 2.0):
+    """(representative volume, estimated number) of fine blocks per size class.
+
+    Fines are recorded as volume per size class (sizes in (upper/ratio, upper]),
+    not as bodies. A class of volume V is counted as V / v_rep blocks of the
+    class's geometric-mean size d_rep = upper / sqrt(ratio) (v_rep = pi/6 d_rep^3).
+    This is an estimate, used only beside the count of simulated bodies.
+    """
+    up = np.asarray(class_upper_m, dtype=float)
+    vol = np.asarray(class_volume_m3, dtype=float)
+    d_rep = up / math.sqrt(class_ratio)
+    v_rep = math.pi / 6.0 * d_rep ** 3
+    return v_rep, vol / v_rep
 
 
 VALIDATION_COLUMNS = [
@@ -287,7 +308,8 @@ VALIDATION_COLUMNS = [
     "reported_min_volume_m3", "simulated_min_volume_m3", "rel_diff_min_volume",
     "reported_max_volume_m3", "simulated_max_volume_m3", "rel_diff_max_volume",
     "reported_total_volume_m3", "simulated_total_volume_m3", "simulated_fines_volume_m3",
-    "rel_diff_total_volume", "simulated_large_fragments", "wall_time_s",
+    "rel_diff_total_volume", "simulated_large_fragments",
+    "simulated_blocks_incl_fines_estimate", "rel_diff_blocks_incl_fines_vs_measured", "wall_time_s",
 ]
 
 
@@ -311,6 +333,11 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     smin = float(frags.min()) if frags.size else math.nan
     smax = float(frags.max()) if frags.size else math.nan
     stot = float(frags.sum() + fines) if ok else math.nan
+    n_fines_est = 0.0
+    for b in ok:
+        v_rep, n_est = fines_block_estimate(b.fines_class_upper_m, b.fines_class_volume_m3)
+        n_fines_est += float(n_est[v_rep >= detect].sum())
+    n_incl = n_det + n_fines_est
     return {
         "event": event.name, "case": event.case, "location": event.location, "lithology": event.lithology,
         "ibsd_synthetic": bool(ibsd.synthetic), "ibsd_source": ibsd.source, "ibsd_blocks": len(ibsd.volumes_m3),
@@ -330,6 +357,8 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
         "simulated_fines_volume_m3": fines,
         "rel_diff_total_volume": _rel(stot, event.total_volume_rbsd_m3),
         "simulated_large_fragments": int(sum(b.n_large for b in ok)),
+        "simulated_blocks_incl_fines_estimate": n_incl if ok else math.nan,
+        "rel_diff_blocks_incl_fines_vs_measured": _rel(n_incl, event.rbsd_measured_blocks) if ok else math.nan,
         "wall_time_s": float(wall_time_s),
     }
 
@@ -396,6 +425,17 @@ def plot_validation(results: list, out_base) -> list:
         if frags.size:
             ax.loglog(frags, np.arange(1, frags.size + 1), "o", ms=3.5, color=c,
                       label=f"{ev.location}: simulated RBSD ({frags.size} bodies)")
+        vr, nr = [], []
+        for b in ok:
+            v_rep, n_est = fines_block_estimate(b.fines_class_upper_m, b.fines_class_volume_m3)
+            vr.append(v_rep)
+            nr.append(n_est)
+        if vr and np.concatenate(vr).size:
+            vv = np.concatenate([frags, np.concatenate(vr)])
+            nn = np.concatenate([np.ones(frags.size), np.concatenate(nr)])
+            order = np.argsort(vv)[::-1]
+            ax.loglog(vv[order], np.cumsum(nn[order]), ":", color=c, lw=1.3,
+                      label=f"{ev.location}: bodies + fines (fines counted per size class, estimate)")
         iv = np.sort(ibsd.volumes_m3)[::-1]
         ax.step(iv, np.arange(1, iv.size + 1), "--", where="post", color=c, lw=1,
                 label=f"{ev.location}: IBSD{' (synthetic)' if ibsd.synthetic else ''}")

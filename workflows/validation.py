@@ -12,7 +12,8 @@ with Table 1 (``validation.csv``, the validation figure).
 
 Bed of an event (``bed="shared"``, the default): one bed serves every block
 of the event, so it is settled once (beds are cached by their parameters):
-particles of D_max / ``bed_size_ratio``, side ``bed_extent_factor`` D_max and
+particles of D_max / ``bed_size_ratio`` (at most half the smallest block, as the
+scene requires D / d_bed >= 2), side ``bed_extent_factor`` D_max and
 depth ``bed_depth_factor`` D_max, D_max the largest block. Smaller blocks
 therefore meet a bed that is relatively coarser (their D / d_bed is below
 ``bed_size_ratio``) and relatively wider. ``bed="per-block"`` gives every
@@ -41,10 +42,12 @@ __all__ = ["VALIDATION_FIDELITY", "block_seed", "event_points", "event_sweep", "
 
 #: default fidelity of the validation runs (see the module docstring and docs/validation.md)
 VALIDATION_FIDELITY = {
-    "bed_size_ratio": 6.0,       # D_max / bed particle diameter (paper: 10)
-    "bed_extent_factor": 2.5,    # bed side / D_max (paper: beyond 20)
-    "bed_depth_factor": 0.6,     # bed depth / D_max
+    "bed_size_ratio": 5.0,       # D_max / bed particle diameter (paper: 10)
+    "bed_extent_factor": 2.0,    # bed side / D_max (paper: beyond 20)
+    "bed_depth_factor": 0.5,     # bed depth / D_max
 }
+#: default smallest simulated fragment, fraction of its block's D (the scene's own default is 0.1)
+DEFAULT_MIN_FRAGMENT_FRACTION = 0.25
 
 
 def block_seed(seed: int, index: int) -> int:
@@ -126,6 +129,8 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
     vols = np.sort(np.asarray(ibsd.volumes_m3, dtype=float))[::-1]
     sizes = _distinct_sizes(fv.d_eq_from_volume(vols))
     d_max = float(sizes.max())
+    # shared bed particle: D_max / bed_size_ratio, but at most half the smallest block (the scene needs D/d >= 2)
+    d_bed = min(d_max / fid["bed_size_ratio"], float(sizes.min()) / 2.0)
     h = float(event.total_impact_height_m)
     points = []
     for i, d in enumerate(sizes):
@@ -133,7 +138,7 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
         f = dict(fid)
         if bed == "shared":
             d, f["bed_size_ratio"], f["bed_extent_factor"], f["bed_depth_factor"] = shared_bed_fidelity(
-                d, d_max / fid["bed_size_ratio"], d_max * fid["bed_extent_factor"], d_max * fid["bed_depth_factor"])
+                d, d_bed, d_max * fid["bed_extent_factor"], d_max * fid["bed_depth_factor"])
             f["bed_free_zone_factor"] = min(f.get("bed_free_zone_factor", 2.0), f["bed_extent_factor"])
         if min_fragment_fraction is not None:
             if not (0 < min_fragment_fraction < 1):
@@ -183,7 +188,9 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
         frags = read_fragments(run_dir)
         fines = read_fines(run_dir)
         out.append(fv.BlockResult(v0, frags["volume_m3"].to_numpy(dtype=float),
-                                  float(fines["mass_kg"].sum()) / density_kg_per_m3, str(run_dir)))
+                                  float(fines["mass_kg"].sum()) / density_kg_per_m3, str(run_dir),
+                                  fines_class_upper_m=fines["class_upper_m"].to_numpy(dtype=float),
+                                  fines_class_volume_m3=fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3))
     return out
 
 
@@ -218,7 +225,7 @@ class ValidationResult:
 def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor=None, bed: str = "shared",
                    timeout_s: float | None = 7200.0, fidelity: dict | None = None, retry_failed: bool = False,
                    progress: bool = True, ibsd_rule: dict | None = None,
-                   min_fragment_fraction: float | None = None) -> ValidationResult:
+                   min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION) -> ValidationResult:
     """Validate ``events`` (names from data/field_events.toml); see the module docstring.
 
     Writes, under ``out_dir``: ``<event>/ibsd.csv`` (the IBSD used, marked when

@@ -133,3 +133,20 @@ def test_plot_validation_writes_png_and_svg(tmp_path):
     paths = fv.plot_validation([(ev, ib, blocks)], tmp_path / "validation")
     assert [p.suffix for p in paths] == [".png", ".svg"]
     assert all(p.stat().st_size > 5000 for p in paths)
+
+
+def test_fines_counted_per_size_class():
+    # class (0.05, 0.1] m holding 1e-3 m3: d_rep = 0.1/sqrt(2) = 0.07071 m, v_rep = pi/6 d^3 = 1.851e-4 m3
+    v_rep, n = fv.fines_block_estimate([0.1, 0.05], [1e-3, 1e-4])
+    assert v_rep[0] == pytest.approx(math.pi / 6 * (0.1 / math.sqrt(2)) ** 3)
+    assert n[0] == pytest.approx(1e-3 / v_rep[0]) and n[1] == pytest.approx(1e-4 / v_rep[1])
+    ev = fv.load_event("omells")  # detection 7e-4 m3 (d_eq 0.110 m)
+    ib = fv.IBSD(np.array([0.5]), False, "x")
+    b = fv.BlockResult(0.5, np.array([0.3, 0.1]), fines_volume_m3=0.1,
+                       fines_class_upper_m=np.array([0.3, 0.15, 0.075]),
+                       fines_class_volume_m3=np.array([0.06, 0.03, 0.01]))
+    row = fv.compare_event(ev, ib, [b])
+    vr, nr = fv.fines_block_estimate([0.3, 0.15, 0.075], [0.06, 0.03, 0.01])
+    expected = 2 + nr[vr >= 7e-4].sum()   # classes with d_rep 0.212 and 0.106 m: v_rep 5.0e-3 and 6.25e-4
+    assert row["simulated_blocks_incl_fines_estimate"] == pytest.approx(expected)
+    assert row["simulated_blocks"] == 2

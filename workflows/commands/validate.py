@@ -23,14 +23,14 @@ def add_parser(subparsers):
     p.add_argument("--bed", choices=("shared", "per-block"), default="shared",
                    help="one bed per event scaled to its largest block (default), or one per block")
     p.add_argument("--bed-size-ratio", default=None, metavar="R",
-                   help="largest block size / bed particle size (default 6; the paper: 10)")
-    p.add_argument("--bed-extent-factor", default=None, metavar="F", help="bed side / largest block (default 2.5)")
-    p.add_argument("--bed-depth-factor", default=None, metavar="F", help="bed depth / largest block (default 0.6)")
+                   help="largest block size / bed particle size (default 5; the paper: 10)")
+    p.add_argument("--bed-extent-factor", default=None, metavar="F", help="bed side / largest block (default 2)")
+    p.add_argument("--bed-depth-factor", default=None, metavar="F", help="bed depth / largest block (default 0.5)")
     p.add_argument("--fragment-representation", choices=("polyhedron", "sphere"), default=None,
                    help="fragment bodies (default: the scene's, polyhedron)")
     p.add_argument("--min-fragment-fraction", default=None, metavar="F",
-                   help="smallest simulated fragment as a fraction of its block's size (default: the scene's 0.1); "
-                        "smaller ones become fines")
+                   help="smallest simulated fragment as a fraction of its block's size (default 0.25; the scene's own "
+                        "default is 0.1); smaller ones become fines (counted per size class)")
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one block's run (s)")
     p.add_argument("--retry-failed", action="store_true", help="re-run blocks whose run failed before")
     p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
@@ -80,8 +80,10 @@ def main(args) -> int:
     executor = make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSD of {', '.join(events)} is SYNTHETIC (docs/validation.md)")
+    from ..validation import DEFAULT_MIN_FRAGMENT_FRACTION
+
     mff = _number("--min-fragment-fraction", args.min_fragment_fraction, 1e-6, 0.999999) \
-        if args.min_fragment_fraction is not None else None
+        if args.min_fragment_fraction is not None else DEFAULT_MIN_FRAGMENT_FRACTION
     res = run_validation(events, args.out, ibsd_csv=args.ibsd, seed=seed, executor=executor, bed=args.bed,
                          timeout_s=timeout, fidelity=fidelity, retry_failed=args.retry_failed,
                          progress=not args.no_progress, min_fragment_fraction=mff)
