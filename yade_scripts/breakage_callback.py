@@ -105,6 +105,7 @@ class BreakageCallback:
         self.runner_label = runner_label
         self._young_rock = float(self.material.young_pa)
         self._share_cache: dict = {}
+        self._emin_cache: dict = {}
         self._last_time = float(O.time)
         self._last_flush = time.time()
         self._pending = None          # rows waiting for the "after" energies of the next step
@@ -138,9 +139,7 @@ class BreakageCallback:
         b = O.bodies[bid]
         st = b.state
         out = []
-        for i in b.intrs():
-            if not i.isReal:
-                continue
+        for i in O.interactions.withBody(bid):   # real interactions only
             fn = i.phys.normalForce
             fmag = fn.norm()
             if not fmag > 0:
@@ -184,6 +183,12 @@ class BreakageCallback:
         if time.time() - self._last_flush > self.flush_every_s:
             self.flush()
 
+    def _emin(self, bid, d):
+        e = self._emin_cache.get(bid)
+        if e is None:
+            e = self._emin_cache[bid] = min_specific_energy(d, self.material, self.emin_scaling)
+        return e
+
     def _evaluate(self, ev):
         """Draw breakage for one finished event; return a partial ledger row if the body breaks."""
         O = self.O
@@ -193,7 +198,9 @@ class BreakageCallback:
         e = ev.specific_energy_j_per_kg(m)
         dmg = info.e_damage_j_per_kg
         e_tot = dmg + e
-        emin = min_specific_energy(d, self.material, self.emin_scaling)
+        emin = self._emin(ev.body_id, d)
+        if e_tot <= emin and e < EVENT_LOG_FRACTION * emin:
+            return None   # Pb = 0 and the damage does not change (only E above Emin accumulates): nothing to do
         pb = breakage_probability(e_tot, d, self.material, self.emin_scaling)
         u = float(self.rng.random()) if pb > 0 else float("nan")
         broke = bool(pb > 0 and u < pb)

@@ -1,0 +1,132 @@
+"""Cost of the breakage callback (issue 4), measured side by side in one YADE process.
+
+    .venv/bin/python bench/bench_breakage_callback.py [--repeats 5] [--steps 500]
+
+1. Overhead where nothing breaks: a 0.5 m limestone block resting on a layer of
+   72 rock spheres on a fixed slab (yade_scripts/breakage_testscene.py), the
+   callback's PyRunner alternately switched off (``dead``) and on, and, as a
+   control, an empty ``PyRunner(command="pass")`` at the same period, ``--steps``
+   steps each, ``--repeats`` times in alternating order; prints the median wall
+   time per step and the median ratios for callback periods 1, 10 and 100
+   (target <= 1.05).
+2. One replacement into about 50 fragments, as polyhedra and as spheres: the
+   same block at 30 m/s onto the spheres (minimum fragment size 0.05 m gives
+   ~50-60 fragments), stepped to its first breakage; prints the wall time of the replacement (sampling, Laguerre
+   cells, clipping, body creation, energy bookkeeping, from ledger.csv's
+   replace_wall_s) in units of the DEM step of the same scene just before the
+   breakage, and the cost per step after it.
+
+Wall times on a shared 2-core machine are noisy: the script alternates and quotes medians.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+YADE_SCRIPT = r'''
+import sys, time, json, builtins, statistics
+sys.path.insert(0, {repo!r})
+import numpy as np
+from yade import O
+from yade.wrapper import PyRunner
+from yade_scripts import breakage_testscene as ts
+from yade_scripts.breakage_callback import BreakageCallback
+from yade_scripts.registry import RockRegistry
+
+REPEATS, STEPS, OUT = {repeats}, {steps}, {out!r}
+res = {{}}
+
+def runner():
+    return next(e for e in O.engines if isinstance(e, PyRunner) and e.label == "breakage_runner")
+
+# ---- 1. overhead on a scene where nothing breaks
+O.reset()
+params = ts.base_params("limestone", {{"period_steps": 1}})
+reg = RockRegistry()
+ids = ts.build_block_drop(O, reg, params, block_size_m=0.5, speed_m_per_s=0.3, bed_sphere_ratio=0.2)
+cb = BreakageCallback(O, params, reg, rng=np.random.default_rng([1, 1]), out_dir={tmp!r} + "/overhead")
+builtins.breakage = cb
+O.run(1500, True)                      # land and settle on the spheres
+r = runner()
+control = PyRunner(command="pass", iterPeriod=1, label="control_runner", dead=True)
+O.engines = O.engines + [control]
+for period in (1, 10, 100):
+    r.iterPeriod = period
+    control.iterPeriod = period
+    on, off, ctl = [], [], []
+    for k in range(REPEATS):
+        order = ("on", "off", "ctl") if k % 2 == 0 else ("ctl", "off", "on")   # alternate the order
+        for state in order:
+            r.dead = state != "on"
+            control.dead = state != "ctl"
+            t0 = time.time(); O.run(STEPS, True); w = (time.time() - t0) / STEPS
+            {{"on": on, "off": off, "ctl": ctl}}[state].append(w)
+    r.dead, control.dead = False, True
+    res[f"period_{{period}}"] = {{"step_on_s": statistics.median(on), "step_off_s": statistics.median(off),
+                               "step_pass_runner_s": statistics.median(ctl),
+                               "ratio_on_off": statistics.median([a / b for a, b in zip(on, off)]),
+                               "ratio_pass_runner_off": statistics.median([a / b for a, b in zip(ctl, off)])}}
+res["overhead_breakages"] = len(cb.ledger.ledger)
+res["overhead_bodies"] = len(O.bodies)
+
+# ---- 2. one replacement into ~50 fragments, per fragment representation
+for rep in ("polyhedron", "sphere"):
+    O.reset()
+    params = ts.base_params("limestone", {{"period_steps": 1, "min_fragment_size_m": 0.05, "representation": rep}})
+    reg = RockRegistry()
+    ids = ts.build_block_drop(O, reg, params, block_size_m=0.5, speed_m_per_s=30.0, seed=2, bed_sphere_ratio=0.2)
+    cb = BreakageCallback(O, params, reg, rng=np.random.default_rng([1, 1]), out_dir={tmp!r} + "/replace_" + rep)
+    builtins.breakage = cb
+    chunks = []
+    while not cb.ledger.ledger and O.iter < 5000:
+        t0 = time.time(); O.run(5, True); chunks.append((time.time() - t0) / 5)
+    row = cb.ledger.ledger[0]
+    step_before = statistics.median(chunks[-8:-1])     # chunks in contact just before the breaking one
+    t0 = time.time(); O.run(50, True); step_after = (time.time() - t0) / 50
+    res["replacement_" + rep] = {{"n_fragments": row["n_fragments"], "replace_wall_s": row["replace_wall_s"],
+                          "step_before_s": step_before, "replace_in_steps": row["replace_wall_s"] / step_before,
+                          "step_after_s": step_after, "step_after_over_before": step_after / step_before,
+                          "fines_mass_fraction": row["fines_mass_kg"] / row["parent_mass_kg"],
+                          "max_density_factor": row["max_density_factor"]}}
+with open(OUT, "w") as fh:
+    json.dump(res, fh, indent=1)
+'''
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=500)
+    a = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "bench.json"
+        script = Path(tmp) / "bench_breakage.py"
+        script.write_text(YADE_SCRIPT.format(repo=str(REPO), repeats=a.repeats, steps=a.steps, out=str(out), tmp=tmp))
+        proc = subprocess.run(["yade", "-x", "-n", "-j1", str(script)], cwd=tmp, capture_output=True, text=True)
+        if proc.returncode != 0 or not out.is_file():
+            print(proc.stdout[-3000:], proc.stderr[-3000:], file=sys.stderr)
+            return 1
+        res = json.loads(out.read_text())
+    for p in ("period_1", "period_10", "period_100"):
+        r = res[p]
+        print(f"overhead, callback every {p.split('_')[1]:>3} steps: on {r['step_on_s'] * 1e3:.3f} ms/step, "
+              f"off {r['step_off_s'] * 1e3:.3f} ms/step, ratio on/off (median) {r['ratio_on_off']:.3f} "
+              f"(target <= 1.05); an empty PyRunner('pass') at that period: {r['ratio_pass_runner_off']:.3f}")
+    print(f"  (scene: {res['overhead_bodies']} bodies, breakages during the overhead run: {res['overhead_breakages']})")
+    for rep in ("polyhedron", "sphere"):
+        r = res["replacement_" + rep]
+        print(f"one replacement into {r['n_fragments']} {rep} fragments: {r['replace_wall_s']:.2f} s = "
+              f"{r['replace_in_steps']:.0f} DEM steps of the scene before it ({r['step_before_s'] * 1e3:.2f} ms/step); "
+              f"after it a step costs {r['step_after_over_before']:.1f} x as much; fines {r['fines_mass_fraction']:.0%} "
+              f"of the mass; largest density factor {r['max_density_factor']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
