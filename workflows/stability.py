@@ -219,12 +219,16 @@ def evaluate(case: StabilityCase, outcome: dict) -> list[dict]:
     add("replacement_energy", worst, REPLACEMENT_ENERGY_BOUND, worst <= REPLACEMENT_ENERGY_BOUND or worst == 0.0)
     frag = run_dir / "fragments.csv"
     ratio = math.nan
-    if frag.is_file() and info.get("dt_s"):
-        d_min = float(pd.read_csv(frag)["d_eq_m"].min())
+    sizes = pd.read_csv(frag)["d_eq_m"] if frag.is_file() else pd.Series(dtype=float)
+    if len(sizes) and info.get("dt_s"):
         mat = case.spec.to_params()["material"]
-        pwave = 0.5 * d_min * math.sqrt(mat["density_kg_per_m3"] / mat["young_pa"])
+        pwave = 0.5 * float(sizes.min()) * math.sqrt(mat["density_kg_per_m3"] / mat["young_pa"])
         ratio = float(info["dt_s"]) / (case.spec.timestep_safety * pwave)
-    add("dt_resolves_smallest_body", ratio, 1.0, ratio <= 1.0 + 1e-9)
+        add("dt_resolves_smallest_body", ratio, 1.0, ratio <= 1.0 + 1e-9)
+    elif frag.is_file() and ok_run:   # every rock body went to the fines: no body left to resolve
+        add("dt_resolves_smallest_body", "n/a: no rock body left (all fines)", 1.0, True)
+    else:
+        add("dt_resolves_smallest_body", ratio, 1.0, False)
     return rows
 
 
