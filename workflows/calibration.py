@@ -71,6 +71,10 @@ PSD_ENERGY_J = 3.0
 DEFAULT_PARTICLE_SIZE_M = 0.05
 DEFAULT_LEVELS = 4
 DEFAULT_TRIALS = 15
+#: campaign fidelity: simulated time limit of a trial (s; the ball's contact lasts about 1 ms) and the
+#: smallest simulated fragment as a fraction of d (smaller ones are fines); see docs/calibration.md
+DEFAULT_TRIAL_MAX_TIME_S = 0.005
+DEFAULT_MIN_FRAGMENT_FRACTION = 0.2
 #: size ratios x = size / d of the reported size distribution (the t_n sieves and 1)
 PSD_SIZE_RATIOS = np.array([1 / 75, 1 / 50, 1 / 25, 1 / 10, 1 / 4, 1 / 2, 1 / 1.5, 1 / 1.2, 1.0])
 
@@ -423,16 +427,23 @@ def trial_key(lithology: str, particle_size_m: float, level: int, trial: int) ->
 
 
 def trial_specs(plan: pd.DataFrame, emin_scaling: str = "vogel_peukert", fragment_representation: str = "sphere",
-                **spec_kw) -> list:
-    """One validated ``DropWeightSpec`` per row of ``plan`` (breakage enabled), in plan order."""
+                max_time_s: float | None = DEFAULT_TRIAL_MAX_TIME_S,
+                min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION, **spec_kw) -> list:
+    """One validated ``DropWeightSpec`` per row of ``plan`` (breakage enabled), in plan order.
+
+    ``min_fragment_fraction`` sets ``min_fragment_size_m`` = fraction x d (None: the scene's default).
+    """
     from .scenes import DropWeightSpec
 
     specs = []
     for r in plan.itertuples(index=False):
+        kw = dict(spec_kw)
+        if min_fragment_fraction is not None:
+            kw["min_fragment_size_m"] = float(min_fragment_fraction) * float(r.particle_size_m)
         spec = DropWeightSpec(lithology=r.lithology, particle_size_m=float(r.particle_size_m),
                               velocity_m_per_s=float(r.velocity_m_per_s), seed=int(r.seed), breakage_enabled=True,
                               emin_scaling=emin_scaling, fragment_representation=fragment_representation,
-                              vtk_frames=0, **spec_kw)
+                              vtk_frames=0, max_time_s=max_time_s, **kw)
         specs.append(spec.validate())
     return specs
 
@@ -448,8 +459,26 @@ def _chunks(plan: pd.DataFrame, workers: int, max_chunk: int) -> list:
     return out
 
 
-def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade") -> dict:
-    """Run ``campaign.py`` in ``chunk_dir`` (log.txt); kill the process group on time-out."""
+def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade", max_launches: int = 6) -> dict:
+    """Run ``campaign.py`` in ``chunk_dir`` until it completes (it resumes), at most ``max_launches`` times.
+
+    A YADE crash (seen: ``malloc(): unaligned fastbin chunk``) kills the chunk's
+    process; it is relaunched and resumes at the first missing trial (a trial
+    that crashes twice is recorded as failed by the campaign script).
+    """
+    out = None
+    launches = 0
+    while launches < max_launches:
+        launches += 1
+        out = _launch_chunk_once(chunk_dir, timeout_s, yade_cmd)
+        if out["ok"] or out["message"].startswith("timed out"):
+            break
+    out["launches"] = launches
+    return out
+
+
+def _launch_chunk_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade") -> dict:
+    """Run ``campaign.py`` in ``chunk_dir`` once (log.txt); kill the process group on time-out."""
     import signal
     import subprocess
 
@@ -648,7 +677,12 @@ def run_calibration(lithologies, out_dir, particle_sizes_m=(DEFAULT_PARTICLE_SIZ
                "trial_wall_s_median": float(results["wall_s"].median()) if len(results) else None,
                "lithologies": list(lithologies), "particle_sizes_m": [float(d) for d in particle_sizes_m],
                "velocities_m_per_s": [float(v) for v in campaign_levels(levels)], "trials_per_level": int(trials),
-               "fragment_representation": fragment_representation, "emin_scaling": emin_scaling}
+               "fragment_representation": fragment_representation, "emin_scaling": emin_scaling,
+               "trial_settings": {"max_time_s": spec_kw.get("max_time_s", DEFAULT_TRIAL_MAX_TIME_S),
+                                  "min_fragment_fraction": spec_kw.get("min_fragment_fraction",
+                                                                       DEFAULT_MIN_FRAGMENT_FRACTION),
+                                  **{k: v for k, v in spec_kw.items()
+                                     if k not in ("max_time_s", "min_fragment_fraction")}}}
     _atomic_text(out_dir / "campaign_summary.json", json.dumps(summary, indent=2, default=float) + "\n")
     files.append(out_dir / "campaign_summary.json")
     return CalibrationResult(out_dir, int(len(plan)), int(len(tr)), outcomes, wall, files)

@@ -428,8 +428,9 @@ def plot_validation(results: list, out_base) -> list:
         vr, nr = [], []
         for b in ok:
             v_rep, n_est = fines_block_estimate(b.fines_class_upper_m, b.fines_class_volume_m3)
-            vr.append(v_rep)
-            nr.append(n_est)
+            keep = v_rep >= 0.01 * ev.min_measured_volume_m3   # the figure stops two decades below detection
+            vr.append(v_rep[keep])
+            nr.append(n_est[keep])
         if vr and np.concatenate(vr).size:
             vv = np.concatenate([frags, np.concatenate(vr)])
             nn = np.concatenate([np.ones(frags.size), np.concatenate(nr)])
@@ -456,6 +457,8 @@ def plot_validation(results: list, out_base) -> list:
         if ok:
             bx.plot([ve], [n_det], "o", color=c, ms=8,
                     label=f"{ev.location}: simulated blocks >= {ev.min_measured_volume_m3:g} m3")
+    if results:
+        ax.set_xlim(left=0.01 * min(ev.min_measured_volume_m3 for ev, _, _ in results))
     ax.set_xlabel("block volume V (m$^3$)")
     ax.set_ylabel("cumulative number of blocks N(≥ V)")
     ax.set_title("a  RBSD: simulated against Table 1" + ("  [IBSD synthetic]" if any_synth else ""), fontsize=10)

@@ -182,12 +182,16 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
         run_dir = st.runs_dir(sweep_dir) / p.name
         v0 = math.pi / 6.0 * p.axes["block_size_m"] ** 3
         state, reason = st.point_state(sweep_dir, p.name)
-        if state != st.COMPLETED:
+        # a block ground entirely into fines leaves a fragments.csv without bodies: the sweep calls
+        # that output invalid, but the run completed and its fines are the block's RBSD
+        all_fines = (state == st.INVALID and "no body" in reason
+                     and (st.read_run_json(run_dir) or {}).get("status") == "completed")
+        if state != st.COMPLETED and not all_fines:
             out.append(fv.BlockResult(v0, np.empty(0), 0.0, str(run_dir), status=state))
             continue
-        frags = read_fragments(run_dir)
         fines = read_fines(run_dir)
-        out.append(fv.BlockResult(v0, frags["volume_m3"].to_numpy(dtype=float),
+        vols = np.empty(0) if all_fines else read_fragments(run_dir)["volume_m3"].to_numpy(dtype=float)
+        out.append(fv.BlockResult(v0, vols,
                                   float(fines["mass_kg"].sum()) / density_kg_per_m3, str(run_dir),
                                   fines_class_upper_m=fines["class_upper_m"].to_numpy(dtype=float),
                                   fines_class_volume_m3=fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3))
@@ -261,8 +265,9 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor
         res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=retry_failed,
                         progress=progress)
         walls[ev.name] = time.monotonic() - te
-        failed += [(f"{ev.name}/{n}", m) for n, m in res.failed]
         blocks = collect_blocks(sweep.points(), edir / "sweep", load_material(ev.lithology).density_kg_per_m3)
+        used = {Path(b.run_dir).name for b in blocks if b.status == "completed"}
+        failed += [(f"{ev.name}/{n}", m) for n, m in res.failed if n not in used]
         wall_runs = 0.0
         for p in sweep.points():
             try:

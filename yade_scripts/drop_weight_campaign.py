@@ -22,7 +22,11 @@ killed campaign resumes at the first missing trial):
 * ``trial_results.csv``: one row per trial (:data:`RESULT_COLUMNS`);
 * ``trial_fragments.csv``: key, volume_m3, generation of every rock body at the end;
 * ``trial_fines.csv``: key, class_upper_m, mass_kg (the callback's fines records);
-* ``campaign_done.json`` when every trial is done (with the wall times).
+* ``campaign_done.json`` when every trial is done (with the wall times);
+* ``running_trial.txt`` / ``crashes.json``: the trial in progress, and how often a
+  trial took the process down (YADE itself crashing); the host relaunches a
+  crashed chunk, and a trial that crashed :data:`MAX_CRASHES` times is recorded
+  as failed.
 """
 from __future__ import annotations
 
@@ -35,6 +39,9 @@ import time
 from yade import O
 
 from . import runtime
+
+#: a trial that crashed the YADE process this many times is recorded as failed and skipped
+MAX_CRASHES = 2
 
 RESULT_COLUMNS = ["key", "seed", "velocity_m_per_s", "broke", "n_breakage_events", "event_specific_energy_j_per_kg",
                   "n_stressing_events", "t10", "n_fragments", "initial_mass_kg", "fines_mass_kg",
@@ -140,12 +147,33 @@ def main(config_path: str = "campaign.json") -> None:
     frags = [r for r in frags if r["key"] in done]   # drop rows of a trial killed before its result row
     fines = [r for r in fines if r["key"] in done]
     # rows of a trial killed half-way cannot be in the files (written after each whole trial)
+    # a trial that killed the process (a crash inside YADE) left its key in running_trial.txt:
+    # count it; after MAX_CRASHES it is recorded as failed instead of being run again
+    crashes = {}
+    if os.path.exists("crashes.json"):
+        with open("crashes.json") as fh:
+            crashes = json.load(fh)
+    if os.path.exists("running_trial.txt"):
+        with open("running_trial.txt") as fh:
+            k_crash = fh.read().strip()
+        if k_crash and k_crash not in done:
+            crashes[k_crash] = crashes.get(k_crash, 0) + 1
+            _write_text("crashes.json", json.dumps(crashes, indent=1))
+    for t in cfg["trials"]:
+        if t["key"] not in done and crashes.get(t["key"], 0) >= MAX_CRASHES:
+            results.append({"key": t["key"], "seed": t["params"]["seed"],
+                            "velocity_m_per_s": t["params"]["impact_velocity_m_per_s"],
+                            "end_reason": f"failed: YADE crashed {crashes[t['key']]} times in this trial "
+                                          f"(see log.txt)", "wall_s": 0.0})
+            done.add(t["key"])
+    _write_csv("trial_results.csv", RESULT_COLUMNS, results)
     todo = [t for t in cfg["trials"] if t["key"] not in done]
     print(f"rockfrag-progress: campaign: {len(cfg['trials'])} trials, {len(done)} done before, {len(todo)} to run",
           flush=True)
     for k, t in enumerate(todo):
         tdir = os.path.join(os.getcwd(), "trials", t["key"])
         t_start = time.time()
+        _write_text("running_trial.txt", t["key"])
         try:
             row, fr, fi = run_trial(t["key"], t["params"], scene_text, tdir)
         except Exception as exc:  # noqa: BLE001 - one bad trial must not stop the campaign
@@ -166,7 +194,8 @@ def main(config_path: str = "campaign.json") -> None:
         _write_csv("trial_results.csv", RESULT_COLUMNS, results)
         print(f"rockfrag-progress: trial {k + 1}/{len(todo)} {t['key']} broke={row.get('broke')} "
               f"n_fragments={row.get('n_fragments')} wall_s={row['wall_s']:.1f}", flush=True)
-    out = {"status": "completed", "trials": len(cfg["trials"]), "run_now": len(todo),
+    _write_text("running_trial.txt", "")
+    out = {"status": "completed", "trials": len(cfg["trials"]), "run_now": len(todo), "crashes": crashes,
            "wall_s": time.time() - t_wall0, "versions": runtime.versions()}
     tmp = f"campaign_done.json.tmp{os.getpid()}"
     with open(tmp, "w") as fh:

@@ -47,6 +47,10 @@ def add_parser(subparsers):
     p.add_argument("--fragment-representation", choices=("sphere", "polyhedron"), default="sphere",
                    help="fragments as equal-volume spheres (default: the outcome of the first breakage is the "
                         "same, at a fraction of the cost) or Laguerre polyhedra")
+    p.add_argument("--max-time", default="0.005", metavar="S",
+                   help="simulated time limit of one trial, s (default 0.005: about 5 ball contact durations)")
+    p.add_argument("--min-fragment-fraction", default="0.2", metavar="F",
+                   help="smallest simulated fragment as a fraction of d (default 0.2); smaller ones are fines")
     p.add_argument("--trials-per-process", default="40", metavar="N",
                    help="at most N trials share one YADE process (default 40)")
     p.add_argument("--workers", default=None, metavar="N",
@@ -98,6 +102,13 @@ def main(args) -> int:
         timeout = _positive_float(args.timeout)
     except ValueError as exc:
         raise ValueError(f"--timeout: {exc}") from None
+    try:
+        max_time = _positive_float(args.max_time)
+        mff = _positive_float(args.min_fragment_fraction)
+    except ValueError as exc:
+        raise ValueError(f"--max-time / --min-fragment-fraction: {exc}") from None
+    if not mff < 1:
+        raise ValueError(f"--min-fragment-fraction must be < 1, got {args.min_fragment_fraction!r}")
     psd_energy = None
     if args.psd_energy is not None:
         try:
@@ -128,6 +139,7 @@ def main(args) -> int:
         base_seed=seed, emin_scaling=args.emin_scaling, workers=workers, timeout_s=timeout, force=args.force,
         reference=fit["reference"] if fit else None, fragment_representation=args.fragment_representation,
         max_chunk=_int_at_least("--trials-per-process", args.trials_per_process, 1),
+        max_time_s=max_time, min_fragment_fraction=mff,
     )
     for line in res.summary_lines():
         print(line)
