@@ -80,3 +80,13 @@ def test_bad_rockfall_input_refused_before_yade(field, value, tmp_path):
     with pytest.raises(ValueError, match=field):
         run_scene(spec, tmp_path / "x")
     assert not (tmp_path / "x").exists()
+
+
+def test_far_field_fixed_variant_runs_on_the_same_bed(run, cache, tmp_path):
+    spec, res = run
+    fixed = spec.replace(bed_far_field="fixed", bed_free_zone_factor=1.0, max_time_s=0.004)
+    out = run_scene(fixed, tmp_path / "f", timeout_s=300, bed_cache_dir=cache)
+    assert out.status == "completed", out.message
+    assert len([p for p in cache.iterdir() if p.is_dir()]) == 1      # the far field is a scene choice, not a new bed
+    e = pd.read_csv(tmp_path / "f" / "energy.csv")
+    assert e.ke_rock_j.iloc[-1] < e.ke_rock_j.iloc[0]
