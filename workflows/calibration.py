@@ -463,8 +463,9 @@ def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yad
     """Run ``campaign.py`` in ``chunk_dir`` until it completes (it resumes), at most ``max_launches`` times.
 
     A YADE crash (seen: ``malloc(): unaligned fastbin chunk``) kills the chunk's
-    process; it is relaunched and resumes at the first missing trial (a trial
-    that crashes twice is recorded as failed by the campaign script).
+    process, and a hung trial (no progress line for 300 s) is killed; the chunk is
+    relaunched and resumes at the first missing trial (a trial that took the
+    process down twice is recorded as failed by the campaign script).
     """
     out = None
     launches = 0
@@ -477,7 +478,8 @@ def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yad
     return out
 
 
-def _launch_chunk_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade") -> dict:
+def _launch_chunk_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade",
+                       stall_s: float = 300.0) -> dict:
     """Run ``campaign.py`` in ``chunk_dir`` once (log.txt); kill the process group on time-out."""
     import signal
     import subprocess
@@ -485,22 +487,35 @@ def _launch_chunk_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str =
     from .runner import yade_env
 
     t0 = time.monotonic()
-    with open(chunk_dir / "log.txt", "a") as log:
+    log_path = chunk_dir / "log.txt"
+    stalled = timed_out = False
+    with open(log_path, "a") as log:
         proc = subprocess.Popen([yade_cmd, "-j1", "-x", "-n", "campaign.py"], cwd=chunk_dir, env=yade_env(1),
                                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         try:
-            rc = proc.wait(timeout=timeout_s)
-            timed_out = False
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            rc = proc.wait()
-            timed_out = True
+            # watchdog: the scene prints a progress line at least every 5 s of wall time while it steps;
+            # a log silent for stall_s means a hung trial (seen: YADE stuck inside O.run after a reset)
+            while True:
+                try:
+                    rc = proc.wait(timeout=5.0)
+                    break
+                except subprocess.TimeoutExpired:
+                    now = time.monotonic()
+                    if timeout_s and now - t0 > timeout_s:
+                        timed_out = True
+                    elif time.time() - log_path.stat().st_mtime > stall_s:
+                        stalled = True
+                    if timed_out or stalled:
+                        os.killpg(proc.pid, signal.SIGKILL)
+                        rc = proc.wait()
+                        break
         except BaseException:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
             raise
-    ok = rc == 0 and (chunk_dir / "campaign_done.json").is_file() and not timed_out
+    ok = rc == 0 and (chunk_dir / "campaign_done.json").is_file() and not (timed_out or stalled)
     msg = "completed" if ok else (f"timed out after {timeout_s} s" if timed_out else
+                                  f"stalled: no progress for {stall_s:g} s (killed)" if stalled else
                                   f"exit code {rc}; see {chunk_dir / 'log.txt'}")
     return {"chunk": chunk_dir.name, "ok": ok, "exit_code": rc, "wall_s": time.monotonic() - t0, "message": msg}
 

@@ -75,6 +75,25 @@ def _write_text(path: str, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _clear_previous_trial(ns: dict) -> None:
+    """Drop the previous trial's engines, bodies and Python objects before O.reset().
+
+    Seen: ``malloc(): unaligned fastbin chunk detected`` aborts a few steps into a
+    later trial of a chunk; releasing the old scene's Python-side objects (the
+    PyRunner callables that hold bodies and interactions) before the reset is a
+    precaution. The host relaunches a crashed chunk anyway (it resumes).
+    """
+    import gc
+
+    O.pause()
+    O.engines = []
+    for name in ("rock_contacts", "breakage"):
+        ns.pop(name, None)
+    O.interactions.clear()
+    O.bodies.clear()
+    gc.collect()
+
+
 def run_trial(key: str, params: dict, scene_text: str, trial_dir: str) -> tuple:
     """Run one trial as its own scene.py in ``trial_dir``; returns (result row, fragments, fines)."""
     import __main__
@@ -90,8 +109,9 @@ def run_trial(key: str, params: dict, scene_text: str, trial_dir: str) -> tuple:
         for stale in ("completed.json", "failed.json"):
             if os.path.exists(stale):
                 os.remove(stale)
-        O.reset()
         ns = __main__.__dict__   # PyRunner commands are evaluated in __main__, as in scene.py
+        _clear_previous_trial(ns)
+        O.reset()
         exec(compile(body, os.path.join(trial_dir, "scene.py"), "exec"), ns)
         ns["main"]()
     finally:

@@ -55,7 +55,8 @@ def add_parser(subparsers):
                    help="at most N trials share one YADE process (default 40)")
     p.add_argument("--workers", default=None, metavar="N",
                    help="YADE processes side by side (default: one per core)")
-    p.add_argument("--timeout", default="3600", metavar="S", help="wall-time limit of one YADE process (s)")
+    p.add_argument("--timeout", default="14400", metavar="S",
+                   help="wall-time limit of one YADE process (s; default 4 h); a trial silent for 300 s is killed")
     p.add_argument("--no-campaign", action="store_true",
                    help="only fit --reference (no YADE runs)")
     p.add_argument("--force", action="store_true", help="re-run trials that are already complete")
