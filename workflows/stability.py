@@ -99,7 +99,7 @@ def default_cases(quick: bool = False) -> list[StabilityCase]:
         StabilityCase("hs_sandstone_D4_h200", _rf("hs_sandstone", 4.0, 200.0),
                       note="stiffest lithology, largest block, highest fall"),
         StabilityCase("limestone_D4_h1", _rf("limestone", 4.0, 1.0), note="largest block, lowest fall"),
-        StabilityCase("min_fragments_limestone_D1_h50", _rf("limestone", 1.0, 50.0, window=0.15, min_fragment_size_m=0.1),
+        StabilityCase("min_fragments_limestone_D1_h50", _rf("limestone", 1.0, 50.0, window=0.25, min_fragment_size_m=0.1),
                       note="fragments down to the spec's default minimum size (0.1 D), just after breakage"),
         StabilityCase("dt_edge_limestone_D1_h10", _rf("limestone", 1.0, 10.0, timestep_safety=1.0,
                                                              overlap_per_step_fraction=0.1),
