@@ -275,6 +275,9 @@ def plot_calibration(pb: pd.DataFrame, psd: pd.DataFrame, out_base, reference: p
         yerr = np.vstack([g["pb"] - g["pb_lo95"], g["pb_hi95"] - g["pb"]])
         ax.errorbar(e, g["pb"], yerr=yerr, fmt="o", color=c, capsize=3,
                     label=f"{lith}, d = {d * 1000:g} mm: simulated (Wilson 95%)")
+        if "pb_model_at_event_energy" in g and np.isfinite(g["pb_model_at_event_energy"]).any():
+            ax.plot(e, g["pb_model_at_event_energy"], "x", color=c, ms=7,
+                    label=f"{lith}: model Pb at the energy the particle absorbed (trial mean)")
         ee = np.geomspace(max(e.min() / 3, 1e-3), e.max() * 2, 300)
         ax.plot(ee, bp.breakage_probability(ee, np.full(ee.shape, d), mat, emin_scaling=emin_scaling), "-",
                 color=c, lw=1.2, label=f"{lith}, d = {d * 1000:g} mm: model Eqs. 6-8")
@@ -463,7 +466,7 @@ def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yad
     """Run ``campaign.py`` in ``chunk_dir`` until it completes (it resumes), at most ``max_launches`` times.
 
     A YADE crash (seen: ``malloc(): unaligned fastbin chunk``) kills the chunk's
-    process, and a hung trial (no progress line for 300 s) is killed; the chunk is
+    process, and a hung trial (no progress line for 180 s) is killed; the chunk is
     relaunched and resumes at the first missing trial (a trial that took the
     process down twice is recorded as failed by the campaign script).
     """
@@ -479,7 +482,7 @@ def _launch_chunk(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yad
 
 
 def _launch_chunk_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str = "yade",
-                       stall_s: float = 300.0) -> dict:
+                       stall_s: float = 180.0) -> dict:
     """Run ``campaign.py`` in ``chunk_dir`` once (log.txt); kill the process group on time-out."""
     import signal
     import subprocess

@@ -56,7 +56,7 @@ def add_parser(subparsers):
     p.add_argument("--workers", default=None, metavar="N",
                    help="YADE processes side by side (default: one per core)")
     p.add_argument("--timeout", default="14400", metavar="S",
-                   help="wall-time limit of one YADE process (s; default 4 h); a trial silent for 300 s is killed")
+                   help="wall-time limit of one YADE process (s; default 4 h); a trial silent for 180 s is killed")
     p.add_argument("--no-campaign", action="store_true",
                    help="only fit --reference (no YADE runs)")
     p.add_argument("--force", action="store_true", help="re-run trials that are already complete")
