@@ -1,16 +1,24 @@
 """Speed-up of two local sweep workers against one, on the same small sweep, in one run.
 
-Runs the same small drop-weight sweep (real YADE) with ``LocalExecutor(1)``
-and ``LocalExecutor(2)`` into fresh directories, alternating the order over
+Runs the same small sweep (real YADE) with ``LocalExecutor(1)`` and
+``LocalExecutor(2)`` into fresh directories, alternating the order over
 ``--repeats`` rounds, and prints the wall times and the ratio
 t(1 worker) / t(2 workers) of each round and their median. Target: >= 1.7
 on a 2-core machine (issue 6).
 
-    .venv/bin/python bench/bench_sweep_speedup.py [--repeats 3] [--points 6] [--scene drop-weight|rockfall]
+Default sweep: ``--points`` seeds of the quick study's cheapest rockfall point
+(its first lithology, block size and height, its fidelity); the bed is settled
+before the timed sweeps. ``--scene drop-weight``: 0.02 m limestone particles
+at ``--points`` velocities from 1 to 2.5 m/s.
+
+    .venv/bin/python bench/bench_sweep_speedup.py [--repeats 3] [--points 4] [--scene rockfall|drop-weight]
 
 The "cores busy" figure (CPU time of the YADE processes / wall time) tells
-whether the runs are CPU-bound: a run that waits (not computes) would speed
-up with more workers than cores too.
+whether the runs are CPU-bound: a run that waits rather than computes speeds
+up with more workers than cores too (YADE 2023.02's ``O.run(n, True)`` waits
+about 40 ms per call; ``--record-period-steps`` makes the scene call it
+less often). The load average printed before and after says how much other
+work shared the two cores.
 """
 from __future__ import annotations
 
@@ -29,7 +37,7 @@ from workflows.sweep import sweep_from_dict
 from workflows.sweep_run import run_sweep
 
 
-def small_sweep(points: int, scene: str):
+def small_sweep(points: int, scene: str, record_period_steps: int | None = None):
     if scene == "drop-weight":
         velocities = [round(1.0 + 1.5 * i / max(1, points - 1), 3) for i in range(points)]
         return sweep_from_dict({
@@ -45,7 +53,8 @@ def small_sweep(points: int, scene: str):
         "sweep": {"name": "bench", "scene": "rockfall", "lithologies": [q.lithologies[0]], "timeout_s": 1800},
         "grid": {"block_size_m": [q.grid["block_size_m"][0]], "height_m": [q.grid["height_m"][0]]},
         "replicates": {"seeds": list(range(1, points + 1))},
-        "fidelity": dict(q.fidelity),
+        "fidelity": dict(q.fidelity, **({"record_period_steps": record_period_steps} if record_period_steps else {})),
+        "override": [dict(o) for o in q.overrides if o["match"].get("block_size_m") in (None, q.grid["block_size_m"][0])],
     })
 
 
@@ -68,11 +77,18 @@ def timed(sweep, workers: int, root: Path) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--points", type=int, default=6)
-    ap.add_argument("--scene", choices=("drop-weight", "rockfall"), default="drop-weight")
+    ap.add_argument("--points", type=int, default=4)
+    ap.add_argument("--scene", choices=("drop-weight", "rockfall"), default="rockfall")
+    ap.add_argument("--record-period-steps", type=int, default=0,
+                    help="rockfall: steps between the scene's records (each O.run(n, True) call waits ~40 ms "
+                         "in YADE 2023.02, so a small period makes runs wait rather than compute); 0: scene default")
     a = ap.parse_args()
-    sweep = small_sweep(a.points, a.scene)
+    sweep = small_sweep(a.points, a.scene, a.record_period_steps or None)
     root = Path(tempfile.mkdtemp(prefix="rockfrag_bench_sweep_"))
+    print(f"load average before: {os.getloadavg()[0]:.2f} (2 cores; other work on the machine inflates both times)",
+          flush=True)
+    if a.scene == "rockfall":  # settle the bed outside the timed sweeps (it is cached)
+        timed(small_sweep(1, a.scene, a.record_period_steps or None), 1, root)
     ratios, t1s, t2s = [], [], []
     try:
         for r in range(a.repeats):
@@ -88,6 +104,7 @@ def main() -> int:
                   f"speed-up {t1 / t2:.2f}", flush=True)
     finally:
         shutil.rmtree(root, ignore_errors=True)
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
     print(f"sweep of {a.points} {a.scene} runs: median 1 worker {statistics.median(t1s):.1f} s, "
           f"2 workers {statistics.median(t2s):.1f} s; median speed-up {statistics.median(ratios):.2f} "
           f"(target >= 1.7)")
