@@ -19,9 +19,11 @@ Measured (worst over the run), with the bounds the host checks them against:
   polyhedron d_eq; PolyhedraGeom's equivalentPenetrationDepth) of every contact of a
   rock body every step, and of every contact every ``energy_period_steps``;
 * ``max_energy_ratio``: (kinetic energy of all dynamic bodies + elastic energy of all
-  contacts) / (its initial value + work of gravity so far, -O.energy["gravWork"]),
-  every ``energy_period_steps`` steps. Elastic energy: rock contacts from the scene's
-  RockContactLaw; sphere-sphere and wall contacts Fn^2/2kn + Fs^2/2ks.
+  contacts) / (its initial value + work of gravity so far),
+  every ``energy_period_steps`` steps. Gravity work per body: m g (z when first seen - z
+  now), kept when a body is removed (YADE's O.energy["gravWork"] was seen to miss most of
+  it). Elastic energy: rock contacts from the scene's RockContactLaw; sphere-sphere and
+  wall contacts Fn^2/2kn + Fs^2/2ks.
 
 Guards (trip = pause + failure): non-finite state; energy ratio above
 ``guard_energy_ratio``; overlap above ``guard_overlap_fraction``; rock speed above
@@ -70,7 +72,11 @@ class StabilityMonitor:
         self.trip = None
         self.dt_terms = None
         self.n_calls = 0
-        self.e0 = None
+        self.g = float(params.get("gravity_m_per_s2", 9.81))
+        self.z_first: dict = {}
+        self.z_last: dict = {}
+        self.dead_work_j = 0.0
+        self.alive_work_j = 0.0
         self.e0 = self.energy_j()
 
     # ------------------------------------------------------------------ measures
@@ -115,17 +121,28 @@ class StabilityMonitor:
         return e
 
     def energy_j(self) -> float:
-        ke = 0.0
+        """Kinetic energy of the dynamic bodies + elastic energy of the contacts (J); also updates
+        the gravity work: per body m g (z when first seen - z now), kept for bodies that are gone."""
+        ke, g = 0.0, self.g
+        alive = set()
         for b in self.O.bodies:
             if b is not None and b.dynamic:
                 ke += kinetic_energy_j(b)
+                z = b.state.pos[2]
+                first = self.z_first.get(b.id)
+                if first is None:
+                    first = self.z_first[b.id] = (b.state.mass, z)
+                self.z_last[b.id] = z
+                alive.add(b.id)
+        for bid in [i for i in self.z_first if i not in alive]:   # removed (broken) bodies: keep their work
+            m, z0 = self.z_first.pop(bid)
+            self.dead_work_j += m * g * (z0 - self.z_last.pop(bid, z0))
+        self.alive_work_j = sum(m * g * (z0 - self.z_last[i]) for i, (m, z0) in self.z_first.items())
         return ke + self.elastic_j()
 
     def gravity_work_j(self) -> float:
-        try:
-            return -float(self.O.energy["gravWork"])
-        except Exception:   # no gravWork entry yet
-            return 0.0
+        """Work of gravity on the bodies so far (J), from their heights (see energy_j)."""
+        return self.dead_work_j + self.alive_work_j
 
     # ------------------------------------------------------------------ per step
     def _trip(self, check: str, value: float, bound: float, what: str):
