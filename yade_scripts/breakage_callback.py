@@ -100,6 +100,8 @@ class BreakageCallback:
         self.sphere_below_m = float(b.get("sphere_below_m", 0.3 * d0))
         self.crush_fraction = float(b.get("crush_fraction", 0.5))
         self.flush_every_s = float(b.get("flush_every_s", 30.0))
+        self.move_runner = bool(b.get("move_runner_before_newton", True))
+        self._velocity_leads = True
         self.tracker = EventTracker(end_drop=float(b.get("end_drop", 0.1)))
         self.ledger = BreakageLedger(out_dir)
         self.runner_label = runner_label
@@ -139,7 +141,9 @@ class BreakageCallback:
         b = O.bodies[bid]
         st = b.state
         out = []
-        for i in O.interactions.withBody(bid):   # real interactions only
+        for i in b.intrs():
+            if not i.isReal:
+                continue
             fn = i.phys.normalForce
             fmag = fn.norm()
             if not fmag > 0:
@@ -157,9 +161,44 @@ class BreakageCallback:
         return out
 
     # ------------------------------------------------------------------ main entry
+    def _place_runner(self):
+        """Move the breakage PyRunner in front of NewtonIntegrator (once, at the first call).
+
+        YADE 2023.02a aborts with "malloc(): unaligned fastbin chunk detected" in some runs of
+        the generated drop-weight scene (O.trackEnergy on) when any PyRunner, even
+        ``PyRunner("pass")``, follows NewtonIntegrator (measured: 2 of 10 runs; 0 of 6 with the
+        runner before it, 0 of 10 without it). Assigning O.engines from inside the loop is
+        deferred by YADE to the end of the step. Sampling before Newton changes the leapfrog
+        bookkeeping (velocity_leads=False in the tracker).
+        """
+        O = self.O
+        engines = list(O.engines)
+        names = [type(e).__name__ for e in engines]
+        r = self._runner()
+        if r is None or "NewtonIntegrator" not in names:
+            self._velocity_leads = True
+            return
+        i_r = next(k for k, e in enumerate(engines) if e is r or (isinstance(e, PyRunner) and e.label == r.label))
+        i_n = names.index("NewtonIntegrator")
+        if i_r < i_n:
+            self._velocity_leads = False
+            return
+        if not self.move_runner:
+            self._velocity_leads = True
+            return
+        runner = engines.pop(i_r)
+        engines.insert(i_n, runner)
+        O.engines = engines
+        self._velocity_leads = True    # this first sample was taken after Newton; later ones before it
+        self._moved = True
+
     def __call__(self):
         O = self.O
         self.n_calls += 1
+        if self.n_calls == 1:
+            self._place_runner()
+        elif getattr(self, "_moved", False):
+            self._velocity_leads = False
         now = float(O.time)
         interval = now - self._last_time
         dt = float(O.dt)
@@ -168,8 +207,12 @@ class BreakageCallback:
         if self._pending is not None:
             self._complete_pending()
         ended = []
+        forces = O.forces
         for bid in self.registry.ids():
-            ev = self.tracker.update(bid, self._samples(bid), interval, now, dt)
+            # no force on the body and no open event: nothing to sample (saves touching its interactions)
+            if not self.tracker.is_open(bid) and forces.f(bid).squaredNorm() == 0.0:
+                continue
+            ev = self.tracker.update(bid, self._samples(bid), interval, now, dt, self._velocity_leads)
             if ev is not None:
                 ended.append(ev)
         broken = []
@@ -267,7 +310,7 @@ class BreakageCallback:
             rep = replace_body(O, self.registry, self.params, pid, cells, fines_idx,
                                representation=self.representation, crush_fraction=self.crush_fraction,
                                min_size_m=self.min_size_m, sphere_below_m=self.sphere_below_m,
-                               sphere_mat=self._sphere_mat)
+                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads)
             if self.representation != "polyhedron" and self._sphere_mat is None:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
                                          if isinstance(O.bodies[i].shape, Sphere)), None)

@@ -136,12 +136,16 @@ class EventTracker:
         """Drop any open event of ``body_id`` (the body broke or left the scene)."""
         self._open.pop(body_id, None)
 
-    def update(self, body_id: int, contacts: list, interval_s: float, now_s: float, dt_s: float | None = None):
+    def update(self, body_id: int, contacts: list, interval_s: float, now_s: float, dt_s: float | None = None,
+               velocity_leads: bool = True):
         """Advance body ``body_id`` by one sample; return a :class:`StressingEvent` if one ended, else None.
 
         ``contacts``: list of :class:`ContactSample` (contacts carrying a nonzero
         normal force); ``interval_s``: time since the previous sample; ``dt_s``:
         the DEM time step (default: ``interval_s``, i.e. a sample every step).
+        ``velocity_leads``: True when sampled after YADE's NewtonIntegrator (the
+        velocity v(n+1/2) already moved the bodies past the force sample), False
+        when sampled before it (v(n-1/2) is the velocity that brought them there).
         """
         ev = self._open.get(body_id)
         if ev is None:
@@ -157,11 +161,15 @@ class EventTracker:
         for c in contacts:
             f_now = c.share * c.force_n
             f0, a0 = ev.last.get(c.other_id, (0.0, c.approach_m_per_s))
-            du = interval_s * (a0 + 0.5 * (c.approach_m_per_s - a0) * frac)
+            a1 = c.approach_m_per_s
+            if velocity_leads:
+                du = interval_s * (a0 + 0.5 * (a1 - a0) * frac)
+            else:
+                du = interval_s * (a1 - 0.5 * (a1 - a0) * frac)
             dw += 0.5 * (f0 + f_now) * du
             new_last[c.other_id] = (f_now, c.approach_m_per_s)
         for other, (f0, a0) in ev.last.items():   # contacts that ended during the interval
-            if other not in new_last:
+            if other not in new_last and velocity_leads:
                 dw += 0.5 * f0 * a0 * interval_s
         ev.last = new_last
         ev.work_j += dw

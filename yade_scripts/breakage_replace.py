@@ -137,9 +137,30 @@ def _make_polyhedron(O, verts, params, mat):
     return body
 
 
+def cancel_contact_forces(O, parent_id: int) -> None:
+    """Take the parent's contact forces (normal + shear, from YADE's phys) off its partners.
+
+    Needed when the replacement runs before NewtonIntegrator in the step: the forces of
+    this step were already summed, and the parent's contacts would otherwise still push
+    its partners (ball, anvil, bed) once after the parent is gone.
+    """
+    for i in O.bodies[parent_id].intrs():
+        if not i.isReal:
+            continue
+        other = i.id2 if i.id1 == parent_id else i.id1
+        ob = O.bodies[other]
+        if ob is None or not ob.dynamic:
+            continue
+        f = i.phys.normalForce + getattr(i.phys, "shearForce", Vector3(0, 0, 0))
+        f_on_other = f if other == i.id2 else -f
+        O.forces.addF(other, -f_on_other)
+        O.forces.addT(other, -(i.geom.contactPoint - ob.state.pos).cross(f_on_other))
+
+
 def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_cell_index,
                  representation: str = "polyhedron", gap_rel: float = 1e-6, crush_fraction: float = 0.5,
-                 min_size_m: float = 0.0, sphere_below_m: float = 0.0, sphere_mat=None) -> Replacement:
+                 min_size_m: float = 0.0, sphere_below_m: float = 0.0, sphere_mat=None,
+                 before_newton: bool = False) -> Replacement:
     """Erase body ``parent_id`` and append its fragments (see the module docstring).
 
     ``cells``: list of (k, 3) world vertex arrays tiling the parent; ``fines_cell_index``:
@@ -215,6 +236,8 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         body.mask = pb.mask
         new_bodies.append((body, m_k, rep))
 
+    if before_newton:
+        cancel_contact_forces(O, parent_id)
     O.bodies.erase(parent_id)
     registry.remove(parent_id)
     for body, m_k, rep in new_bodies:
