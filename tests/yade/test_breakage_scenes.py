@@ -62,11 +62,16 @@ def test_drop_weight_scene_breaks_far_above_emin(tmp_path):
     assert any(int(f["generation"]) == 1 for f in frags) or float(first["fines_mass_kg"]) > 0
 
 
-@pytest.mark.slow
 def test_rockfall_scene_200m_4m_hs_sandstone(tmp_path):
-    """Generated rockfall scene, h = 200 m, D = 4 m, hs_sandstone: no NaN, no fragment faster than impact, ledger checks."""
+    """Generated rockfall scene, h = 200 m, D = 4 m, hs_sandstone: no NaN, no fragment faster than impact, ledger checks.
+
+    A coarse, small bed (particles D/5, side 2 D, depth D/2: a few hundred spheres) so
+    that settling it in a fresh CI costs little; the default bed (D/10, 3 D x D) was run
+    by hand (docs/breakage-callback.md, section 7).
+    """
     spec = RockfallSpec(lithology="hs_sandstone", block_size_m=4.0, height_m=200.0, seed=1, breakage_enabled=True,
-                        breakage_period_steps=1, min_fragment_size_m=0.8, vtk_frames=2)
+                        breakage_period_steps=1, min_fragment_size_m=0.8, vtk_frames=2,
+                        bed_size_ratio=5.0, bed_extent_factor=2.0, bed_depth_factor=0.5)
     res = run_scene(spec, tmp_path / "rf", timeout_s=3000)
     assert res.status == "completed", res.message
     v = spec.impact_velocity_m_per_s()
