@@ -229,16 +229,19 @@ class ValidationResult:
 def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor=None, bed: str = "shared",
                    timeout_s: float | None = 7200.0, fidelity: dict | None = None, retry_failed: bool = False,
                    progress: bool = True, ibsd_rule: dict | None = None,
-                   min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION) -> ValidationResult:
+                   min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION,
+                   crash_retries: int = 2) -> ValidationResult:
     """Validate ``events`` (names from data/field_events.toml); see the module docstring.
 
     Writes, under ``out_dir``: ``<event>/ibsd.csv`` (the IBSD used, marked when
     synthetic), ``<event>/sweep/`` (the sweep's run directories and manifest),
     ``validation.csv`` (one row per event), ``validation.json`` (settings, wall
-    times) and the figure ``validation.png``/``.svg``.
+    times) and the figure ``validation.png``/``.svg``. Runs in which YADE died on
+    a signal are run again, at most ``crash_retries`` times.
     """
     from breakage_plugin import load_material
 
+    from . import sweep_state as st
     from .executors import LocalExecutor
     from .sweep_run import run_sweep
 
@@ -264,6 +267,15 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor
         te = time.monotonic()
         res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=retry_failed,
                         progress=progress)
+        for _ in range(crash_retries):
+            # YADE dying on a signal (seen: SIGABRT "malloc(): unaligned fastbin chunk", SIGSEGV) is not
+            # a property of the inputs: run the failed points again (retry_failed), at most crash_retries times
+            crashed = [n for n, _ in res.failed
+                       if ((st.read_run_json(edir / "sweep" / "runs" / n) or {}).get("exit_code") or 0) < 0]
+            if not crashed:
+                break
+            res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=True,
+                            progress=progress)
         walls[ev.name] = time.monotonic() - te
         blocks = collect_blocks(sweep.points(), edir / "sweep", load_material(ev.lithology).density_kg_per_m3)
         used = {Path(b.run_dir).name for b in blocks if b.status == "completed"}
