@@ -5,6 +5,7 @@ from the breakage model itself (paper Eqs. 6-10 through breakage_plugin) with
 known parameters, and the fit must recover them. Nothing here says the model
 describes real rock.
 """
+import json
 import math
 
 import numpy as np
@@ -178,3 +179,31 @@ def test_unfittable_data_is_refused():
     psd = cf.PsdData(np.array([0.5, 0.1]), np.array([0.8, 0.2]), 1.0, D_M)
     with pytest.raises(ValueError, match="at or below Emin"):
         cf.fit_t10_max(psd, LIMESTONE)
+
+
+def test_cli_fits_a_reference_file_without_yade(tmp_path, capsys):
+    # model-generated counts again (fitting, not physics), through `rockfrag calibrate --no-campaign`
+    from workflows.cli import main as cli_main
+
+    data = _pb_data(400, np.random.default_rng(11))
+    ref = tmp_path / "lab.csv"
+    ref.write_text("specific_energy_j_per_kg,trials,breaks,particle_size_m\n" + "".join(
+        f"{e},{n},{k},{D_M}\n" for e, n, k in zip(data.specific_energy_j_per_kg, data.trials, data.breaks)))
+    out = tmp_path / "fit"
+    assert cli_main(["calibrate", "--lithology", "limestone", "--reference", str(ref), "--no-campaign",
+                     "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "S        =" in text and "Emin,ref =" in text
+    fit = json.loads((out / "fit.json").read_text())
+    lo, hi = fit["pb_fit"]["s_interval"]
+    assert lo < TRUE_S < hi
+    mat = bp.load_material("limestone_calibrated", path=out / "material_limestone_calibrated.toml")
+    assert mat.selection_s_kg_per_j == pytest.approx(fit["pb_fit"]["s_kg_per_j"])
+    assert (out / "reference_pb.csv").is_file()
+    # bad command lines are refused before anything runs (exit code 2, message naming the option)
+    assert cli_main(["calibrate", "--lithology", "granite", "--out", str(out)]) == 2
+    assert "--lithology" in capsys.readouterr().err
+    assert cli_main(["calibrate", "--lithology", "limestone", "--trials", "0", "--out", str(out)]) == 2
+    assert "--trials" in capsys.readouterr().err
+    assert cli_main(["calibrate", "--lithology", "limestone", "hs_sandstone", "--reference", str(ref),
+                     "--out", str(out)]) == 2
