@@ -150,3 +150,21 @@ def test_fines_counted_per_size_class():
     expected = 2 + nr[vr >= 7e-4].sum()   # classes with d_rep 0.212 and 0.106 m: v_rep 5.0e-3 and 6.25e-4
     assert row["simulated_blocks_incl_fines_estimate"] == pytest.approx(expected)
     assert row["simulated_blocks"] == 2
+
+
+def test_validate_cli_refuses_bad_input(tmp_path, capsys):
+    from workflows.cli import main as cli_main
+
+    out = str(tmp_path / "v")
+    assert cli_main(["validate", "--event", "nowhere", "--out", out]) == 2
+    assert "--event must be one of vallirana, omells, lluca" in capsys.readouterr().err
+    ib = tmp_path / "ibsd.csv"
+    ib.write_text("volume_m3\n0.1\n")
+    assert cli_main(["validate", "--ibsd", str(ib), "--out", out]) == 2   # --ibsd needs one --event
+    assert "exactly one --event" in capsys.readouterr().err
+    assert cli_main(["validate", "--event", "lluca", "--bed-size-ratio", "1", "--out", out]) == 2
+    assert "--bed-size-ratio" in capsys.readouterr().err
+    ib.write_text("volume_m3\n-1\n")
+    assert cli_main(["validate", "--event", "lluca", "--ibsd", str(ib), "--out", out]) == 2
+    assert "row 1, column 'volume_m3'" in capsys.readouterr().err
+    assert not (tmp_path / "v" / "validation.csv").exists()
