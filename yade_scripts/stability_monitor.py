@@ -7,9 +7,11 @@ wraps two functions of the scene's own modules, so no generated code is edited:
 * ``timestep.timestep_terms``: applies ``safety_override`` (a deliberately unstable
   time step, beyond what the spec accepts; recorded) and, on its first call (after the
   scene has set its engines), appends the per-step :class:`StabilityMonitor` PyRunner;
-* ``runtime.check_state`` (called after every chunk of steps): raises
-  ``SceneFailure("guard <check>: ...")`` once the monitor has tripped (it pauses YADE
-  at the step it trips), so the run stops as failed, with the check named.
+* ``runtime.check_state`` (called after every chunk of steps) and
+  ``runtime.write_completion`` (called once at the end): raise
+  ``SceneFailure("guard <check>: ...")`` once the monitor has tripped (it pauses YADE at
+  the step it trips), so the run stops as failed, with the check named, and never writes
+  its completion marker, whichever way the scene's loop is written.
 
 Measured (worst over the run), with the bounds the host checks them against:
 
@@ -275,6 +277,9 @@ def install(config_path: str = "stability.json") -> None:
 
     def write_completion(params, t_wall0, extra=None, O=None):
         mon = _state["monitor"]
+        if mon is not None and mon.trip is not None:   # whatever ended the scene's loop, a trip fails the run
+            mon.write("failed")
+            raise runtime.SceneFailure(mon.trip["message"])
         if mon is not None:
             mon.write("completed")
             extra = dict(extra or {})

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from workflows.accuracy import CSV_COLUMNS, quick_study, restrict, run_accuracy
+from workflows.runner import read_run_json
 
 pytestmark = pytest.mark.yade
 if shutil.which("yade") is None:  # pragma: no cover
@@ -47,7 +48,8 @@ def test_table_has_one_row_per_scene_knob_value_replicate(out):
     assert (fin["Br_error"] == 0).all()                       # error against itself
     r = df[(df["knob"] == "timestep_safety") & (df["seed"] == 1)].set_index("value")
     assert r.loc["0.3", "Br_error"] == pytest.approx(r.loc["0.3", "Br"] - r.loc["0.15", "Br"])
-    assert r.loc["0.15", "steps"] > r.loc["0.3", "steps"]     # the finer step costs more steps
+    dt = {v: read_run_json(r.loc[v, "run_dir"])["timestep"]["dt_s"] for v in ("0.3", "0.15")}
+    assert dt["0.15"] == pytest.approx(0.5 * dt["0.3"], rel=1e-6)   # the knob did set the time step
 
 
 def test_noise_floor_and_recommendation(out):
@@ -73,5 +75,9 @@ def test_running_again_runs_nothing(out):
     study = restrict(quick_study(), ["limestone_D1_h10"], ["timestep_safety", "bed_far_field"], 2)
     before = (out / "accuracy.csv").read_text()
     res = run_accuracy(out, study, progress=False)
-    assert res.sweep_result.ran == [] and len(res.sweep_result.already_completed) == 4
+    sr = res.sweep_result
+    # nothing is re-run; a run whose whole block went to fines is "invalid" for the sweep's
+    # state rules (fragments.csv without a body) but completed for the runner, and measured here
+    assert sr.ran == [] and len(sr.already_completed) + len(sr.skipped_failed) == 4
+    assert all("no body" in msg or "invalid" in msg for _, msg in sr.skipped_failed)
     assert (out / "accuracy.csv").read_text() == before
