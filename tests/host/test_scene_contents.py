@@ -346,21 +346,33 @@ def test_the_dispatch_model_finds_missing_functors():
     assert only_anvil["ig2"] == {"Ig2_Polyhedra_Polyhedra_PolyhedraGeom"}
 
 
+#: the Python engines a scene may hold, and when: the rock contact law (always, between the
+#: interaction loop and the integrator: its dashpot forces must be integrated in the same
+#: step), the breakage callback (iff breakage is on), the stepping monitor (records, guards,
+#: end condition; optional: a scene may instead monitor from a Python loop around O.run)
+PY_ENGINES = {"rock_contacts()": "always", "breakage()": "breakage", "monitor_step()": "optional"}
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_engines_are_the_minimal_set(name):
     params, s = _script(name)
     names = [s.name(e) for e in s.engines()]
-    expected = ["ForceResetter", "InsertionSortCollider", "InteractionLoop", "PyRunner", "NewtonIntegrator"]
-    if params["breakage"]["enabled"]:
-        expected.append("PyRunner")
-    assert names == expected
-    for e in s.engines():
+    assert [n for n in names if n != "PyRunner"] == ["ForceResetter", "InsertionSortCollider", "InteractionLoop",
+                                                     "NewtonIntegrator"]
+    commands = {}
+    for pos, e in enumerate(s.engines()):
         kw = {k.arg: k.value for k in e.keywords}
         if s.name(e) == "PyRunner":
-            called = [n.func.id for n in ast.walk(ast.parse(kw["command"].value)) if isinstance(n, ast.Call)]
+            cmd = kw["command"].value
+            assert cmd in PY_ENGINES, f"{name}: PyRunner {cmd!r} has no role in this scene"
+            assert cmd not in commands, f"{name}: PyRunner {cmd!r} twice"
+            commands[cmd] = pos
+            called = [n.func.id for n in ast.walk(ast.parse(cmd)) if isinstance(n, ast.Call)]
             assert called and all(c in s.globals for c in called), (name, called)
         if s.name(e) == "NewtonIntegrator":   # no local damping: rocks in flight are not damped
             assert isinstance(kw["damping"], ast.Constant) and kw["damping"].value == 0.0
+    assert names.index("InteractionLoop") < commands["rock_contacts()"] < names.index("NewtonIntegrator")
+    assert ("breakage()" in commands) == params["breakage"]["enabled"]
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
