@@ -10,8 +10,9 @@ and the peak memory of the default rockfall scene.
    the same bodies (same builders, same bed file, same seed) and the same laws (same
    functors, the same rock-contact PyRunner), stepping the same number of steps with a
    single ``O.run(n, True)``: no recorders, guards, VTK or progress. Alternates the two
-   ``--repeats`` times and prints the median body-steps/s of each and their ratio
-   (target >= 0.95).
+   ``--repeats`` times and prints the median body-steps/s of each, their ratio, and the
+   median of the back-to-back pair ratios (robust to a load that drifts between pairs;
+   target >= 0.95).
 2. Peak memory: max RSS of ``yade`` running the generated default scene (measured with
    /usr/bin/time -v on its first repeat; target < 2 GiB).
 """
@@ -106,7 +107,9 @@ def main(argv=None) -> int:
     n_bodies = res.info["loop"]["n_bodies"]
     print(f"scene: {'quick' if args.quick else 'default'} rockfall, {n_bodies} bodies, "
           f"{res.info['loop']['loop_steps']} steps per run, {args.repeats} repeats (medians)")
-    print(f"throughput generated/minimal = {g:.4g} / {m:.4g} body-steps/s = ratio {g / m:.3f} (target >= 0.95)")
+    paired = statistics.median(a / b for a, b in zip(gen, mini))
+    print(f"throughput generated/minimal = {g:.4g} / {m:.4g} body-steps/s: ratio of medians {g / m:.3f}, "
+          f"median of back-to-back pair ratios {paired:.3f} (target >= 0.95)")
     if rss is not None:
         print(f"peak memory (max RSS of yade running the generated scene) = {rss:.3f} GiB (target < 2 GiB)")
     return 0

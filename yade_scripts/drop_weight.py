@@ -2,8 +2,9 @@
 
 Geometry (z up, anvil top at z = 0): a fixed steel slab (side max(6 d, ball diameter),
 thickness d) under one rock particle of size d resting on its most stable face
-(:func:`yade_scripts.shapes.rest_on_stable_face`), 1e-6 d above it; the 88 mm steel
-ball starts ``placement_gap_fraction * d`` above the particle's highest vertex, centred over the particle's centroid, moving down at the impact
+(:func:`yade_scripts.shapes.rest_on_stable_face`), ``placement_gap_fraction * d`` above
+it (see RESTING_GAP_FRACTION); the 88 mm steel ball starts by the same gap above the
+particle's highest vertex, centred over the particle's centroid, moving down at the impact
 velocity (no gravity stage is simulated: the velocity is that of the fall). With
 ``impactor = "none"`` there is no ball and the particle itself starts above the anvil at
 the impact velocity (the restitution test).
@@ -20,8 +21,11 @@ from .contact import make_rock_polyhedron, steel_polyhedra_material, steel_spher
 from .shapes import box_vertices, cube_vertices, perturbed_sphere_hull, rest_on_stable_face
 
 
-#: gap under a resting particle, fraction of its size (its fall time under gravity, about
-#: 20 us for 2 cm, is short against the ball's approach)
+#: Not used: a particle resting 1e-6 d above the anvil (its face nearly coplanar with the
+#: anvil's) made YADE abort with heap corruption ("malloc(): unaligned fastbin chunk") in
+#: some seeds, presumably in the degenerate polyhedra intersection; so the particle
+#: starts ``placement_gap_fraction`` d above the anvil like the ball above it, and the
+#: ball presses it onto the anvil (it has fallen ~1e-7 m when the ball arrives).
 RESTING_GAP_FRACTION = 1e-6
 
 
@@ -47,12 +51,11 @@ def particle_vertices(params: dict, rng: np.random.Generator) -> np.ndarray:
 
 
 def add_particle(params: dict, registry, rng: np.random.Generator, O=None) -> int:
-    """The rock particle on the anvil (1e-6 d above it: resting, without the degenerate
-    exactly-coplanar contact), or ``placement_gap_fraction`` d above it moving down when
-    it is the impactor; registered; returns its id."""
+    """The rock particle ``placement_gap_fraction`` d above the anvil (at rest, or moving
+    down when it is the impactor); registered; returns its id."""
     O = O or yade.O
     d = params["particle_size_m"]
-    gap = (params["placement_gap_fraction"] if params["impactor"] == "none" else RESTING_GAP_FRACTION) * d
+    gap = params["placement_gap_fraction"] * d
     v = particle_vertices(params, rng)
     v = v - np.array([0.0, 0.0, v[:, 2].min() - gap])
     vel = (0.0, 0.0, 0.0)

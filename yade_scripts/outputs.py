@@ -17,7 +17,7 @@ import math
 import os
 
 import yade
-from yade import export
+from yade import export, utils
 from yade.wrapper import Polyhedra, Sphere
 
 FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m",
@@ -103,11 +103,20 @@ class EnergyRecorder:
             pe += b.state.mass * self.g * b.state.pos[2]
         return ke, pe
 
+    def _bed_pe(self) -> float:
+        bodies, g = self.O.bodies, self.g
+        return sum(bodies[i].state.mass * g * bodies[i].state.pos[2] for i in self.bed_ids)
+
     def record(self) -> dict:
         O = self.O
         ke_r, pe_r = self._group(self.registry.ids())
         ke_i, pe_i = self._group(self.impactor_ids)
-        ke_b, pe_b = self._group(self.bed_ids)
+        if self.bed_ids:
+            # the bed is every moving body that is neither rock nor impactor: its kinetic
+            # energy is YADE's total (C++) minus theirs, which avoids a Python loop over it
+            ke_b, pe_b = max(utils.kineticEnergy() - ke_r - ke_i, 0.0), self._bed_pe()
+        else:
+            ke_b, pe_b = 0.0, 0.0
         vmax = max((O.bodies[i].state.vel.norm() for i in self.registry.ids()), default=0.0)
         row = {"step": O.iter, "time_s": O.time, "ke_rock_j": ke_r, "ke_impactor_j": ke_i, "ke_bed_j": ke_b,
                "pe_rock_j": pe_r, "pe_impactor_j": pe_i, "pe_bed_j": pe_b,
@@ -177,6 +186,11 @@ class VtkSeries:
             sph_file = f"scene-spheres-{n:08d}.vtk"
         self.frames.append((O.time, poly_file, sph_file))
         self.write_pvd()
+
+    def write_every(self, period_s) -> None:
+        """Write a frame if ``period_s`` (s, None: never) has passed since the last one."""
+        if period_s and self.O.time >= self.frames[-1][0] + period_s:
+            self.write()
 
     def write_pvd(self) -> None:
         for name, col in (("rocks.pvd", 1), ("spheres.pvd", 2)):

@@ -30,6 +30,19 @@ class SceneFailure(RuntimeError):
     """A guard inside the scene stopped the run (message names the check)."""
 
 
+def describe(exc: BaseException) -> str:
+    """One string with the exception and its traceback (safe to carry out of YADE's step thread)."""
+    return f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+
+
+def fail_from_step(text: str) -> None:
+    """Re-raise, in the main thread, a failure that :func:`describe` caught in the step loop:
+    the full text goes to the log, the first line becomes the SceneFailure message."""
+    print(text, file=sys.stderr, flush=True)
+    first = text.splitlines()[0] if text else "unknown failure in the step loop"
+    raise SceneFailure(first.split(": ", 1)[1] if first.startswith("SceneFailure: ") else first)
+
+
 def load_params(path: str = "params.json") -> dict:
     with open(path) as fh:
         return json.load(fh)

@@ -115,3 +115,11 @@ def test_killed_run_is_recorded_as_failed(tmp_path):
     info = read_run_json(tmp_path / "k")
     assert info["status"] == "failed" and not is_completed(tmp_path / "k")
     assert (tmp_path / "k" / "log.txt").stat().st_size > 0
+
+
+def test_guard_stops_the_run_as_failed_naming_the_check(tmp_path):
+    spec = DropWeightSpec("limestone", 0.02, 2.5, 2, guard_speed_factor=1.01)
+    res = run_scene(spec, tmp_path / "g", timeout_s=300)
+    assert res.status == "failed" and "guard max_speed" in res.message, res.message
+    assert (tmp_path / "g" / "failed.json").is_file() and not (tmp_path / "g" / "completed.json").exists()
+    assert read_run_json(tmp_path / "g")["exit_code"] == 1
