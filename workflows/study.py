@@ -103,14 +103,18 @@ def _fmt(p) -> str:
     return f"{p:.3g}" if isinstance(p, (int, float)) else str(p)
 
 
-def run_study(out_dir, preset: str = "quick", *, executor=None, retry_failed: bool = False,
-              progress: bool = True, stream=None) -> StudyResult:
-    """Run the preset's sweep into ``out_dir`` (resuming), analyse it, and write the report."""
+def run_study(out_dir, preset: str = "quick", *, sweep: Sweep | None = None, executor=None,
+              retry_failed: bool = False, progress: bool = True, stream=None, analysis_options=None) -> StudyResult:
+    """Run the preset's sweep (or ``sweep``) into ``out_dir`` (resuming), analyse it, write the report.
+
+    ``analysis_options``: a ``workflows.analysis.AnalysisOptions`` (default: its defaults).
+    """
     from .sweep_run import run_sweep
 
     stream = stream or sys.stderr
     t0 = time.monotonic()
-    sweep = load_preset(preset)
+    if sweep is None:
+        sweep = load_preset(preset)
     out_dir = Path(out_dir)
     sres = run_sweep(sweep, out_dir, executor=executor, retry_failed=retry_failed,
                      progress=progress, stream=stream)
@@ -133,7 +137,7 @@ def run_study(out_dir, preset: str = "quick", *, executor=None, retry_failed: bo
 
         print(f"analysing {len(run_dirs)} completed runs into {out_dir} ...", file=stream)
         try:
-            result.analysis = analyze(run_dirs, out_dir)
+            result.analysis = analyze(run_dirs, out_dir, analysis_options)
             st.atomic_write_text(stamp_path, json.dumps({"stamp": stamp, "n_runs": len(run_dirs)}) + "\n")
         except ValueError as exc:  # e.g. too few points to fit: report it, keep the runs
             result.analysis_error = str(exc)

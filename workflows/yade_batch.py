@@ -14,7 +14,8 @@
 * ``DIR/runs/<name>/params.json`` and ``scene.py`` for every point not yet
   complete: the same files ``rockfrag sweep`` would write. A rockfall sweep
   needs its settled beds, so the export settles each distinct bed once
-  (cached, as for any run) and copies ``bed.npz`` into the run directories.
+  (cached, as for any run) and writes ``bed.npz`` into the run directories
+  through ``workflows.bedcache.install_bed``, as the runner does.
 
 Then ``yade-batch -j $(nproc) --job-threads 1 TABLE rockfrag_yade_batch.py``
 runs the sweep. The driver skips a completed run, runs the prepared
@@ -171,11 +172,10 @@ def prepare_run_dir(point, run_dir: Path, bed_cache_dir=None) -> None:
             shutil.rmtree(p)
         elif p.exists():
             p.unlink()
-    if spec.kind == "rockfall":
-        from .bedcache import ensure_bed
+    if spec.kind == "rockfall":  # the same call as workflows.runner.run_scene
+        from .bedcache import install_bed
 
-        bed_file = ensure_bed(params["bed"], params["material"], bed_cache_dir, "yade", None, REPO_ROOT, yade_env(1))
-        shutil.copyfile(bed_file, run_dir / "bed.npz")
+        install_bed(params["bed"], params["material"], run_dir, bed_cache_dir, "yade", None, REPO_ROOT, yade_env(1))
     st.atomic_write_text(run_dir / "params.json", json.dumps(params, indent=2, sort_keys=True, default=str) + "\n")
     st.atomic_write_text(run_dir / "scene.py", scene_script(params, REPO_ROOT))
 

@@ -1,10 +1,16 @@
 """The same sweep on a Dask LocalCluster gives the same results as local execution.
 
-Two tiny drop-weight points are run once by the local pool and once by a Dask
-LocalCluster of two single-threaded workers, into separate directories; the
-run directories get the same names, and the outputs that carry physics
-(``fragments.csv``, ``energy.csv``) and the analysis table (``breakage.csv``,
-less its run_dir column) are identical.
+Two tiny rockfall points are run once by the local pool and once by a Dask
+LocalCluster of two single-threaded workers, into separate directories. The run
+directories get the same names and byte-identical inputs (``params.json``,
+``scene.py``); the analysis table ``breakage.csv`` (less its run_dir column) is the
+same. ``fragments.csv`` agrees exactly in what the breakage analysis reads (ids,
+volumes, masses, sizes) and to 5 % in final positions and velocities: the rockfall
+scene itself is not bit-reproducible from one YADE process to the next (measured: the
+block's initial potential energy differs in the last digit between two runs of the
+same scene.py, and `setarch -R` (no address randomisation) makes it repeat, so the
+difference comes from address-ordered containers inside YADE; the contact dynamics
+amplify it to a few 0.1 % by the end). That noise is the scene's, not the executor's.
 """
 from __future__ import annotations
 
@@ -16,14 +22,16 @@ from workflows.executors import DaskExecutor, LocalExecutor
 from workflows.sweep import sweep_from_dict
 from workflows.sweep_run import run_sweep
 
-pytestmark = pytest.mark.yade
+from sweep_checks import assert_same_run  # tests/yade/sweep_checks.py (tests/yade is on sys.path)
 
+pytestmark = pytest.mark.yade
 
 def test_dask_local_cluster_matches_local(tmp_path):
     sweep = sweep_from_dict({
-        "sweep": {"name": "dw", "scene": "drop-weight", "lithologies": ["limestone"], "timeout_s": 300},
-        "grid": {"particle_size_m": [0.02], "velocity_m_per_s": [1.5, 2.5]},
+        "sweep": {"name": "rf", "scene": "rockfall", "lithologies": ["limestone"], "timeout_s": 300},
+        "grid": {"block_size_m": [0.2], "height_m": [1.5, 4.0]},
         "replicates": {"seeds": [3]},
+        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "max_time_s": 0.01},
     })
     names = [p.name for p in sweep.points()]
     local = run_sweep(sweep, tmp_path / "local", executor=LocalExecutor(2), progress=False)
@@ -31,17 +39,13 @@ def test_dask_local_cluster_matches_local(tmp_path):
     assert sorted(local.completed) == sorted(dask.completed) == sorted(names)
     assert dask.executor.startswith("dask LocalCluster")
     for n in names:
-        for f in ("fragments.csv", "energy.csv"):
-            a = (st.runs_dir(tmp_path / "local") / n / f).read_bytes()
-            b = (st.runs_dir(tmp_path / "dask") / n / f).read_bytes()
-            assert a == b, f"{n}/{f} differs between local and Dask"
+        assert_same_run(st.runs_dir(tmp_path / "local") / n, st.runs_dir(tmp_path / "dask") / n)
     from workflows.analysis import analyze
 
-    ra = analyze(local.run_dirs(), tmp_path / "an_local", figures=False)
-    rb = analyze(dask.run_dirs(), tmp_path / "an_dask", figures=False)
+    analyze(local.run_dirs(), tmp_path / "an_local", figures=False, n_boot=20)
+    analyze(dask.run_dirs(), tmp_path / "an_dask", figures=False, n_boot=20)
     ba = pd.read_csv(tmp_path / "an_local" / "breakage.csv").drop(columns=["run_dir"])
     bb = pd.read_csv(tmp_path / "an_dask" / "breakage.csv").drop(columns=["run_dir"])
     assert len(ba) == 2
     pd.testing.assert_frame_equal(ba.sort_values("h_m").reset_index(drop=True),
-                                  bb.sort_values("h_m").reset_index(drop=True))
-    assert ra.breakage.shape == rb.breakage.shape
+                                  bb.sort_values("h_m").reset_index(drop=True), check_exact=False, rtol=1e-9)

@@ -1,9 +1,9 @@
 """Sweeps on real YADE: killed part-way and resumed with no completed run repeated; a failing
 point (forced time-out) is recorded with its log while the others finish.
 
-The scenes are the cheapest there are (drop-weight: one ball, one particle, one anvil).
-``rockfrag sweep`` runs as a subprocess, so it can be sent SIGTERM and SIGKILL like a
-user's terminal or a batch system would.
+The scenes are tiny rockfalls (a 0.2 m block on 88 spheres of D/4, 0.01 s simulated,
+breakage off: a few seconds each). ``rockfrag sweep`` runs as a subprocess, so it can be
+sent SIGTERM and SIGKILL like a user's terminal or a batch system would.
 """
 from __future__ import annotations
 
@@ -27,19 +27,24 @@ pytestmark = pytest.mark.yade
 ROCKFRAG = [sys.executable, "-m", "workflows.cli"]
 
 
-def _sweep_file(tmp_path: Path, velocities, extra: str = "") -> Path:
-    f = tmp_path / "dw.toml"
+def _sweep_file(tmp_path: Path, heights, extra: str = "") -> Path:
+    f = tmp_path / "rf.toml"
     f.write_text(textwrap.dedent(f"""\
         [sweep]
-        name = "dw"
-        scene = "drop-weight"
+        name = "rf"
+        scene = "rockfall"
         lithologies = ["limestone"]
         timeout_s = 300
         [grid]
-        particle_size_m = [0.02]
-        velocity_m_per_s = {list(velocities)!r}
+        block_size_m = [0.2]
+        height_m = {list(heights)!r}
         [replicates]
         seeds = [1]
+        [fidelity]
+        bed_size_ratio = 4.0
+        bed_extent_factor = 2.0
+        bed_depth_factor = 0.5
+        max_time_s = 0.01
         """) + extra)
     return f
 
@@ -91,7 +96,7 @@ def _no_processes_left(out, names):
 
 
 def test_killed_sweep_resumes_without_repeating_completed_runs(tmp_path):
-    sf = _sweep_file(tmp_path, [1.0, 1.5, 2.0, 2.5])
+    sf = _sweep_file(tmp_path, [1.0, 2.0, 3.0, 4.0])
     names = [p.name for p in load_sweep(sf).points()]
     out = tmp_path / "out"
 
@@ -141,9 +146,9 @@ def test_killed_sweep_resumes_without_repeating_completed_runs(tmp_path):
 
 
 def test_timed_out_point_is_recorded_with_its_log_and_the_others_finish(tmp_path):
-    sf = _sweep_file(tmp_path, [1.0, 2.5], extra=textwrap.dedent("""\
+    sf = _sweep_file(tmp_path, [1.0, 2.0], extra=textwrap.dedent("""\
         [[override]]
-        match = { velocity_m_per_s = 2.5 }
+        match = { height_m = 2.0 }
         timeout_s = 1
         """))
     pts = load_sweep(sf).points()

@@ -12,6 +12,8 @@ import pytest
 from workflows import sweep_state as st
 from workflows.sweep import load_sweep
 
+from sweep_checks import assert_same_run  # tests/yade/sweep_checks.py (tests/yade is on sys.path)
+
 pytestmark = pytest.mark.yade
 
 ROCKFRAG = [sys.executable, "-m", "workflows.cli"]
@@ -22,14 +24,19 @@ def test_exported_table_runs_under_yade_batch_like_rockfrag_sweep(tmp_path):
     sf.write_text(textwrap.dedent("""\
         [sweep]
         name = "one"
-        scene = "drop-weight"
-        lithologies = ["hs_sandstone"]
+        scene = "rockfall"
+        lithologies = ["ls_sandstone"]
         timeout_s = 300
         [grid]
-        particle_size_m = [0.02]
-        velocity_m_per_s = [2.0]
+        block_size_m = [0.2]
+        height_m = [2.0]
         [replicates]
         seeds = [4]
+        [fidelity]
+        bed_size_ratio = 4.0
+        bed_extent_factor = 2.0
+        bed_depth_factor = 0.5
+        max_time_s = 0.01
         """))
     (name,) = [p.name for p in load_sweep(sf).points()]
     ref = subprocess.run(ROCKFRAG + ["sweep", str(sf), "--out", str(tmp_path / "ref"), "--no-progress"],
@@ -42,15 +49,15 @@ def test_exported_table_runs_under_yade_batch_like_rockfrag_sweep(tmp_path):
                          capture_output=True, text=True, cwd=work, timeout=120)
     assert exp.returncode == 0, exp.stdout + exp.stderr
     table = (work / "table.txt").read_text()
-    assert f"'out/runs/{name}'" in table and "'hs_sandstone'" in table  # strings quoted for eval
+    assert f"'out/runs/{name}'" in table and "'ls_sandstone'" in table  # strings quoted for eval
     assert st.point_state(work / "out", name)[0] == st.INTERRUPTED  # prepared, not run
     run = subprocess.run(["yade-batch", "-j", "1", "--job-threads", "1", "table.txt", "rockfrag_yade_batch.py"],
                          capture_output=True, text=True, cwd=work, timeout=300)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     info = json.loads((st.runs_dir(work / "out") / name / "run.json").read_text())
     assert info["status"] == "completed" and info["runner"] == "yade-batch", info
-    for f in ("fragments.csv", "energy.csv"):
-        assert (st.runs_dir(work / "out") / name / f).read_bytes() == (st.runs_dir(tmp_path / "ref") / name / f).read_bytes()
+    # same inputs, same results up to the scene's own run-to-run noise (see test_sweep_dask.py)
+    assert_same_run(st.runs_dir(work / "out") / name, st.runs_dir(tmp_path / "ref") / name)
     # rockfrag sees the yade-batch run as its own: nothing left to do
     again = subprocess.run(ROCKFRAG + ["sweep", str(sf), "--out", str(work / "out"), "--no-progress"],
                            capture_output=True, text=True, timeout=60)

@@ -1,0 +1,50 @@
+"""The study driver on real YADE: sweep, analysis, report, final lines; a second call on the
+same directory redoes nothing. (The quick preset itself takes minutes: its sizing is in
+docs/sweeps.md; here a few tiny rockfall runs stand in for it through the same code.)"""
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from workflows.analysis import AnalysisOptions
+from workflows.executors import LocalExecutor
+from workflows.study import load_preset, run_study
+from workflows.sweep import sweep_from_dict
+
+pytestmark = pytest.mark.yade
+
+
+def test_presets_are_valid_and_the_quick_one_has_what_the_issue_asks():
+    q = load_preset("quick")
+    assert q.kind == "rockfall" and len(q.lithologies) >= 2 and len(q.grid["block_size_m"]) == 2
+    assert len(q.grid["height_m"]) >= 3 and len(q.seeds) >= 2
+    assert all(p.fidelity.get("breakage_enabled") is True for p in q.points())
+    p = load_preset("paper")
+    assert len(p.points()) == 3 * 4 * 8 * 3 and all(x.fidelity["breakage_enabled"] for x in p.points())
+
+
+def test_study_runs_analyses_reports_and_resumes(tmp_path):
+    sweep = sweep_from_dict({
+        "sweep": {"name": "mini", "scene": "rockfall", "lithologies": ["limestone"], "timeout_s": 300},
+        "grid": {"block_size_m": [0.2], "height_m": [1.0, 3.0]},
+        "replicates": {"seeds": [1, 2]},
+        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "max_time_s": 0.01},
+    })
+    opts = AnalysisOptions(n_boot=50)
+    err = io.StringIO()
+    r = run_study(tmp_path, sweep=sweep, executor=LocalExecutor(2), progress=False, stream=err,
+                  analysis_options=opts)
+    assert len(r.sweep_result.completed_now) == 4 and not r.sweep_result.failed
+    for f in ("breakage.csv", "fits.json", "report.md", "points.csv", "sweep.json"):
+        assert (tmp_path / f).is_file(), f
+    text = "\n".join(r.lines)
+    assert "run now 4 (4 completed, 0 failed)" in text and "failed: none" in text
+    assert "master curve" in text and f"report: {tmp_path / 'report.md'}" in text
+    mtime = (tmp_path / "breakage.csv").stat().st_mtime_ns
+
+    r2 = run_study(tmp_path, sweep=sweep, executor=LocalExecutor(2), progress=False, stream=err,
+                   analysis_options=opts)
+    assert r2.sweep_result.ran == [] and r2.analysis_skipped
+    assert "analysis: up to date" in "\n".join(r2.lines)
+    assert (tmp_path / "breakage.csv").stat().st_mtime_ns == mtime
