@@ -14,6 +14,9 @@ amplify it to a few 0.1 % by the end). That noise is the scene's, not the execut
 """
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pandas as pd
 import pytest
 
@@ -38,6 +41,20 @@ def test_dask_local_cluster_matches_local(tmp_path):
     dask = run_sweep(sweep, tmp_path / "dask", executor=DaskExecutor(local_workers=2), progress=False)
     assert sorted(local.completed) == sorted(dask.completed) == sorted(names)
     assert dask.executor.startswith("dask LocalCluster")
+    # the scale-out path: `rockfrag sweep --scheduler ADDRESS` against a running scheduler
+    # (here a LocalCluster; on SLURM/PBS the address of a dask-jobqueue cluster), with one
+    # point added to the sweep: only that one runs, on the cluster's worker
+    from dask.distributed import LocalCluster
+
+    f = tmp_path / "rf.toml"
+    f.write_text(sweep.source_text.replace("height_m = [1.5, 4.0]", "height_m = [1.5, 4.0, 2.5]"))
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster:
+        more = subprocess.run([sys.executable, "-m", "workflows.cli", "sweep", str(f), "--out", str(tmp_path / "dask"),
+                               "--scheduler", cluster.scheduler_address, "--no-progress"],
+                              capture_output=True, text=True, timeout=300)
+    assert more.returncode == 0, more.stdout + more.stderr
+    assert f"dask scheduler {cluster.scheduler_address}" in more.stdout
+    assert "run now: 1 (1 completed, 0 failed)" in more.stdout and "already complete: 2" in more.stdout
     for n in names:
         assert_same_run(st.runs_dir(tmp_path / "local") / n, st.runs_dir(tmp_path / "dask") / n)
     from workflows.analysis import analyze
