@@ -57,7 +57,7 @@ class _SceneSpec:
     timestep_safety: float = 0.3            # fraction of the P-wave step (yade_scripts/timestep.py)
     overlap_per_step_fraction: float = 0.002  # v_impact * dt <= this * smallest body size
     min_fragment_size_m: float | None = None  # None: 0.1 x the initial rock size
-    breakage_period_steps: int = 100        # breakage callback period
+    breakage_period_steps: int = 1          # breakage callback period (steps): 1 resolves the ~20-step impact contacts (docs/breakage-callback.md)
     fragment_representation: str = "polyhedron"
     # -- physics / breakage switches
     breakage_enabled: bool = False

@@ -28,7 +28,8 @@ def functors(params: dict) -> dict:
     scene = params["scene"]
     spheres_rep = params["breakage"]["enabled"] and params["breakage"]["representation"] == "sphere"
     bound, ig2, ip2, law2 = ["Bo1_Polyhedra_Aabb"], [], [], []
-    poly_poly = scene == "drop-weight" or params["breakage"]["enabled"]
+    # sphere fragments replace the only polyhedron of a rockfall (the block) at its first breakage
+    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and not spheres_rep)
     sphere_poly = (scene == "drop-weight" and params["impactor"] == "ball") or scene == "rockfall" or spheres_rep
     if scene == "rockfall" or sphere_poly:
         bound.insert(0, "Bo1_Sphere_Aabb")
@@ -37,6 +38,8 @@ def functors(params: dict) -> dict:
         ig2 += ["Ig2_Sphere_Sphere_ScGeom", "Ig2_Wall_Sphere_ScGeom"]
         ip2 += ["Ip2_ViscElMat_ViscElMat_ViscElPhys"]
         law2 += ["Law2_ScGeom_ViscElPhys_Basic"]
+        if spheres_rep:  # sphere fragments (FrictMat) against the ViscElMat bed/walls and each other
+            ip2 += ["Ip2_FrictMat_FrictMat_FrictPhys"]
     elif spheres_rep:
         ig2 += ["Ig2_Sphere_Sphere_ScGeom"]
         ip2 += ["Ip2_FrictMat_FrictMat_FrictPhys"]

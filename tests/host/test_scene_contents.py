@@ -175,12 +175,7 @@ CASES = {
 }
 #: known defects of the generator (workflows/scriptgen.py, not this test's to fix): strict
 #: xfail, so the test turns red once the generator is fixed and this entry must go.
-KNOWN_MISSING = {
-    "rockfall_breakage_spheres": "scriptgen.functors() gives rockfall sphere fragments (FrictMat) no Ip2 for their "
-                                 "contacts with the ViscElMat bed and walls: YADE aborts with 'Undefined or ambiguous "
-                                 "IPhys dispatch for types FrictMat and ViscElMat' (Ip2_FrictMat_FrictMat_FrictPhys "
-                                 "needed)",
-}
+KNOWN_MISSING: dict = {}
 
 
 def expected_bodies(params: dict) -> list[tuple]:
