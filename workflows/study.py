@@ -139,8 +139,8 @@ def run_study(out_dir, preset: str = "quick", *, sweep: Sweep | None = None, exe
         try:
             result.analysis = analyze(run_dirs, out_dir, analysis_options)
             st.atomic_write_text(stamp_path, json.dumps({"stamp": stamp, "n_runs": len(run_dirs)}) + "\n")
-        except ValueError as exc:  # e.g. too few points to fit: report it, keep the runs
-            result.analysis_error = str(exc)
+        except Exception as exc:  # e.g. too few points to fit: report it; the runs are kept
+            result.analysis_error = f"{type(exc).__name__}: {exc}"
     result.wall_s = time.monotonic() - t0
     result.lines = _final_lines(result)
     return result
