@@ -7,11 +7,13 @@ t(1 worker) / t(2 workers) of each round and their median. Target: >= 1.7
 on a 2-core machine (issue 6).
 
 Default sweep: ``--points`` seeds of the quick study's cheapest rockfall point
-(its first lithology, block size and height, its fidelity); the bed is settled
-before the timed sweeps. ``--scene drop-weight``: 0.02 m limestone particles
+(its first lithology, block size and height, its fidelity, but breakage off so
+that every run costs the same: with breakage on, one seed that breaks costs 10x
+one that does not, and a sweep of a few points takes as long as its longest run);
+the bed is settled before the timed sweeps. ``--scene drop-weight``: 0.02 m limestone particles
 at ``--points`` velocities from 1 to 2.5 m/s.
 
-    .venv/bin/python bench/bench_sweep_speedup.py [--repeats 3] [--points 4] [--scene rockfall|drop-weight]
+    .venv/bin/python bench/bench_sweep_speedup.py [--repeats 3] [--points 8] [--scene rockfall|drop-weight] [--breakage]
 
 The "cores busy" figure (CPU time of the YADE processes / wall time) tells
 whether the runs are CPU-bound: a run that waits rather than computes speeds
@@ -37,7 +39,7 @@ from workflows.sweep import sweep_from_dict
 from workflows.sweep_run import run_sweep
 
 
-def small_sweep(points: int, scene: str, record_period_steps: int | None = None):
+def small_sweep(points: int, scene: str, record_period_steps: int | None = None, breakage: bool = False):
     if scene == "drop-weight":
         velocities = [round(1.0 + 1.5 * i / max(1, points - 1), 3) for i in range(points)]
         return sweep_from_dict({
@@ -53,7 +55,8 @@ def small_sweep(points: int, scene: str, record_period_steps: int | None = None)
         "sweep": {"name": "bench", "scene": "rockfall", "lithologies": [q.lithologies[0]], "timeout_s": 1800},
         "grid": {"block_size_m": [q.grid["block_size_m"][0]], "height_m": [q.grid["height_m"][0]]},
         "replicates": {"seeds": list(range(1, points + 1))},
-        "fidelity": dict(q.fidelity, **({"record_period_steps": record_period_steps} if record_period_steps else {})),
+        "fidelity": dict(q.fidelity, breakage_enabled=breakage,
+                         **({"record_period_steps": record_period_steps} if record_period_steps else {})),
         "override": [dict(o) for o in q.overrides if o["match"].get("block_size_m") in (None, q.grid["block_size_m"][0])],
     })
 
@@ -77,18 +80,21 @@ def timed(sweep, workers: int, root: Path) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--points", type=int, default=4)
+    ap.add_argument("--points", type=int, default=8)
     ap.add_argument("--scene", choices=("drop-weight", "rockfall"), default="rockfall")
     ap.add_argument("--record-period-steps", type=int, default=0,
                     help="rockfall: steps between the scene's records (each O.run(n, True) call waits ~40 ms "
                          "in YADE 2023.02, so a small period makes runs wait rather than compute); 0: scene default")
+    ap.add_argument("--breakage", action="store_true",
+                    help="rockfall: breakage on (runs then differ in cost by 10x: one seed breaks, another not, "
+                         "and the sweep's time is that of its longest run)")
     a = ap.parse_args()
-    sweep = small_sweep(a.points, a.scene, a.record_period_steps or None)
+    sweep = small_sweep(a.points, a.scene, a.record_period_steps or None, a.breakage)
     root = Path(tempfile.mkdtemp(prefix="rockfrag_bench_sweep_"))
     print(f"load average before: {os.getloadavg()[0]:.2f} (2 cores; other work on the machine inflates both times)",
           flush=True)
     if a.scene == "rockfall":  # settle the bed outside the timed sweeps (it is cached)
-        timed(small_sweep(1, a.scene, a.record_period_steps or None), 1, root)
+        timed(small_sweep(1, a.scene, a.record_period_steps or None, a.breakage), 1, root)
     ratios, t1s, t2s = [], [], []
     try:
         for r in range(a.repeats):
