@@ -26,8 +26,14 @@ from .bedcache import install_bed
 from .scriptgen import REPO_ROOT, scene_script
 
 #: files and directories a run writes (removed before a forced re-run)
-RUN_OUTPUTS = ("params.json", "scene.py", "log.txt", "run.json", "fragments.csv", "energy.csv", "completed.json",
-               "failed.json", "bed.npz", "ledger.csv", "fines.csv", "vtk")
+#: what YADE writes in a run directory (cleared before every attempt)
+SCENE_OUTPUTS = ("fragments.csv", "energy.csv", "completed.json", "failed.json", "ledger.csv", "fines.csv",
+                 "events.csv", "breakage.json", "vtk")
+RUN_OUTPUTS = ("params.json", "scene.py", "log.txt", "run.json", "bed.npz") + SCENE_OUTPUTS
+#: signals on which YADE 2023.02a dies at random (heap corruption in its CGAL polyhedra
+#: intersection: "malloc(): unaligned fastbin chunk detected"; see docs/scenes.md); a run
+#: killed by one of these is relaunched, up to ``crash_retries`` times
+CRASH_SIGNALS = (signal.SIGABRT, signal.SIGSEGV)
 PROGRESS_PREFIX = "rockfrag-progress:"
 
 
@@ -95,18 +101,24 @@ def is_completed(run_dir) -> bool:
 
 
 def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None, progress=None,
-              threads: int = 1, yade_cmd: str = "yade", bed_cache_dir=None, repo_root=None) -> RunResult:
+              threads: int = 1, yade_cmd: str = "yade", bed_cache_dir=None, repo_root=None,
+              crash_retries: int = 2) -> RunResult:
     """Run ``spec`` (a DropWeightSpec or RockfallSpec) in the run directory ``out_dir``.
 
     Bad input raises ValueError before anything is written. ``progress`` (callable taking
     one str) receives the scene's progress lines. ``timeout_s`` kills YADE (and records a
-    failed run) after that many seconds of wall time. Returns a :class:`RunResult`.
+    failed run) after that many seconds of wall time (per attempt). A YADE process that
+    dies on one of :data:`CRASH_SIGNALS` is relaunched up to ``crash_retries`` times; each
+    crashed attempt's log is kept as ``log.crash-N.txt`` and listed under ``crashes`` in
+    run.json. Returns a :class:`RunResult`.
     """
     spec.validate()
     if not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     if timeout_s is not None and not (timeout_s > 0):
         raise ValueError(f"timeout_s must be positive, got {timeout_s!r}")
+    if not isinstance(crash_retries, int) or crash_retries < 0:
+        raise ValueError(f"crash_retries must be a non-negative integer, got {crash_retries!r}")
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
     params = spec.to_params(repo_root)
     run_dir = Path(out_dir).resolve()
@@ -120,12 +132,7 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
         return RunResult("skipped", run_dir, old.get("exit_code"), 0.0, "already completed (use force to re-run)",
                          old.get("steps"), old.get("sim_time_s"), old)
     run_dir.mkdir(parents=True, exist_ok=True)
-    for name in RUN_OUTPUTS:
-        p = run_dir / name
-        if p.is_dir():
-            shutil.rmtree(p)
-        elif p.exists():
-            p.unlink()
+    _clear(run_dir, RUN_OUTPUTS + tuple(p.name for p in run_dir.glob("log.crash-*.txt")))
 
     info = {"status": "running", "scene": spec.kind, "spec": spec.to_dict(), "seed": int(spec.seed),
             "threads": threads, "rockfrag_version": __version__, "git_commit": git_commit(repo_root),
@@ -144,11 +151,32 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     _write_text_atomic(run_dir / "scene.py", scene_script(params, repo_root))
     _write_json_atomic(run_dir / "run.json", info)
 
-    rc, timed_out = _launch(info["command"], run_dir, env, timeout_s, progress)
+    crashes = []
+    while True:
+        rc, timed_out = _launch(info["command"], run_dir, env, timeout_s, progress)
+        if timed_out or rc is None or -rc not in CRASH_SIGNALS or len(crashes) >= crash_retries:
+            break
+        kept = run_dir / f"log.crash-{len(crashes) + 1}.txt"
+        os.replace(run_dir / "log.txt", kept)
+        crashes.append({"exit_code": rc, "log": kept.name})
+        info["crashes"] = crashes
+        _write_json_atomic(run_dir / "run.json", info)
+        if progress:
+            progress(f"YADE died on signal {-rc}; relaunching ({len(crashes)}/{crash_retries})")
+        _clear(run_dir, SCENE_OUTPUTS)
     message = ""
     if timed_out:
         message = f"timed out after {timeout_s} s (killed)"
     return _finish(run_dir, info, t0, rc, message)
+
+
+def _clear(run_dir: Path, names) -> None:
+    for name in names:
+        p = run_dir / name
+        if p.is_dir():
+            shutil.rmtree(p)
+        elif p.exists():
+            p.unlink()
 
 
 def _launch(cmd, run_dir: Path, env: dict, timeout_s, progress) -> tuple[int | None, bool]:
