@@ -22,13 +22,13 @@ import json
 import math
 import os
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .atomic_io import write_text_atomic
 from . import fits as F
 from .breakage_metrics import (G_M_PER_S2, length_ratio, normalised_breakage_index, potential_breakage,
                                relative_breakage, specific_impact_energy_j_per_kg)
@@ -93,22 +93,6 @@ class AnalysisResult:
 
 
 # --------------------------------------------------------------------------- helpers
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def _warn(msg: str):
     print(f"warning: {msg}", file=sys.stderr)
 

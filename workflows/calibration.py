@@ -39,6 +39,7 @@ import pandas as pd
 
 import breakage_plugin as bp
 
+from .atomic_io import write_text_atomic
 from .calibration_fit import wilson_interval
 
 __all__ = [
@@ -591,9 +592,9 @@ def run_campaign_trials(plan: pd.DataFrame, out_dir, workers: int | None = None,
             shutil.rmtree(cdir)
         cdir.mkdir(parents=True, exist_ok=True)
         if not cpath.is_file():
-            _atomic_text(cpath, text)
-        _atomic_text(cdir / "scene_template.py", scene)
-        _atomic_text(cdir / "campaign.py", CAMPAIGN_SCRIPT.format(repo=str(repo_root)))
+            write_text_atomic(cpath, text)
+        write_text_atomic(cdir / "scene_template.py", scene)
+        write_text_atomic(cdir / "campaign.py", CAMPAIGN_SCRIPT.format(repo=str(repo_root)))
         chunk_dirs.append(cdir)
         if not (cdir / "campaign_done.json").is_file():
             todo.append(cdir)
@@ -612,14 +613,6 @@ def run_campaign_trials(plan: pd.DataFrame, out_dir, workers: int | None = None,
     frags = pd.concat(frs, ignore_index=True) if frs else pd.DataFrame(columns=["key", "volume_m3", "generation"])
     fines = pd.concat(fis, ignore_index=True) if fis else pd.DataFrame(columns=["key", "class_upper_m", "mass_kg"])
     return plan, results, frags, fines, outcomes
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
 
 
 def assemble_trials(plan: pd.DataFrame, results: pd.DataFrame, frags: pd.DataFrame, fines: pd.DataFrame,
@@ -701,6 +694,6 @@ def run_calibration(lithologies, out_dir, particle_sizes_m=(DEFAULT_PARTICLE_SIZ
                                                                        DEFAULT_MIN_FRAGMENT_FRACTION),
                                   **{k: v for k, v in spec_kw.items()
                                      if k not in ("max_time_s", "min_fragment_fraction")}}}
-    _atomic_text(out_dir / "campaign_summary.json", json.dumps(summary, indent=2, default=float) + "\n")
+    write_text_atomic(out_dir / "campaign_summary.json", json.dumps(summary, indent=2, default=float) + "\n")
     files.append(out_dir / "campaign_summary.json")
     return CalibrationResult(out_dir, int(len(plan)), int(len(tr)), outcomes, wall, files)

@@ -58,8 +58,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -69,6 +67,7 @@ from scipy import optimize, stats
 
 import breakage_plugin as bp
 from breakage_plugin import Material, as_material
+from .atomic_io import write_text_atomic
 
 
 def _show(value) -> str:
@@ -597,27 +596,13 @@ def material_toml(mat: Material, pb_fit: PbFit | None = None, a_fit: AFit | None
     return "\n".join(lines) + "\n"
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_material_toml(path, mat: Material, pb_fit=None, a_fit=None, base_name=None) -> Path:
     """Write :func:`material_toml` atomically to ``path`` (refuses data/materials.toml itself)."""
     path = Path(path)
     if path.resolve() == (bp.data_dir() / "materials.toml").resolve():
         raise ValueError(f"refusing to overwrite the project's material table {str(path)!r}; "
                          "write beside the results and copy the table by hand")
-    _atomic_write_text(path, material_toml(mat, pb_fit, a_fit, base_name))
+    write_text_atomic(path, material_toml(mat, pb_fit, a_fit, base_name))
     return path
 
 
@@ -640,5 +625,5 @@ def write_fit_json(path, pb_fit: PbFit | None, a_fit: AFit | None, extra: dict |
     out = dict(extra or {})
     out["pb_fit"] = pb_fit.to_dict() if pb_fit else None
     out["a_fit"] = a_fit.to_dict() if a_fit else None
-    _atomic_write_text(Path(path), json.dumps(_json_safe(out), indent=2) + "\n")
+    write_text_atomic(Path(path), json.dumps(_json_safe(out), indent=2) + "\n")
     return Path(path)

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -51,6 +50,7 @@ import numpy as np
 import pandas as pd
 
 from breakage_plugin import data_dir, known_materials
+from .atomic_io import write_text_atomic
 
 
 def _show(value) -> str:
@@ -363,20 +363,6 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     }
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_validation_csv(rows: list, path) -> Path:
     """``validation.csv``: one row per event, columns :data:`VALIDATION_COLUMNS`, atomically.
 
@@ -386,7 +372,7 @@ def write_validation_csv(rows: list, path) -> Path:
     synth = [r["event"] for r in rows if r["ibsd_synthetic"]]
     head = ("# IBSD SYNTHETIC (not field data) for: " + ", ".join(synth) + "\n") if synth else \
         "# IBSD from user files for every event\n"
-    _atomic_write_text(Path(path), head + df.to_csv(index=False, float_format="%.6g"))
+    write_text_atomic(Path(path), head + df.to_csv(index=False, float_format="%.6g"))
     return Path(path)
 
 
@@ -394,7 +380,7 @@ def write_ibsd_csv(ibsd: IBSD, path) -> Path:
     """The IBSD actually used (one row per block, largest first), with its source as a comment."""
     text = f"# {ibsd.describe()}\nvolume_m3,d_eq_m\n" + "".join(
         f"{v:.9g},{d:.6g}\n" for v, d in zip(ibsd.volumes_m3, d_eq_from_volume(ibsd.volumes_m3)))
-    _atomic_write_text(Path(path), text)
+    write_text_atomic(Path(path), text)
     return Path(path)
 
 

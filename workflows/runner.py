@@ -21,6 +21,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from .atomic_io import write_json_atomic, write_text_atomic
 from . import __version__
 from .bedcache import install_bed
 from .scriptgen import REPO_ROOT, scene_script
@@ -53,18 +54,6 @@ class RunResult:
     @property
     def ok(self) -> bool:
         return self.status in ("completed", "skipped")
-
-
-def _write_json_atomic(path: Path, obj) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
-    os.replace(tmp, path)
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def git_commit(repo_root: Path = REPO_ROOT) -> str | None:
@@ -140,16 +129,16 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
             "command": [yade_cmd, f"-j{threads}", "-x", "-n", "scene.py"]}
     t0 = time.time()
     env = yade_env(threads)
-    _write_json_atomic(run_dir / "run.json", info)
+    write_json_atomic(run_dir / "run.json", info)
     if spec.kind == "rockfall":
         try:
             info["bed"] = install_bed(params["bed"], params["material"], run_dir, bed_cache_dir, yade_cmd, progress,
                                       repo_root, env)
         except RuntimeError as exc:
             return _finish(run_dir, info, t0, None, f"bed settling failed: {exc}")
-    _write_json_atomic(run_dir / "params.json", params)
-    _write_text_atomic(run_dir / "scene.py", scene_script(params, repo_root))
-    _write_json_atomic(run_dir / "run.json", info)
+    write_json_atomic(run_dir / "params.json", params)
+    write_text_atomic(run_dir / "scene.py", scene_script(params, repo_root))
+    write_json_atomic(run_dir / "run.json", info)
 
     crashes = []
     while True:
@@ -160,7 +149,7 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
         os.replace(run_dir / "log.txt", kept)
         crashes.append({"exit_code": rc, "log": kept.name})
         info["crashes"] = crashes
-        _write_json_atomic(run_dir / "run.json", info)
+        write_json_atomic(run_dir / "run.json", info)
         if progress:
             progress(f"YADE died on signal {-rc}; relaunching ({len(crashes)}/{crash_retries})")
         _clear(run_dir, SCENE_OUTPUTS)
@@ -253,5 +242,5 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
         info["numpy_version_in_yade"] = done["versions"].get("numpy")
     if "threads" in done:
         info["threads_in_yade"] = done["threads"]
-    _write_json_atomic(run_dir / "run.json", info)
+    write_json_atomic(run_dir / "run.json", info)
     return RunResult(status, run_dir, rc, info["wall_s"], message, info.get("steps"), info.get("sim_time_s"), info)

@@ -299,6 +299,6 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor
         "wall_s_this_call": time.monotonic() - t0, "wall_s_per_event_this_call": walls,
         "note": "wall_time_s in validation.csv is the sum of the runs' own wall times (run.json)",
     }
-    fv._atomic_write_text(out_dir / "validation.json", json.dumps(meta, indent=2, default=str) + "\n")
+    fv.write_text_atomic(out_dir / "validation.json", json.dumps(meta, indent=2, default=str) + "\n")
     files.append(out_dir / "validation.json")
     return ValidationResult(out_dir, rows, files, failed, time.monotonic() - t0)
