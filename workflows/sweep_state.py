@@ -98,7 +98,15 @@ def check_outputs(run_dir) -> str | None:
     if missing:
         return f"fragments.csv lacks columns {missing}"
     if rows < 1:
-        return "fragments.csv has no body"
+        # a block may be ground entirely to fines (sizes below the smallest simulated
+        # fragment): no body left, all its mass in fines.csv -- a valid outcome
+        try:
+            with open(run_dir / "fines.csv", newline="") as fh:
+                n_fines = sum(1 for _ in csv.reader(fh)) - 1
+        except OSError:
+            n_fines = 0
+        if n_fines < 1:
+            return "fragments.csv has no body and there are no fines"
     return None
 
 

@@ -261,7 +261,10 @@ def test_point_states(tmp_path):
     assert st.point_state(sd, "noout") == (st.INVALID, "missing output params.json")
     _fake_run(R / "empty", "completed")
     (R / "empty" / "fragments.csv").write_text("id,parent_id,generation,volume_m3,mass_kg,d_eq_m\n")
-    assert st.point_state(sd, "empty") == (st.INVALID, "fragments.csv has no body")
+    assert st.point_state(sd, "empty") == (st.INVALID, "fragments.csv has no body and there are no fines")
+    # ... unless the block was ground entirely to fines: valid
+    (R / "empty" / "fines.csv").write_text("event,time_s,parent_id,class_upper_m,mass_kg\n0,0.005,1,0.2,2.7\n")
+    assert st.point_state(sd, "empty")[0] == st.COMPLETED
     _fake_run(R / "bad", "failed")
     assert st.point_state(sd, "bad") == (st.FAILED, "boom")
     _fake_run(R / "dead", "running", outputs=False)
