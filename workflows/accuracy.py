@@ -213,37 +213,10 @@ def energy_closure(run_dir: Path) -> float:
     return float((tot.iloc[-1] - tot.iloc[0]) / ke0) if ke0 > 0 else float("nan")
 
 
-def _all_fines(run_dir: Path, opt: AnalysisOptions) -> tuple[dict, object]:
-    """Br etc. of a run whose whole block went to fines (fragments.csv empty): the analysis
-    (workflows/analysis.analyze_run) refuses such a run, but its size distribution is the fines'."""
-    from .breakage_metrics import relative_breakage
-    from .distributions import run_distributions
-    from .reading import read_fines
-
-    brk = json.loads((run_dir / "breakage.json").read_text())
-    params = json.loads((run_dir / "params.json").read_text())
-    fines = read_fines(run_dir)
-    m0 = float(brk["initial_rock_mass_kg"])
-    d0 = float(params["block_size_m"])
-    dist = run_distributions(np.array([]), np.array([]), [d0], [m0], fines["class_upper_m"].to_numpy(float),
-                             fines["mass_kg"].to_numpy(float), d_min_m=opt.d_min_m, d_min_ratio=opt.d_min_ratio,
-                             fractal_dimension=opt.fractal_dimension, n_grid=opt.n_grid,
-                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None)
-    total = float(fines["mass_kg"].sum())
-    row = {"Br": relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu), "n_fragments": 0,
-           "largest_fragment_fraction": 0.0, "mass_balance_rel": (total - m0) / m0}
-    return row, dist
-
-
 def measure(run_dir: Path) -> dict:
     """Br, d50, counts, closures, steps and wall time of one completed run directory."""
     opt = AnalysisOptions(figures=False)
-    try:
-        row, dist = analyze_run(run_dir, opt)
-    except ValueError as exc:
-        if "has no rock body" not in str(exc):
-            raise
-        row, dist = _all_fines(run_dir, opt)
+    row, dist = analyze_run(run_dir, opt)  # a block ground entirely to fines included
     info = read_run_json(run_dir) or {}
     loop = info.get("loop") or {}
     return {"Br": float(row["Br"]), "d50_m": d50_m(dist), "n_fragments": int(row["n_fragments"]),

@@ -190,9 +190,10 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
     params = read_params(run_dir)
     density = density_from_params(params)
     frag = read_fragments(run_dir)
-    if len(frag) == 0:
-        raise ValueError(f"{run_dir}: fragments.csv has no rock body")
     fines = read_fines(run_dir)
+    if len(frag) == 0 and not float(fines["mass_kg"].sum()) > 0:
+        raise ValueError(f"{run_dir}: fragments.csv has no rock body and fines.csv no fines")
+    # a block ground entirely to fines (no body left) is a valid result: Fc is its fines alone
     mass = frag["mass_kg"].to_numpy(float)
     if np.any(~np.isfinite(mass)):
         if not density:
@@ -232,7 +233,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
     total = float(mass.sum() + fines_mass)
     row = dict(lithology=_lithology(params), D_m=D, h_m=h, l=length_ratio(h, D), Br=br, Bp=bp,
                eta=normalised_breakage_index(br, bp), n_fragments=int(len(frag)),
-               largest_fragment_fraction=float(mass.max() / total), fines_fraction=fines_mass / total,
+               largest_fragment_fraction=float(mass.max() / total) if mass.size else 0.0, fines_fraction=fines_mass / total,
                seed=_lookup(params, "seed"), run_dir=_display_path(run_dir, out_dir),
                scene=_lookup(params, "scene", "kind"),
                energy_j_per_kg=specific_impact_energy_j_per_kg(h), d0_m=d0, d0_source=v0_source,

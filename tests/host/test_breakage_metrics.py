@@ -2,6 +2,7 @@
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import workflows
@@ -136,3 +137,17 @@ def test_fines_spread_log_uniformly_within_classes():
     np.testing.assert_allclose(fines_passing_kg(g, [0.001, 0.002], [1.0, 1.0]), [0, 1, 1.5, 2, 2])
     with pytest.raises(ValueError, match="class_lower_m"):
         fines_passing_kg(g, [0.001], [1.0], class_lower_m=[0.002])
+
+
+def test_block_ground_entirely_to_fines_is_analysed(tmp_path):
+    """No rock body left (fragments.csv empty), all mass in fines.csv following Fu: Br ~ 1."""
+    from analysis_fixtures import write_run
+    from workflows.analysis import analyze_run
+
+    rd = write_run(tmp_path / "r", "limestone", 1.0, 50.0, 1, w=1.0, fines_below_ratio=1.0)
+    assert len(pd.read_csv(rd / "fragments.csv")) == 0
+    row, _ = analyze_run(rd)
+    assert row["n_fragments"] == 0 and row["largest_fragment_fraction"] == 0.0
+    assert row["fines_fraction"] == pytest.approx(1.0)
+    assert row["Br"] == pytest.approx(1.0, abs=0.05)
+    assert abs(row["mass_balance_rel"]) < 1e-9
