@@ -59,10 +59,17 @@ class Material:
         return cls(**d)
 
 
+_TABLES: dict = {}  # (path, mtime_ns, size) -> parsed table: a sweep loads materials per point
+
+
 def _read_table(path: Path | None = None) -> dict:
     path = Path(path) if path is not None else data_dir() / "materials.toml"
-    with open(path, "rb") as fh:
-        return tomllib.load(fh)
+    st = path.stat()
+    key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _TABLES:
+        with open(path, "rb") as fh:
+            _TABLES[key] = tomllib.load(fh)
+    return _TABLES[key]
 
 
 def known_materials(kind: str | None = "rock", path: Path | None = None) -> list[str]:
