@@ -40,6 +40,7 @@ import pandas as pd
 import breakage_plugin as bp
 
 from .atomic_io import write_text_atomic
+from .figures import save_figure
 from .calibration_fit import wilson_interval
 
 __all__ = [
@@ -313,15 +314,7 @@ def plot_calibration(pb: pd.DataFrame, psd: pd.DataFrame, out_base, reference: p
     bx.grid(True, which="both", alpha=0.3)
     bx.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    out_base = Path(out_base)
-    out_base.parent.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("png", "svg"):
-        p = out_base.with_suffix(f".{ext}")
-        tmp = p.with_name(f".{p.stem}.tmp.{ext}")
-        fig.savefig(tmp, dpi=150)
-        os.replace(tmp, p)
-        paths.append(p)
+    paths = save_figure(fig, out_base)
     plt.close(fig)
     return paths
 

@@ -41,7 +41,6 @@ counts fragments whose VOLUME exceeds 5% of their in-situ block's volume.
 from __future__ import annotations
 
 import math
-import os
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -51,6 +50,7 @@ import pandas as pd
 
 from breakage_plugin import data_dir, known_materials
 from .atomic_io import write_text_atomic
+from .figures import save_figure
 
 
 def _show(value) -> str:
@@ -460,15 +460,7 @@ def plot_validation(results: list, out_base) -> list:
     bx.grid(True, which="both", alpha=0.3)
     bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
     fig.tight_layout()
-    out_base = Path(out_base)
-    out_base.parent.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for ext in ("png", "svg"):
-        p = out_base.with_suffix(f".{ext}")
-        tmp = p.with_name(f".{p.stem}.tmp.{ext}")
-        fig.savefig(tmp, dpi=150)
-        os.replace(tmp, p)
-        paths.append(p)
+    paths = save_figure(fig, out_base)
     plt.close(fig)
     return paths
 
