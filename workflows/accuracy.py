@@ -87,7 +87,7 @@ REFERENCE_QUICK = dict(timestep_safety=0.3, bed_size_ratio=4.0, bed_extent_facto
                        bed_far_field="omitted", min_fragment_fraction=0.3, breakage_period_steps=100,
                        fragment_representation="polyhedron")
 REFERENCE_FULL = dict(timestep_safety=0.3, bed_size_ratio=10.0, bed_extent_factor=3.0, bed_depth_factor=1.0,
-                      bed_far_field="omitted", min_fragment_fraction=0.1, breakage_period_steps=100,
+                      bed_far_field="omitted", min_fragment_fraction=0.2, breakage_period_steps=1,
                       fragment_representation="polyhedron")
 
 
@@ -105,16 +105,26 @@ def quick_study() -> Study:
 
 
 def full_study() -> Study:
-    """The full ladder of issue 8 (D/5, D/10, D/15 bed particles etc.), three seeds everywhere."""
+    """The full ladder of issue 8 at the scene's default bed (D/10, 3 D x 1 D): bed particles
+    D/5, D/10, D/15, extent 2/3/5 D, depth 0.5/1/2 D, far field, minimum fragment 0.3/0.2/0.1 D,
+    callback period 20/5/1 steps, safety 0.6/0.3/0.15, sphere or polyhedral fragments.
+
+    Three seeds at the reference (the noise floor), one at every other value, and the impact
+    window 0.5 D / v_impact (where the block breaks: Br is decided there), as in the quick
+    ladder: three seeds everywhere and the scene's own end cost about a day here
+    (docs/accuracy.md). The reference's minimum fragment size is 0.2 D, not the scene default
+    0.1 D, which is the ladder's finest value (a run with 0.1 D fragments costs 5 to 10 times more
+    after the breakage: every touching pair of polyhedra is a CGAL intersection per step).
+    """
     knobs = (Knob("timestep_safety", (0.6, 0.3, 0.15), 0.3, 0.15),
              Knob("bed_size_ratio", (5.0, 10.0, 15.0), 10.0, 15.0),
              Knob("bed_extent_factor", (2.0, 3.0, 5.0), 3.0, 5.0),
              Knob("bed_depth_factor", (0.5, 1.0, 2.0), 1.0, 2.0),
              Knob("bed_far_field", ("omitted", "fixed"), "omitted", "fixed"),
-             Knob("min_fragment_fraction", (0.2, 0.1, 0.05), 0.1, 0.05),
-             Knob("breakage_period_steps", (200, 100, 20), 100, 20),
+             Knob("min_fragment_fraction", (0.3, 0.2, 0.1), 0.2, 0.1),
+             Knob("breakage_period_steps", (20, 5, 1), 1, 1),
              Knob("fragment_representation", ("sphere", "polyhedron"), "polyhedron", "polyhedron"))
-    return Study("full", SCENES, knobs, dict(REFERENCE_FULL), (1, 2, 3), (1, 2, 3), None, 7200.0)
+    return Study("full", SCENES, knobs, dict(REFERENCE_FULL), (1, 2, 3), (1,), 0.5, 1800.0)
 
 
 # --------------------------------------------------------------------------- points
@@ -169,10 +179,25 @@ def settings(study: Study) -> list[Setting]:
     return out
 
 
+def _cost(s: Setting) -> float:
+    """Relative cost of a setting (ordering only): bed spheres x steps, x4 per halving of the
+    minimum fragment size (more polyhedral fragments in contact after the breakage)."""
+    f = s.point.fidelity
+    D = s.scene.block_size_m
+    r = float(f["bed_size_ratio"])
+    spheres = float(f["bed_extent_factor"]) ** 2 * float(f["bed_depth_factor"]) * r ** 3
+    steps = r / float(f["timestep_safety"])   # dt ~ safety D / r over a window ~ D: steps ~ r / safety
+    frag = 4.0 ** math.log2(0.3 * D / float(f["min_fragment_size_m"]))
+    return spheres * steps * frag
+
+
 def as_sweep(study: Study, sets: list[Setting]) -> Sweep:
     """A Sweep whose points are the study's distinct points (shared settings run once)."""
     uniq = {}
-    for s in sets:
+    # references first (the noise floor), then the rest from cheap to expensive, so that an
+    # interrupted study has the most points
+    order = sorted(sets, key=lambda s: (not s.is_reference, _cost(s)))
+    for s in order:
         uniq.setdefault(s.point.name, s.point)
     sw = Sweep(name=f"accuracy-{study.name}", kind="rockfall", lithologies=sorted({s.scene.lithology for s in sets}),
                grid={}, seeds=sorted({s.seed for s in sets}), fidelity={}, timeout_s=study.timeout_s,

@@ -94,6 +94,29 @@ def intersection_lever_m(verts_a: np.ndarray, verts_b: np.ndarray, normal, inter
     return float(max(min(pr.max() - pc, pc - pr.min()), 0.0))
 
 
+def intersection_depth_m(verts_a: np.ndarray, verts_b: np.ndarray, interior_point) -> float:
+    """Penetration depth (m) of two overlapping convex polytopes: the width of their intersection I
+    across the facet normal of I along which I is thinnest.
+
+    For a flat overlap this is the normal approach delta; for a vertex pushed into a face it is the
+    vertex's depth below the face (the cap's height). YADE's ``equivalentPenetrationDepth`` is
+    V^(1/3) instead, which for a wide flat overlap of area A is (A delta)^(1/3), far above delta.
+    ``interior_point``: a point inside I (YADE's contact point, the centroid of I). 0 if I cannot
+    be built (no overlap, degenerate sliver).
+    """
+    try:
+        hs = np.vstack([_halfspaces(verts_a), _halfspaces(verts_b)])
+        p = np.asarray(interior_point, dtype=float)
+        if not np.all(hs[:, :3] @ p + hs[:, 3] < 0):
+            return 0.0
+        pts = HalfspaceIntersection(hs, p).intersections
+        normals = ConvexHull(pts).equations[:, :3]
+    except Exception:   # Qhull failures on degenerate slivers: no measurable overlap
+        return 0.0
+    proj = pts @ normals.T
+    return float(max((proj.max(axis=0) - proj.min(axis=0)).min(), 0.0))
+
+
 def contact_lever_m(O, inter) -> float:
     """Elastic energy / normal force (m) of a real interaction (see the module docstring)."""
     import yade

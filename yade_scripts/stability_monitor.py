@@ -18,7 +18,8 @@ Measured (worst over the run), with the bounds the host checks them against:
 * ``finite``: every dynamic body's position and velocity finite;
 * ``max_rock_speed_m_per_s``: fastest rock body (block or fragment), every step;
 * ``max_overlap_fraction``: penetration depth / smaller body's size (sphere diameter,
-  polyhedron d_eq; PolyhedraGeom's equivalentPenetrationDepth) of every contact of a
+  polyhedron d_eq; for two polyhedra the thinnest width of their overlap polytope, not
+  YADE's equivalentPenetrationDepth, which is V^(1/3)) of every contact of a
   rock body every step, and of every contact every ``energy_period_steps``;
 * ``max_energy_ratio``: (kinetic energy of all dynamic bodies + elastic energy of all
   contacts) / (its initial value + work of gravity so far),
@@ -42,6 +43,7 @@ import yade
 from yade.wrapper import PolyhedraGeom, Polyhedra, PyRunner, ScGeom, Sphere
 
 from . import runtime, timestep
+from .breakage_energy import contact_lever_m, intersection_depth_m, vec, world_vertices
 from .outputs import kinetic_energy_j, write_json_atomic
 
 OUT = "stability_monitor.json"
@@ -66,6 +68,7 @@ class StabilityMonitor:
         self.max_overlap_detail = None
         self.by_kind: dict = {}
         self.max_speed = 0.0
+        self.max_speed_detail = None
         self.max_energy_ratio = 0.0
         self.max_energy_at = None
         self.finite = True
@@ -101,12 +104,24 @@ class StabilityMonitor:
         if isinstance(g, ScGeom):
             depth = g.penetrationDepth
         elif isinstance(g, PolyhedraGeom):
-            depth = g.equivalentPenetrationDepth
+            depth = self.polyhedra_depth_m(i)
         else:
             return 0.0
         b1, b2 = self.O.bodies[i.id1], self.O.bodies[i.id2]
         size = min(self.size_m(b1), self.size_m(b2))
         return depth / size if size > 0 and math.isfinite(size) else 0.0
+
+    def polyhedra_depth_m(self, i) -> float:
+        """Penetration depth (m) of a PolyhedraGeom contact: the thinnest width of the overlap
+        polytope (breakage_energy.intersection_depth_m) for two polyhedra, the deepest vertex
+        beyond the plane for a wall. Not YADE's equivalentPenetrationDepth, which is V^(1/3)."""
+        g = i.geom
+        if not g.penetrationVolume > 0:
+            return 0.0
+        b1, b2 = self.O.bodies[i.id1], self.O.bodies[i.id2]
+        if isinstance(b1.shape, Polyhedra) and isinstance(b2.shape, Polyhedra):
+            return intersection_depth_m(world_vertices(b1), world_vertices(b2), vec(g.contactPoint))
+        return 2.0 * contact_lever_m(self.O, i)   # wall-polyhedron: the lever is half the deepest vertex
 
     def elastic_j(self) -> float:
         law = sys.modules["__main__"].__dict__.get("rock_contacts")
@@ -167,7 +182,9 @@ class StabilityMonitor:
                 self._trip("finite", float("nan"), 0.0, f"rock body {rid} position/velocity not finite")
                 return
             sp = st.vel.norm()
-            self.max_speed = max(self.max_speed, sp)
+            if sp > self.max_speed:
+                self.max_speed = sp
+                self._speed_detail(b, sp)
             if sp > cfg["guard_speed_m_per_s"]:
                 self._trip("max_rock_speed", sp, cfg["guard_speed_m_per_s"], f"speed of rock body {rid} (m/s)")
             for i in O.interactions.withBody(rid):
@@ -193,6 +210,23 @@ class StabilityMonitor:
                 self._trip("energy", ratio, cfg["guard_energy_ratio"],
                            "(kinetic + elastic) / (initial + gravity work)")
 
+    def _speed_detail(self, b, sp: float):
+        """Where the fastest rock body is when it sets a new record: step, time, its mass and
+        generation, and every contact it has (partner, kind, penetration / smaller size, partner speed)."""
+        info = self.registry[b.id]
+        contacts = []
+        for i in b.intrs():
+            if not i.isReal:
+                continue
+            other = i.id2 if i.id1 == b.id else i.id1
+            ob = self.O.bodies[other]
+            contacts.append({"id": other, "kind": self._kind(i), "overlap_fraction": self.overlap_fraction(i),
+                             "speed_m_per_s": ob.state.vel.norm() if ob is not None else None})
+        self.max_speed_detail = {"step": self.O.iter, "time_s": self.O.time, "body_id": b.id,
+                                 "mass_kg": b.state.mass, "generation": getattr(info, "generation", None),
+                                 "speed_m_per_s": sp, "velocity_m_per_s": [b.state.vel[0], b.state.vel[1], b.state.vel[2]],
+                                 "contacts": contacts[:20], "n_contacts": len(contacts)}
+
     def _kind(self, i) -> str:
         r1, r2 = i.id1 in self.registry, i.id2 in self.registry
         if isinstance(i.geom, PolyhedraGeom):
@@ -210,8 +244,9 @@ class StabilityMonitor:
             g = i.geom
             detail = {"kind": k, "geom": type(g).__name__}
             if isinstance(g, PolyhedraGeom):
-                detail.update(penetration_volume_m3=g.penetrationVolume, cross_section_m2=g.equivalentCrossSection,
-                              depth_m=g.equivalentPenetrationDepth)
+                detail.update(penetration_volume_m3=g.penetrationVolume, depth_m=f * min(
+                    self.size_m(self.O.bodies[i.id1]), self.size_m(self.O.bodies[i.id2])),
+                    yade_equivalent_penetration_depth_m=g.equivalentPenetrationDepth)
             else:
                 detail.update(depth_m=g.penetrationDepth)
             b1, b2 = self.O.bodies[i.id1], self.O.bodies[i.id2]
@@ -225,6 +260,7 @@ class StabilityMonitor:
 
     def result(self) -> dict:
         return {"finite": self.finite, "max_rock_speed_m_per_s": self.max_speed,
+                "max_rock_speed_detail": self.max_speed_detail,
                 "max_overlap_fraction": self.max_overlap, "max_overlap_at": self.max_overlap_at,
                 "max_overlap_detail": self.max_overlap_detail, "max_overlap_by_kind": self.by_kind,
                 "max_energy_ratio": self.max_energy_ratio, "max_energy_at": self.max_energy_at,
