@@ -11,7 +11,7 @@ ladders is run once).
 Outputs in DIR: ``accuracy.csv`` (one row per scene, knob, value, replicate; columns
 :data:`CSV_COLUMNS`), ``accuracy.json`` (ladders, noise floors, per-knob errors and
 costs, the recommended setting), ``accuracy.png`` (|Br error| against wall time per
-knob, noise floor drawn). Errors are against the finest setting of the knob: Br
+knob, noise floor drawn), ``accuracy.md`` (the same as tables to read). Errors are against the finest setting of the knob: Br
 error = Br - mean Br of the finest setting (absolute, Br is a fraction), d50 error
 relative. Cost = the stepping loop's wall time (run.json ``loop.loop_wall_s``: bed
 settling, YADE start-up and output writing excluded).
@@ -302,6 +302,18 @@ def noise_floor(df: pd.DataFrame) -> dict:
 
 #: smallest noise floor used in the decision (a Br spread of exactly 0 would accept nothing)
 MIN_NOISE_BR = 0.005
+#: a value is within the noise when |mean Br - mean Br(finest)| <= NOISE_Z x sigma x sqrt(1/n + 1/n_finest):
+#: the two-sided 95% band of a difference of two means of n and n_finest seeds, sigma the std of Br over
+#: the reference seeds (at least MIN_NOISE_BR). With one seed at each value the band is 2.8 sigma.
+NOISE_Z = 1.96
+
+
+def noise_band(sigma: float, n: int, n_finest: int) -> float:
+    """Half-width of the 95% band of mean Br(value) - mean Br(finest) under seed noise alone."""
+    sigma = max(sigma if sigma == sigma else 0.0, MIN_NOISE_BR)
+    if n < 1 or n_finest < 1:
+        return float("nan")
+    return NOISE_Z * sigma * math.sqrt(1.0 / n + 1.0 / n_finest)
 
 
 def _nanmean(xs) -> float:
@@ -319,14 +331,15 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
             for sc, gs in gv.groupby("scene"):
                 okr = gs[gs["status"] == "completed"]
                 fin = g[(g["scene"] == sc) & g["is_finest"] & (g["status"] == "completed")]
-                floor = floors.get(sc, {}).get("Br_std", float("nan"))
-                floor = max(floor if floor == floor else 0.0, MIN_NOISE_BR)
+                sigma = floors.get(sc, {}).get("Br_std", float("nan"))
+                floor = noise_band(sigma, len(okr), len(fin))
                 err = float(okr["Br"].mean() - fin["Br"].mean()) if len(okr) and len(fin) else float("nan")
                 cost = float(okr["wall_s"].mean() / fin["wall_s"].mean()) if len(okr) and len(fin) else float("nan")
                 per_scene[sc] = {"Br_error": err, "d50_rel_error": float(okr["d50_rel_error"].mean()) if len(okr)
                                  else float("nan"), "wall_s": float(okr["wall_s"].mean()) if len(okr) else float("nan"),
-                                 "cost_vs_finest": cost, "noise_floor_Br": floor,
-                                 "within_noise": bool(abs(err) <= floor) if err == err else False,
+                                 "cost_vs_finest": cost, "noise_band_Br": floor,
+                                 "within_noise": bool(abs(err) <= floor) if err == err and floor == floor
+                                 else False,
                                  "n_completed": int(len(okr)), "n": int(len(gs)),
                                  "failed_messages": sorted(set(gs.loc[gs["status"] != "completed", "message"]))}
             vals[val] = {"is_finest": bool(gv["is_finest"].iloc[0]), "is_reference": bool(gv["is_reference"].iloc[0]),
@@ -394,7 +407,7 @@ def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
             gs = g[g["scene"] == sc]
             if not len(gs):
                 continue
-            m = gs.groupby("value", sort=False).agg(wall=("wall_s", "mean"), err=("Br_error", "mean"))
+            m = gs.groupby("value", sort=False).agg(wall=("wall_s", "mean"), err=("Br_error", "mean")).dropna()
             ax.scatter(m["wall"], m["err"].abs(), color=colors[sc], label=sc, s=25)
             for val, r in m.iterrows():
                 ax.annotate(str(val), (r["wall"], abs(r["err"])), fontsize=7, xytext=(3, 3),
@@ -406,6 +419,10 @@ def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
             ax.text(0.02, 0.95, "failed: " + ", ".join(sorted(set(failed["value"]))), transform=ax.transAxes,
                     fontsize=7, va="top", color="red")
         ax.set_title(kb, fontsize=9)
+        if not ((g["wall_s"] > 0) & g["Br_error"].notna()).any():   # no error measured yet: no log axis
+            ax.text(0.5, 0.5, "no error measured (finest value not run)", transform=ax.transAxes, ha="center",
+                    fontsize=8)
+            continue
         ax.set_xscale("log")
         ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
@@ -482,11 +499,61 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
            "n_failed": int(df.drop_duplicates("run_dir")["status"].ne("completed").sum()),
            "notes": ["Br error = mean Br of the setting - mean Br of the knob's finest setting (absolute)",
                      "noise floor = std of Br over the reference replicates (at least %.3f)" % MIN_NOISE_BR,
+                     "within the noise: |Br error| <= %.2f x floor x sqrt(1/n + 1/n_finest) (95%% band of a "
+                     "difference of means)" % NOISE_Z,
                      "min_fragment_fraction is min_fragment_size_m / D",
                      "wall_s = the stepping loop's wall time (run.json loop.loop_wall_s), 2 shared cores"]}
     _write_atomic(out / "accuracy.json", json.dumps(_clean(doc), indent=2, default=str) + "\n")
     figure(df, floors, out / "accuracy.png")
+    _write_atomic(out / "accuracy.md", markdown(df, doc))
     return AccuracyResult(out, df, doc, sweep_result)
+
+
+def _fmt(x, spec=".3g") -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return ""
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "**no**"
+    if isinstance(x, (int, float, np.integer, np.floating)):
+        return format(float(x), spec)
+    return str(x)
+
+
+def markdown(df: pd.DataFrame, doc: dict) -> str:
+    """accuracy.md: noise floors, per knob and value the worst-scene error, band and cost, the
+    recommendation, and every run (the tables docs/accuracy.md carries)."""
+    out = [f"# rockfrag accuracy: {doc['study']['name']} ladder", "",
+           f"{doc['n_runs']} runs, {doc['n_failed']} not completed. Br error = mean Br - mean Br of the knob's "
+           "finest value; band = 1.96 x noise floor x sqrt(1/n + 1/n_finest); cost = loop wall time / the "
+           "finest value's.", "", "## Noise floor (reference setting, seeds)", "",
+           "| scene | n | Br mean | Br std | d50 mean (m) | d50 rel std | loop wall (s) |", "|---|---|---|---|---|---|---|"]
+    for sc, f in doc["noise_floor"].items():
+        out.append(f"| {sc} | {f['n']} | {_fmt(f['Br_mean'])} | {_fmt(f['Br_std'])} | {_fmt(f['d50_mean_m'])} | "
+                   f"{_fmt(f['d50_rel_std'])} | {_fmt(f['wall_s_mean'])} |")
+    out += ["", "## Per knob and value (every scene)", "",
+            "| knob | value | scene | n ok / n | Br error | band | within | d50 rel error | cost vs finest |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for kb, vals in doc["knobs"].items():
+        for val, v in vals.items():
+            tag = " (finest)" if v["is_finest"] else (" (reference)" if v["is_reference"] else "")
+            for sc, p in v["scenes"].items():
+                out.append(f"| {kb} | {val}{tag} | {sc} | {p['n_completed']} / {p['n']} | {_fmt(p['Br_error'])} | "
+                           f"{_fmt(p['noise_band_Br'])} | {_fmt(p['within_noise']) if not v['is_finest'] else ''} | "
+                           f"{_fmt(p['d50_rel_error'])} | {_fmt(p['cost_vs_finest'])} |")
+    out += ["", "## Recommended (cheapest value within the band in every scene, else the finest)", "",
+            "| knob | value | worst abs Br error | cost vs finest | why |", "|---|---|---|---|---|"]
+    for kb, r in doc["recommended"].items():
+        out.append(f"| {kb} | {r['value']} | {_fmt(r.get('worst_abs_Br_error'))} | {_fmt(r.get('cost_vs_finest'))} | "
+                   f"{r['why']} |")
+    out += ["", "## Bed parts", ""] + [f"- {line}" for line in doc["bed_parts"]]
+    cols = ["scene", "knob", "value", "seed", "status", "Br", "d50_m", "n_fragments", "largest_fragment_fraction",
+            "mass_closure_rel", "energy_closure_rel", "steps", "wall_s"]
+    runs = df.drop_duplicates("run_dir")
+    out += ["", "## Every run", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in runs.iterrows():
+        out.append("| " + " | ".join(_fmt(r[c]) if c not in ("scene", "knob", "value", "status", "seed")
+                                     else str(r[c]) for c in cols) + " |")
+    return "\n".join(out) + "\n"
 
 
 def restrict(study: Study, scenes=None, knobs=None, seeds_reference=None) -> Study:

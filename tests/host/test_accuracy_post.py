@@ -72,3 +72,11 @@ def test_restrict_refuses_unknown_names():
         restrict(quick_study(), knobs=["dt"])
     with pytest.raises(ValueError, match="seeds_reference"):
         restrict(quick_study(), seeds_reference=1)
+
+
+def test_noise_band_is_the_95_percent_band_of_a_difference_of_means():
+    from workflows.accuracy import noise_band
+    assert noise_band(0.1, 1, 1) == pytest.approx(1.96 * 0.1 * math.sqrt(2.0))
+    assert noise_band(0.1, 1, 3) == pytest.approx(1.96 * 0.1 * math.sqrt(1.0 + 1.0 / 3.0))
+    assert noise_band(0.0, 1, 1) == pytest.approx(1.96 * MIN_NOISE_BR * math.sqrt(2.0))   # floored sigma
+    assert noise_band(float("nan"), 3, 3) > 0 and math.isnan(noise_band(0.1, 0, 3))
