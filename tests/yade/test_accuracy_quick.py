@@ -69,6 +69,8 @@ def test_noise_floor_and_recommendation(out):
 def test_figure_is_written(out):
     png = (out / "accuracy.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    md = (out / "accuracy.md").read_text()
+    assert "| limestone_D1_h10 | 2 |" in md and "## Every run" in md and md.count("| completed |") == 4
 
 
 def test_running_again_runs_nothing(out):
