@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .analysis import AnalysisOptions, analyze_run
+from .atomic_io import write_text_atomic
 from .runner import read_run_json
 from .scenes import G_M_PER_S2, RockfallSpec
 from .sweep import Sweep, SweepPoint, params_hash, run_name, spec_identity
@@ -442,12 +443,6 @@ def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
 
 
 # --------------------------------------------------------------------------- driver
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _clean(o):
     if isinstance(o, float) and not math.isfinite(o):
         return None
@@ -487,7 +482,7 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
     df = table(study, sets, out / "sweep")
     buf = io.StringIO()
     df.to_csv(buf, index=False)
-    _write_atomic(out / "accuracy.csv", buf.getvalue())
+    write_text_atomic(out / "accuracy.csv", buf.getvalue())
     floors = noise_floor(df)
     summ = knob_summary(df, floors)
     rec = recommend(summ)
@@ -503,9 +498,9 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
                      "difference of means)" % NOISE_Z,
                      "min_fragment_fraction is min_fragment_size_m / D",
                      "wall_s = the stepping loop's wall time (run.json loop.loop_wall_s), 2 shared cores"]}
-    _write_atomic(out / "accuracy.json", json.dumps(_clean(doc), indent=2, default=str) + "\n")
+    write_text_atomic(out / "accuracy.json", json.dumps(_clean(doc), indent=2, default=str) + "\n")
     figure(df, floors, out / "accuracy.png")
-    _write_atomic(out / "accuracy.md", markdown(df, doc))
+    write_text_atomic(out / "accuracy.md", markdown(df, doc))
     return AccuracyResult(out, df, doc, sweep_result)
 
 

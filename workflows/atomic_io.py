@@ -11,14 +11,17 @@ import tempfile
 from pathlib import Path
 
 
-def write_text_atomic(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (parent directories created); returns the path."""
+def write_text_atomic(path, text: str, mode: int | None = None) -> Path:
+    """Write ``text`` to ``path`` atomically (parent directories created; ``mode``: permission bits
+    set before the file appears, e.g. 0o755 for a script); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
+        if mode is not None:
+            os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from .atomic_io import write_text_atomic
 from .runner import REPO_ROOT, read_run_json, run_scene
 from .scenes import G_M_PER_S2, RockfallSpec
 
@@ -117,19 +118,11 @@ def default_cases(quick: bool = False) -> list[StabilityCase]:
 
 
 # --------------------------------------------------------------------------- running
-def _write_atomic(path: Path, text: str, mode: int | None = None) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(text)
-    if mode is not None:
-        os.chmod(tmp, mode)
-    os.replace(tmp, path)
-
-
 def prepare(case: StabilityCase, run_dir: Path, repo_root: Path = REPO_ROOT, yade_cmd: str = "yade") -> str:
     """Write the monitor config, stability_scene.py and the yade wrapper; return the wrapper path."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    _write_atomic(run_dir / "stability.json", json.dumps(case.config(), indent=2) + "\n")
-    _write_atomic(run_dir / "stability_scene.py", (
+    write_text_atomic(run_dir / "stability.json", json.dumps(case.config(), indent=2) + "\n")
+    write_text_atomic(run_dir / "stability_scene.py", (
         "# rockfrag stability: the generated scene.py under the stability monitor (workflows/stability.py)\n"
         "import sys\n"
         f"sys.path.insert(0, {str(repo_root)!r})\n"
@@ -137,7 +130,7 @@ def prepare(case: StabilityCase, run_dir: Path, repo_root: Path = REPO_ROOT, yad
         "stability_monitor.install('stability.json')\n"
         "exec(compile(open('scene.py').read(), 'scene.py', 'exec'), globals())\n"))
     wrapper = run_dir / "yade_stability.sh"
-    _write_atomic(wrapper, (
+    write_text_atomic(wrapper, (
         "#!/bin/sh\n# runs stability_scene.py instead of scene.py (bed settling goes to yade unchanged)\n"
         'for a in "$@"; do shift; if [ "$a" = scene.py ]; then set -- "$@" stability_scene.py; '
         'else set -- "$@" "$a"; fi; done\n'
@@ -159,7 +152,7 @@ def run_case(case: StabilityCase, out_dir, timeout_s: float = 1800.0, force: boo
     res = run_scene(case.spec, run_dir, force=True, timeout_s=timeout_s, yade_cmd=wrapper)
     out = {"case": case.name, "status": res.status, "message": res.message, "run_dir": str(run_dir),
            "wall_s": res.wall_s, "identity": ident}
-    _write_atomic(done, json.dumps(out, indent=2, default=str) + "\n")
+    write_text_atomic(done, json.dumps(out, indent=2, default=str) + "\n")
     return out
 
 
@@ -238,7 +231,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    _write_atomic(Path(path), buf.getvalue())
+    write_text_atomic(Path(path), buf.getvalue())
 
 
 @dataclass
@@ -279,5 +272,5 @@ def run_stability(out_dir, cases: list[StabilityCase] | None = None, workers: in
                "bounds": {"overlap_fraction": OVERLAP_BOUND, "energy_ratio": ENERGY_BOUND, "mass_rel": MASS_BOUND,
                           "replacement_energy_ratio": REPLACEMENT_ENERGY_BOUND},
                "all_passed": all(r["passed"] for r in rows)}
-    _write_atomic(out / "stability.json", json.dumps(summary, indent=2, default=str) + "\n")
+    write_text_atomic(out / "stability.json", json.dumps(summary, indent=2, default=str) + "\n")
     return StabilityResult(out, rows, [outcomes[c.name] for c in cases])

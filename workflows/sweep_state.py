@@ -32,9 +32,10 @@ import json
 import os
 import signal
 import socket
-import tempfile
 import time
 from pathlib import Path
+
+from .atomic_io import write_text_atomic
 
 #: point states
 MISSING, COMPLETED, FAILED, INVALID, INTERRUPTED, RUNNING = (
@@ -46,21 +47,7 @@ REQUIRED_OUTPUTS = ("run.json", "params.json", "fragments.csv", "energy.csv")
 FRAGMENT_COLUMNS = ("id", "volume_m3", "mass_kg", "d_eq_m")
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+atomic_write_text = write_text_atomic   # the one implementation (workflows/atomic_io.py)
 
 
 def runs_dir(sweep_dir) -> Path:
