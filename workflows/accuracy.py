@@ -37,7 +37,8 @@ from .sweep import Sweep, SweepPoint, params_hash, run_name, spec_identity
 
 CSV_COLUMNS = ["scene", "lithology", "D_m", "h_m", "knob", "value", "is_reference", "is_finest", "seed", "status",
                "Br", "d50_m", "n_fragments", "largest_fragment_fraction", "mass_closure_rel", "energy_closure_rel",
-               "steps", "wall_s", "Br_error", "d50_rel_error", "run_dir", "message"]
+               "steps", "wall_s", "e_event_j_per_kg", "e_min_j_per_kg", "Br_error", "d50_rel_error",
+               "e_event_rel_error", "Br_paired_error", "e_event_paired_rel_error", "run_dir", "message"]
 
 
 @dataclass(frozen=True)
@@ -239,8 +240,26 @@ def energy_closure(run_dir: Path) -> float:
     return float((tot.iloc[-1] - tot.iloc[0]) / ke0) if ke0 > 0 else float("nan")
 
 
+def first_block_event_energy(run_dir: Path) -> tuple[float, float]:
+    """(largest specific stressing energy of the original block's events (J/kg), its Emin (J/kg))
+    from events.csv (generation 0 rows); NaN if the run recorded none.
+
+    This is the continuous quantity the breakage decision is taken on (Pb grows with E - Emin,
+    docs/breakage-model.md), so its error shows a knob's effect even where Br is 0 or saturated.
+    """
+    path = Path(run_dir) / "events.csv"
+    if not path.is_file():
+        return float("nan"), float("nan")
+    ev = pd.read_csv(path)
+    ev = ev[ev["generation"] == 0] if "generation" in ev else ev.iloc[0:0]
+    if not len(ev):
+        return float("nan"), float("nan")
+    i = ev["specific_energy_j_per_kg"].idxmax()
+    return float(ev.loc[i, "specific_energy_j_per_kg"]), float(ev.loc[i, "e_min_j_per_kg"])
+
+
 def measure(run_dir: Path) -> dict:
-    """Br, d50, counts, closures, steps and wall time of one completed run directory."""
+    """Br, d50, counts, closures, steps, wall time and first-block event energy of one completed run."""
     opt = AnalysisOptions(figures=False)
     row, dist = analyze_run(run_dir, opt)  # a block ground entirely to fines included
     info = read_run_json(run_dir) or {}
@@ -248,7 +267,8 @@ def measure(run_dir: Path) -> dict:
     return {"Br": float(row["Br"]), "d50_m": d50_m(dist), "n_fragments": int(row["n_fragments"]),
             "largest_fragment_fraction": float(row["largest_fragment_fraction"]),
             "mass_closure_rel": float(row["mass_balance_rel"]), "energy_closure_rel": energy_closure(run_dir),
-            "steps": info.get("steps"), "wall_s": float(loop.get("loop_wall_s", info.get("wall_s", math.nan)))}
+            "steps": info.get("steps"), "wall_s": float(loop.get("loop_wall_s", info.get("wall_s", math.nan))),
+            **dict(zip(("e_event_j_per_kg", "e_min_j_per_kg"), first_block_event_energy(run_dir)))}
 
 
 # --------------------------------------------------------------------------- the table
@@ -282,9 +302,19 @@ def table(study: Study, sets: list[Setting], sweep_dir: Path) -> pd.DataFrame:
     ok = df["status"] == "completed"
     for (sc, kb), g in df.groupby(["scene", "knob"]):
         fin = g[g["is_finest"] & ok.loc[g.index]]
-        br_f, d50_f = fin["Br"].mean(), fin["d50_m"].mean()
+        br_f, d50_f, e_f = fin["Br"].mean(), fin["d50_m"].mean(), fin["e_event_j_per_kg"].mean()
         df.loc[g.index, "Br_error"] = g["Br"] - br_f
         df.loc[g.index, "d50_rel_error"] = g["d50_m"] / d50_f - 1.0
+        df.loc[g.index, "e_event_rel_error"] = g["e_event_j_per_kg"] / e_f - 1.0
+        # paired with the finest value's run of the same seed (same block shape and orientation,
+        # same breakage draws): the knob's own effect, without the seed-to-seed spread
+        by_seed = fin.drop_duplicates("seed").set_index("seed")
+        common = g["seed"].isin(by_seed.index)
+        idx = g.index[common]
+        seeds = g.loc[idx, "seed"]
+        df.loc[idx, "Br_paired_error"] = g.loc[idx, "Br"].to_numpy() - by_seed.loc[seeds, "Br"].to_numpy()
+        df.loc[idx, "e_event_paired_rel_error"] = (g.loc[idx, "e_event_j_per_kg"].to_numpy()
+                                                   / by_seed.loc[seeds, "e_event_j_per_kg"].to_numpy() - 1.0)
     return df[CSV_COLUMNS]
 
 
@@ -298,6 +328,11 @@ def noise_floor(df: pd.DataFrame) -> dict:
                    "d50_mean_m": float(g["d50_m"].mean()),
                    "d50_rel_std": float(g["d50_m"].std(ddof=1) / g["d50_m"].mean()) if len(g) > 1 else float("nan"),
                    "wall_s_mean": float(g["wall_s"].mean())}
+        if "e_event_j_per_kg" in g:
+            e = g["e_event_j_per_kg"].dropna()
+            out[sc].update(e_event_mean_j_per_kg=float(e.mean()) if len(e) else float("nan"),
+                           e_event_rel_std=float(e.std(ddof=1) / e.mean()) if len(e) > 1 else float("nan"),
+                           e_min_j_per_kg=float(g["e_min_j_per_kg"].mean()))
     return out
 
 
@@ -336,7 +371,18 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
                 floor = noise_band(sigma, len(okr), len(fin))
                 err = float(okr["Br"].mean() - fin["Br"].mean()) if len(okr) and len(fin) else float("nan")
                 cost = float(okr["wall_s"].mean() / fin["wall_s"].mean()) if len(okr) and len(fin) else float("nan")
-                per_scene[sc] = {"Br_error": err, "d50_rel_error": float(okr["d50_rel_error"].mean()) if len(okr)
+                e_err, e_band = float("nan"), float("nan")
+                if "e_event_j_per_kg" in okr and len(okr) and len(fin):
+                    e_err = float(okr["e_event_j_per_kg"].mean() / fin["e_event_j_per_kg"].mean() - 1.0)
+                    e_sig = floors.get(sc, {}).get("e_event_rel_std", float("nan"))
+                    e_band = NOISE_Z * e_sig * math.sqrt(1.0 / len(okr) + 1.0 / len(fin)) if e_sig == e_sig \
+                        else float("nan")
+                paired = {c: float(okr[c].mean()) if c in okr and okr[c].notna().any() else float("nan")
+                          for c in ("Br_paired_error", "e_event_paired_rel_error")}
+                per_scene[sc] = {**paired, "e_event_rel_error": e_err, "noise_band_e_event_rel": e_band,
+                                 "e_event_within_noise": bool(abs(e_err) <= e_band) if e_err == e_err and
+                                 e_band == e_band else False,
+                                 "Br_error": err, "d50_rel_error": float(okr["d50_rel_error"].mean()) if len(okr)
                                  else float("nan"), "wall_s": float(okr["wall_s"].mean()) if len(okr) else float("nan"),
                                  "cost_vs_finest": cost, "noise_band_Br": floor,
                                  "within_noise": bool(abs(err) <= floor) if err == err and floor == floor
@@ -348,17 +394,25 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
                          "worst_abs_Br_error": max((abs(p["Br_error"]) for p in per_scene.values()
                                                     if p["Br_error"] == p["Br_error"]), default=float("nan")),
                          "mean_cost_vs_finest": _nanmean([p["cost_vs_finest"] for p in per_scene.values()]),
+                         "worst_abs_e_event_rel_error": max((abs(p["e_event_rel_error"]) for p in per_scene.values()
+                                                             if p["e_event_rel_error"] == p["e_event_rel_error"]),
+                                                            default=float("nan")),
                          "acceptable": all(p["within_noise"] and p["n_completed"] == p["n"]
-                                           for p in per_scene.values())}
+                                           for p in per_scene.values()),
+                         "acceptable_by_e_event": all(p["e_event_within_noise"] and p["n_completed"] == p["n"]
+                                                      for p in per_scene.values())}
         out[kb] = vals
     return out
 
 
-def recommend(summary: dict) -> dict:
-    """Per knob: the cheapest value that is acceptable everywhere (else the finest)."""
+def recommend(summary: dict, criterion: str = "acceptable") -> dict:
+    """Per knob: the cheapest value that is acceptable everywhere (else the finest).
+
+    ``criterion``: "acceptable" (Br within its band, the issue's rule) or "acceptable_by_e_event"
+    (the first block's event energy within its band: stricter where Br is 0 or saturated)."""
     rec = {}
     for kb, vals in summary.items():
-        cands = [(v["mean_cost_vs_finest"], k) for k, v in vals.items() if v["acceptable"] or v["is_finest"]]
+        cands = [(v["mean_cost_vs_finest"], k) for k, v in vals.items() if v.get(criterion) or v["is_finest"]]
         cands = [c for c in cands if c[0] == c[0]]
         if not cands:
             rec[kb] = {"value": None, "why": "no value completed in every scene"}
@@ -380,15 +434,31 @@ def bed_parts(summary: dict) -> list[str]:
         for val, v in summary[kb].items():
             if v["is_finest"]:
                 continue
-            verdict = "can go" if v["acceptable"] else "changes Br beyond the noise floor"
+            if not v["worst_abs_Br_error"] == v["worst_abs_Br_error"]:
+                lines.append(f"{kb} = {val} instead of the finest: not measured (a run of it or of the finest "
+                             "value is missing or failed)")
+                continue
+            verdict = "can go" if v["acceptable"] else "changes Br beyond the noise"
+            e_verdict = ("within" if v.get("acceptable_by_e_event") else "beyond") + " its noise"
             lines.append(f"{kb} = {val} instead of the finest: {what} {verdict} "
-                         f"(worst |dBr| = {v['worst_abs_Br_error']:.4f}, cost x{v['mean_cost_vs_finest']:.2f})")
+                         f"(worst |dBr| = {v['worst_abs_Br_error']:.4f}; first-block event energy "
+                         f"{e_verdict}, worst {100 * v.get('worst_abs_e_event_rel_error', math.nan):.0f}%; "
+                         f"cost x{v['mean_cost_vs_finest']:.2f})")
     return lines
 
 
 # --------------------------------------------------------------------------- figure
-def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
-    """accuracy.png: |Br error| against wall time, one panel per knob, noise floor dashed."""
+#: what figure() can draw: error column, noise-floor key, minimum floor, y label, title
+FIGURE_METRICS = {
+    "Br": ("Br_error", "Br_std", MIN_NOISE_BR, "|Br - Br(finest)|", "Br error"),
+    "e_event": ("e_event_rel_error", "e_event_rel_std", 0.0, "|E1 / E1(finest) - 1|",
+                "first-block event energy E1, relative error"),
+}
+
+
+def figure(df: pd.DataFrame, floors: dict, path: Path, metric: str = "Br") -> Path:
+    """|error| against wall time, one panel per knob: noise floor (std over seeds) dashed, the
+    band of a one-seed difference (1.96 sqrt(2) std) dotted. ``metric``: a key of FIGURE_METRICS."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -402,25 +472,29 @@ def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
     scenes = list(dict.fromkeys(df["scene"]))
     colors = dict(zip(scenes, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
     ok = df[df["status"] == "completed"]
+    col, floor_key, floor_min, ylabel, title = FIGURE_METRICS[metric]
     for ax, kb in zip(axes.flat, knobs):
         g = ok[ok["knob"] == kb]
         for sc in scenes:
             gs = g[g["scene"] == sc]
             if not len(gs):
                 continue
-            m = gs.groupby("value", sort=False).agg(wall=("wall_s", "mean"), err=("Br_error", "mean")).dropna()
+            m = gs.groupby("value", sort=False).agg(wall=("wall_s", "mean"), err=(col, "mean")).dropna()
             ax.scatter(m["wall"], m["err"].abs(), color=colors[sc], label=sc, s=25)
             for val, r in m.iterrows():
                 ax.annotate(str(val), (r["wall"], abs(r["err"])), fontsize=7, xytext=(3, 3),
                             textcoords="offset points")
-            fl = max(floors.get(sc, {}).get("Br_std", 0.0) or 0.0, MIN_NOISE_BR)
-            ax.axhline(fl, color=colors[sc], ls="--", lw=0.8)
+            fl = floors.get(sc, {}).get(floor_key, float("nan"))
+            fl = max(fl if fl == fl and fl is not None else 0.0, floor_min)
+            if fl > 0:
+                ax.axhline(fl, color=colors[sc], ls="--", lw=0.8)
+                ax.axhline(NOISE_Z * math.sqrt(2.0) * fl, color=colors[sc], ls=":", lw=0.8)
         failed = df[(df["knob"] == kb) & (df["status"] != "completed")]
         if len(failed):
-            ax.text(0.02, 0.95, "failed: " + ", ".join(sorted(set(failed["value"]))), transform=ax.transAxes,
+            ax.text(0.02, 0.95, "not completed: " + ", ".join(sorted(set(failed["value"]))), transform=ax.transAxes,
                     fontsize=7, va="top", color="red")
         ax.set_title(kb, fontsize=9)
-        if not ((g["wall_s"] > 0) & g["Br_error"].notna()).any():   # no error measured yet: no log axis
+        if not ((g["wall_s"] > 0) & g[col].notna()).any():   # no error measured yet: no log axis
             ax.text(0.5, 0.5, "no error measured (finest value not run)", transform=ax.transAxes, ha="center",
                     fontsize=8)
             continue
@@ -428,12 +502,12 @@ def figure(df: pd.DataFrame, floors: dict, path: Path) -> Path:
         ax.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_xlabel("wall time of the stepping loop (s)", fontsize=8)
-        ax.set_ylabel("|Br - Br(finest)|", fontsize=8)
+        ax.set_ylabel(ylabel, fontsize=8)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7)
-    fig.suptitle("rockfrag accuracy: Br error against cost per knob (dashed: noise floor, std of Br over seeds)",
-                 fontsize=10)
+    fig.suptitle(f"rockfrag accuracy: {title} against cost per knob (dashed: std over the reference seeds; "
+                 "dotted: 95% band of a one-seed difference)", fontsize=10)
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
     fig.savefig(tmp, dpi=110)
@@ -486,9 +560,11 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
     floors = noise_floor(df)
     summ = knob_summary(df, floors)
     rec = recommend(summ)
+    rec_e = recommend(summ, "acceptable_by_e_event")
     ref_cost = {sc: f["wall_s_mean"] for sc, f in floors.items()}
     doc = {"study": study.to_dict(), "noise_floor": floors, "knobs": summ, "recommended": rec,
            "recommended_spec_fields": {k: v["value"] for k, v in rec.items()},
+           "recommended_by_e_event": rec_e,
            "bed_parts": bed_parts(summ), "reference_wall_s": ref_cost,
            "n_runs": int(df["run_dir"].nunique()),
            "n_failed": int(df.drop_duplicates("run_dir")["status"].ne("completed").sum()),
@@ -500,6 +576,7 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
                      "wall_s = the stepping loop's wall time (run.json loop.loop_wall_s), 2 shared cores"]}
     write_text_atomic(out / "accuracy.json", json.dumps(_clean(doc), indent=2, default=str) + "\n")
     figure(df, floors, out / "accuracy.png")
+    figure(df, floors, out / "accuracy_event_energy.png", metric="e_event")
     write_text_atomic(out / "accuracy.md", markdown(df, doc))
     return AccuracyResult(out, df, doc, sweep_result)
 
@@ -519,30 +596,42 @@ def markdown(df: pd.DataFrame, doc: dict) -> str:
     recommendation, and every run (the tables docs/accuracy.md carries)."""
     out = [f"# rockfrag accuracy: {doc['study']['name']} ladder", "",
            f"{doc['n_runs']} runs, {doc['n_failed']} not completed. Br error = mean Br - mean Br of the knob's "
-           "finest value; band = 1.96 x noise floor x sqrt(1/n + 1/n_finest); cost = loop wall time / the "
-           "finest value's.", "", "## Noise floor (reference setting, seeds)", "",
-           "| scene | n | Br mean | Br std | d50 mean (m) | d50 rel std | loop wall (s) |", "|---|---|---|---|---|---|---|"]
+           "finest value; E1 = the largest specific stressing energy of the original block's events (J/kg), "
+           "the quantity the breakage draw is taken on; paired = against the finest value's run of the same seed "
+           "(same block, same draws: the knob's own effect); band = 1.96 x noise floor x sqrt(1/n + 1/n_finest); "
+           "cost = loop wall time / the finest value's.", "", "## Noise floor (reference setting, seeds)", "",
+           "| scene | n | Br mean | Br std | d50 mean (m) | d50 rel std | E1 mean (J/kg) | E1 rel std | Emin (J/kg) "
+           "| loop wall (s) |", "|---|---|---|---|---|---|---|---|---|---|"]
     for sc, f in doc["noise_floor"].items():
         out.append(f"| {sc} | {f['n']} | {_fmt(f['Br_mean'])} | {_fmt(f['Br_std'])} | {_fmt(f['d50_mean_m'])} | "
-                   f"{_fmt(f['d50_rel_std'])} | {_fmt(f['wall_s_mean'])} |")
+                   f"{_fmt(f['d50_rel_std'])} | {_fmt(f.get('e_event_mean_j_per_kg'))} | "
+                   f"{_fmt(f.get('e_event_rel_std'))} | {_fmt(f.get('e_min_j_per_kg'))} | {_fmt(f['wall_s_mean'])} |")
     out += ["", "## Per knob and value (every scene)", "",
-            "| knob | value | scene | n ok / n | Br error | band | within | d50 rel error | cost vs finest |",
-            "|---|---|---|---|---|---|---|---|---|"]
+            "| knob | value | scene | n ok / n | Br error | band | within | E1 rel error | band | within | "
+            "paired Br error | paired E1 rel error | d50 rel error | cost vs finest |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for kb, vals in doc["knobs"].items():
         for val, v in vals.items():
             tag = " (finest)" if v["is_finest"] else (" (reference)" if v["is_reference"] else "")
             for sc, p in v["scenes"].items():
                 out.append(f"| {kb} | {val}{tag} | {sc} | {p['n_completed']} / {p['n']} | {_fmt(p['Br_error'])} | "
                            f"{_fmt(p['noise_band_Br'])} | {_fmt(p['within_noise']) if not v['is_finest'] else ''} | "
+                           f"{_fmt(p.get('e_event_rel_error'))} | {_fmt(p.get('noise_band_e_event_rel'))} | "
+                           f"{_fmt(p.get('e_event_within_noise')) if not v['is_finest'] else ''} | "
+                           f"{_fmt(p.get('Br_paired_error'))} | {_fmt(p.get('e_event_paired_rel_error'))} | "
                            f"{_fmt(p['d50_rel_error'])} | {_fmt(p['cost_vs_finest'])} |")
     out += ["", "## Recommended (cheapest value within the band in every scene, else the finest)", "",
             "| knob | value | worst abs Br error | cost vs finest | why |", "|---|---|---|---|---|"]
     for kb, r in doc["recommended"].items():
         out.append(f"| {kb} | {r['value']} | {_fmt(r.get('worst_abs_Br_error'))} | {_fmt(r.get('cost_vs_finest'))} | "
                    f"{r['why']} |")
+    out += ["", "## Recommended by the first-block event energy E1 (within its band in every scene)", "",
+            "| knob | value | cost vs finest | why |", "|---|---|---|---|"]
+    for kb, r in doc.get("recommended_by_e_event", {}).items():
+        out.append(f"| {kb} | {r['value']} | {_fmt(r.get('cost_vs_finest'))} | {r['why']} |")
     out += ["", "## Bed parts", ""] + [f"- {line}" for line in doc["bed_parts"]]
     cols = ["scene", "knob", "value", "seed", "status", "Br", "d50_m", "n_fragments", "largest_fragment_fraction",
-            "mass_closure_rel", "energy_closure_rel", "steps", "wall_s"]
+            "e_event_j_per_kg", "mass_closure_rel", "energy_closure_rel", "steps", "wall_s"]
     runs = df.drop_duplicates("run_dir")
     out += ["", "## Every run", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, r in runs.iterrows():

@@ -46,6 +46,12 @@ def test_table_has_one_row_per_scene_knob_value_replicate(out):
     assert (df["mass_closure_rel"].abs() < 1e-9).all()
     fin = df[df["is_finest"]]
     assert (fin["Br_error"] == 0).all()                       # error against itself
+    assert (fin["Br_paired_error"] == 0).all()                # paired with itself (same seed)
+    # the first block's event energy is measured in every run (the block always touches the bed)
+    assert (df["e_event_j_per_kg"] > 0).all() and (df["e_min_j_per_kg"] > 0).all()
+    s1 = df[(df["knob"] == "bed_far_field") & (df["seed"] == 1)].set_index("value")
+    assert s1.loc["omitted", "e_event_paired_rel_error"] == pytest.approx(
+        s1.loc["omitted", "e_event_j_per_kg"] / s1.loc["fixed", "e_event_j_per_kg"] - 1.0)
     r = df[(df["knob"] == "timestep_safety") & (df["seed"] == 1)].set_index("value")
     assert r.loc["0.3", "Br_error"] == pytest.approx(r.loc["0.3", "Br"] - r.loc["0.15", "Br"])
     dt = {v: read_run_json(r.loc[v, "run_dir"])["timestep"]["dt_s"] for v in ("0.3", "0.15")}
