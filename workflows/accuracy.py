@@ -451,8 +451,8 @@ def bed_parts(summary: dict) -> list[str]:
 #: what figure() can draw: error column, noise-floor key, minimum floor, y label, title
 FIGURE_METRICS = {
     "Br": ("Br_error", "Br_std", MIN_NOISE_BR, "|Br - Br(finest)|", "Br error"),
-    "e_event": ("e_event_rel_error", "e_event_rel_std", 0.0, "|E1 / E1(finest) - 1|",
-                "first-block event energy E1, relative error"),
+    "e_event": ("e_event_paired_rel_error", "e_event_rel_std", 0.0, "|E1 / E1(finest, same seed) - 1|",
+                "first-block event energy E1, relative error paired by seed"),
 }
 
 
