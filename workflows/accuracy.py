@@ -405,6 +405,11 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
     return out
 
 
+def _measured_everywhere(v: dict) -> bool:
+    """Every run of this value completed and its error against the finest is known in every scene."""
+    return all(p["n_completed"] == p["n"] and p["Br_error"] == p["Br_error"] for p in v["scenes"].values())
+
+
 def recommend(summary: dict, criterion: str = "acceptable") -> dict:
     """Per knob: the cheapest value that is acceptable everywhere (else the finest).
 
@@ -419,8 +424,11 @@ def recommend(summary: dict, criterion: str = "acceptable") -> dict:
             continue
         cost, val = min(cands)
         v = vals[val]
-        rec[kb] = {"value": val, "worst_abs_Br_error": v["worst_abs_Br_error"], "cost_vs_finest": cost,
-                   "why": "finest" if v["is_finest"] else "cheapest value within the noise floor in every scene"}
+        why = "finest" if v["is_finest"] else "cheapest value within the noise floor in every scene"
+        missing = sorted(k for k, w in vals.items() if not _measured_everywhere(w))
+        if missing:
+            why += f" (not measured in every scene: {', '.join(missing)})"
+        rec[kb] = {"value": val, "worst_abs_Br_error": v["worst_abs_Br_error"], "cost_vs_finest": cost, "why": why}
     return rec
 
 
@@ -434,11 +442,21 @@ def bed_parts(summary: dict) -> list[str]:
         for val, v in summary[kb].items():
             if v["is_finest"]:
                 continue
-            if not v["worst_abs_Br_error"] == v["worst_abs_Br_error"]:
+            measured = [sc for sc, p in v["scenes"].items() if p["Br_error"] == p["Br_error"]
+                        and p["n_completed"] == p["n"]]
+            if not measured:
                 lines.append(f"{kb} = {val} instead of the finest: not measured (a run of it or of the finest "
                              "value is missing or failed)")
                 continue
-            verdict = "can go" if v["acceptable"] else "changes Br beyond the noise"
+            if len(measured) < len(v["scenes"]):
+                lines.append(f"{kb} = {val} instead of the finest: measured in {', '.join(measured)} only: "
+                             + ", ".join(f"{sc} dBr = {v['scenes'][sc]['Br_error']:.4f} (band "
+                                         f"{v['scenes'][sc]['noise_band_Br']:.4f}), E1 paired "
+                                         f"{100 * v['scenes'][sc]['e_event_paired_rel_error']:+.0f}%"
+                                         for sc in measured))
+                continue
+            verdict = ("is within the noise: the finer bed is not needed" if v["acceptable"]
+                       else "changes Br beyond the noise")
             e_verdict = ("within" if v.get("acceptable_by_e_event") else "beyond") + " its noise"
             lines.append(f"{kb} = {val} instead of the finest: {what} {verdict} "
                          f"(worst |dBr| = {v['worst_abs_Br_error']:.4f}; first-block event energy "
