@@ -48,6 +48,12 @@ def run_point(task: dict, sweep_dir: str, stop_event: threading.Event | None = N
     ended_normally = False
     t0 = time.monotonic()
     try:
+        # another sweep process (a second `rockfrag sweep`/`accuracy` on the same directory) may have
+        # completed this point since this one planned it: never run a completed point again
+        info = st.read_run_json(run_dir)
+        if (info or {}).get("status") == "completed" and st.check_outputs(run_dir) is None:
+            out.update(status="completed", message="completed by another sweep process", wall_s=0.0)
+            return out
         orphans = st.processes_in(run_dir)
         if orphans:
             st.kill_processes(orphans)
