@@ -69,6 +69,22 @@ def _halfspaces(points: np.ndarray) -> np.ndarray:
     return ConvexHull(points).equations   # rows (a, b): a.x + b <= 0 inside
 
 
+def _intersection_widths(verts_a: np.ndarray, verts_b: np.ndarray, interior_point):
+    """(facet normals of the intersection I of two convex polytopes, the projections of I's vertices
+    on them, the interior point) or None if I cannot be built (the point is not strictly inside
+    both, or Qhull fails on a degenerate sliver: no measurable overlap)."""
+    try:
+        hs = np.vstack([_halfspaces(verts_a), _halfspaces(verts_b)])
+        p = np.asarray(interior_point, dtype=float)
+        if not np.all(hs[:, :3] @ p + hs[:, 3] < 0):
+            return None
+        pts = HalfspaceIntersection(hs, p).intersections
+        normals = ConvexHull(pts).equations[:, :3]
+    except Exception:
+        return None
+    return normals, pts @ normals.T, p
+
+
 def intersection_lever_m(verts_a: np.ndarray, verts_b: np.ndarray, normal, interior_point) -> float:
     """min(top - n.c, n.c - bottom) (m) of the intersection I of two convex polytopes.
 
@@ -78,16 +94,10 @@ def intersection_lever_m(verts_a: np.ndarray, verts_b: np.ndarray, normal, inter
     extent of a wide, thin overlap). ``interior_point`` c: the centroid of I
     (YADE's contact point). Returns 0 if I cannot be built (no overlap, degenerate).
     """
-    try:
-        hs = np.vstack([_halfspaces(verts_a), _halfspaces(verts_b)])
-        p = np.asarray(interior_point, dtype=float)
-        if not np.all(hs[:, :3] @ p + hs[:, 3] < 0):
-            return 0.0
-        pts = HalfspaceIntersection(hs, p).intersections
-        normals = ConvexHull(pts).equations[:, :3]
-    except Exception:   # Qhull failures on degenerate slivers: no measurable overlap
+    got = _intersection_widths(verts_a, verts_b, interior_point)
+    if got is None:
         return 0.0
-    proj = pts @ normals.T
+    normals, proj, p = got
     k = int(np.argmin(proj.max(axis=0) - proj.min(axis=0)))
     pr = proj[:, k]
     pc = float(p @ normals[k])
@@ -104,16 +114,10 @@ def intersection_depth_m(verts_a: np.ndarray, verts_b: np.ndarray, interior_poin
     ``interior_point``: a point inside I (YADE's contact point, the centroid of I). 0 if I cannot
     be built (no overlap, degenerate sliver).
     """
-    try:
-        hs = np.vstack([_halfspaces(verts_a), _halfspaces(verts_b)])
-        p = np.asarray(interior_point, dtype=float)
-        if not np.all(hs[:, :3] @ p + hs[:, 3] < 0):
-            return 0.0
-        pts = HalfspaceIntersection(hs, p).intersections
-        normals = ConvexHull(pts).equations[:, :3]
-    except Exception:   # Qhull failures on degenerate slivers: no measurable overlap
+    got = _intersection_widths(verts_a, verts_b, interior_point)
+    if got is None:
         return 0.0
-    proj = pts @ normals.T
+    proj = got[1]
     return float(max((proj.max(axis=0) - proj.min(axis=0)).min(), 0.0))
 
 
