@@ -344,9 +344,10 @@ MIN_NOISE_BR = 0.005
 NOISE_Z = 1.96
 
 
-def noise_band(sigma: float, n: int, n_finest: int) -> float:
-    """Half-width of the 95% band of mean Br(value) - mean Br(finest) under seed noise alone."""
-    sigma = max(sigma if sigma == sigma else 0.0, MIN_NOISE_BR)
+def noise_band(sigma: float, n: int, n_finest: int, min_sigma: float = MIN_NOISE_BR) -> float:
+    """Half-width of the 95% band of mean(value) - mean(finest) under seed noise alone (sigma: the
+    std over the reference seeds, at least ``min_sigma``)."""
+    sigma = max(sigma if sigma == sigma else 0.0, min_sigma)
     if n < 1 or n_finest < 1:
         return float("nan")
     return NOISE_Z * sigma * math.sqrt(1.0 / n + 1.0 / n_finest)
@@ -375,7 +376,7 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
                 if "e_event_j_per_kg" in okr and len(okr) and len(fin):
                     e_err = float(okr["e_event_j_per_kg"].mean() / fin["e_event_j_per_kg"].mean() - 1.0)
                     e_sig = floors.get(sc, {}).get("e_event_rel_std", float("nan"))
-                    e_band = NOISE_Z * e_sig * math.sqrt(1.0 / len(okr) + 1.0 / len(fin)) if e_sig == e_sig \
+                    e_band = noise_band(e_sig, len(okr), len(fin), min_sigma=0.0) if e_sig == e_sig \
                         else float("nan")
                 paired = {c: float(okr[c].mean()) if c in okr and okr[c].notna().any() else float("nan")
                           for c in ("Br_paired_error", "e_event_paired_rel_error")}
@@ -405,9 +406,13 @@ def knob_summary(df: pd.DataFrame, floors: dict) -> dict:
     return out
 
 
+def _measured(p: dict) -> bool:
+    """In one scene: every run of the value completed and its error against the finest is known."""
+    return p["n_completed"] == p["n"] and p["Br_error"] == p["Br_error"]
+
+
 def _measured_everywhere(v: dict) -> bool:
-    """Every run of this value completed and its error against the finest is known in every scene."""
-    return all(p["n_completed"] == p["n"] and p["Br_error"] == p["Br_error"] for p in v["scenes"].values())
+    return all(_measured(p) for p in v["scenes"].values())
 
 
 def recommend(summary: dict, criterion: str = "acceptable") -> dict:
@@ -442,8 +447,7 @@ def bed_parts(summary: dict) -> list[str]:
         for val, v in summary[kb].items():
             if v["is_finest"]:
                 continue
-            measured = [sc for sc, p in v["scenes"].items() if p["Br_error"] == p["Br_error"]
-                        and p["n_completed"] == p["n"]]
+            measured = [sc for sc, p in v["scenes"].items() if _measured(p)]
             if not measured:
                 lines.append(f"{kb} = {val} instead of the finest: not measured (a run of it or of the finest "
                              "value is missing or failed)")
