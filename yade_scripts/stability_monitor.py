@@ -69,6 +69,7 @@ class StabilityMonitor:
         self.by_kind: dict = {}
         self.max_speed = 0.0
         self.max_speed_detail = None
+        self._step_overlap: dict = {}   # (id1, id2) -> overlap fraction, this step (each measured once)
         self.max_energy_ratio = 0.0
         self.max_energy_at = None
         self.finite = True
@@ -172,6 +173,7 @@ class StabilityMonitor:
     def __call__(self):
         O = self.O
         self.n_calls += 1
+        self._step_overlap = {}
         self.min_dt = min(self.min_dt, O.dt)
         cfg = self.cfg
         for rid in self.registry.ids():
@@ -220,7 +222,7 @@ class StabilityMonitor:
                 continue
             other = i.id2 if i.id1 == b.id else i.id1
             ob = self.O.bodies[other]
-            contacts.append({"id": other, "kind": self._kind(i), "overlap_fraction": self.overlap_fraction(i),
+            contacts.append({"id": other, "kind": self._kind(i), "overlap_fraction": self._overlap(i),
                              "speed_m_per_s": ob.state.vel.norm() if ob is not None else None})
         self.max_speed_detail = {"step": self.O.iter, "time_s": self.O.time, "body_id": b.id,
                                  "mass_kg": b.state.mass, "generation": getattr(info, "generation", None),
@@ -235,28 +237,35 @@ class StabilityMonitor:
             return "rock_rock" if r1 and r2 else "rock_sphere_or_wall"
         return "bed"
 
-    def _overlap(self, i):
-        f = self.overlap_fraction(i)
+    def _overlap(self, i) -> float:
+        """Overlap fraction of a real interaction, measured and recorded (worst per kind, worst
+        overall, guard) once per step however many rock bodies share it."""
+        key = (i.id1, i.id2)
+        f = self._step_overlap.get(key)
+        if f is not None:
+            return f
+        f = self._step_overlap[key] = self.overlap_fraction(i)
         k = self._kind(i)
         if f > self.by_kind.get(k, 0.0):
             self.by_kind[k] = f
         if f > self.max_overlap:
             g = i.geom
+            b1, b2 = self.O.bodies[i.id1], self.O.bodies[i.id2]
+            sizes = [self.size_m(b1), self.size_m(b2)]
             detail = {"kind": k, "geom": type(g).__name__}
             if isinstance(g, PolyhedraGeom):
-                detail.update(penetration_volume_m3=g.penetrationVolume, depth_m=f * min(
-                    self.size_m(self.O.bodies[i.id1]), self.size_m(self.O.bodies[i.id2])),
-                    yade_equivalent_penetration_depth_m=g.equivalentPenetrationDepth)
+                detail.update(penetration_volume_m3=g.penetrationVolume, depth_m=f * min(sizes),
+                              yade_equivalent_penetration_depth_m=g.equivalentPenetrationDepth)
             else:
                 detail.update(depth_m=g.penetrationDepth)
-            b1, b2 = self.O.bodies[i.id1], self.O.bodies[i.id2]
-            detail["sizes_m"] = [self.size_m(b1), self.size_m(b2)]
+            detail["sizes_m"] = sizes
             detail["relative_speed_m_per_s"] = (b1.state.vel - b2.state.vel).norm()
             self.max_overlap, self.max_overlap_at = f, (self.O.iter, self.O.time, i.id1, i.id2)
             self.max_overlap_detail = detail
         if f > self.cfg["guard_overlap_fraction"]:
             self._trip("max_overlap", f, self.cfg["guard_overlap_fraction"],
                        f"overlap / smaller body size of contact {i.id1}-{i.id2}")
+        return f
 
     def result(self) -> dict:
         return {"finite": self.finite, "max_rock_speed_m_per_s": self.max_speed,
