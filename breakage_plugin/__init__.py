@@ -3,9 +3,10 @@
 Pure numpy/scipy (no YADE import), so it runs on the host and inside YADE.
 """
 from .materials import TN_SIZES, Material, as_material, data_dir, known_materials, load_material
-from .criterion import (  # breakage criterion (paper Eqs. 6-9) and damage
-    EMIN_SCALINGS, DamageHistory, accumulate_damage, breakage_probability, damage_after_event,
-    min_specific_energy, t10,
+from .size_law import SIZE_LAWS, SizeLaw, as_size_law  # Emin(d) and the size factor of S (Eqs. 6, 8, 9)
+from .criterion import (  # breakage criterion (paper Eqs. 6-9), damage, strength per body
+    EMIN_SCALINGS, DamageHistory, StressOutcome, accumulate_damage, breakage_probability, damage_after_event,
+    excess_probability, excess_t10, min_specific_energy, stressing_outcome, t10,
 )
 from .progeny import tn, progeny_passing, progeny_table, tail_exponent  # t_n family (Eq. 10), progeny curve
 from .sampling import FragmentSample, sample_fragment_volumes  # fragment volumes from the progeny curve
@@ -16,8 +17,10 @@ from .laguerre import laguerre_cells  # power cells clipped to a convex parent (
 from .fragmentation import Fragmentation, fragment_polyhedron, sample_points_in_parent  # seeds and weights
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
-__all__ += ["EMIN_SCALINGS", "DamageHistory", "accumulate_damage", "breakage_probability",
-            "damage_after_event", "min_specific_energy", "t10"]
+__all__ += ["SIZE_LAWS", "SizeLaw", "as_size_law"]
+__all__ += ["EMIN_SCALINGS", "DamageHistory", "StressOutcome", "accumulate_damage", "breakage_probability",
+            "damage_after_event", "excess_probability", "excess_t10", "min_specific_energy", "stressing_outcome",
+            "t10"]
 __all__ += ["tn", "progeny_passing", "progeny_table", "tail_exponent"]
 __all__ += ["FragmentSample", "sample_fragment_volumes"]
 __all__ += ["check_convex_polyhedron", "polyhedron_centroid", "polyhedron_halfspaces", "polyhedron_volume",

@@ -9,10 +9,12 @@ Paper (Vergara et al., "Scaling laws for rockfall impact fragmentation ..."):
 
 Eq. 8 contradicts the paper's own sources (Vogel & Peukert 2003; Shi & Kojovic
 2007), where d * Emin is a material constant, i.e. Emin = Emin,ref * dref/d
-(small particles are stronger). Both scalings are implemented and named in
-:data:`EMIN_SCALINGS`; the default is ``"vogel_peukert"``. See
-``docs/breakage-model.md`` for why (the literal form makes metre-size blocks
-essentially unbreakable).
+(small particles are stronger). Emin(d) and the size factor d/dref of Eqs. 6
+and 9 are one named choice, the size law (``size_law.py``: "paper",
+"vogel_peukert", "power", "tavares"); every function takes it as its fourth
+argument (a name, a dict or a :class:`SizeLaw`; a law's parameters default to
+the material's). See ``docs/breakage-model.md`` for the evidence behind the
+default.
 
 Energy convention used by :func:`breakage_probability` and :func:`t10`: their
 first argument is ``E'cum + E`` in J/kg, the specific energy of the current
@@ -32,11 +34,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from .materials import Material, as_material
+from .size_law import SIZE_LAWS, SizeLaw, as_size_law
 from .validation import check_finite_nonneg, check_positive
 
 __all__ = [
     "EMIN_SCALINGS",
     "DEFAULT_EMIN_SCALING",
+    "SIZE_LAWS",
+    "SizeLaw",
+    "size_law_of",
     "rock_material",
     "min_specific_energy",
     "excess_specific_energy",
@@ -45,10 +51,15 @@ __all__ = [
     "damage_after_event",
     "accumulate_damage",
     "DamageHistory",
+    "excess_probability",
+    "excess_t10",
+    "StressOutcome",
+    "stressing_outcome",
 ]
 
-#: names of the size scalings of Emin: "vogel_peukert" (Emin,ref*dref/d, default), "paper" (Emin,ref*d/dref)
+#: the size laws without parameters: "vogel_peukert" (Emin,ref*dref/d), "paper" (Emin,ref*d/dref)
 EMIN_SCALINGS = ("vogel_peukert", "paper")
+#: the default size law of every function here (a name; parameters from the material)
 DEFAULT_EMIN_SCALING = "vogel_peukert"
 
 
@@ -66,10 +77,15 @@ def rock_material(material) -> Material:
     return mat
 
 
-def _check_scaling(emin_scaling: str) -> str:
-    if emin_scaling not in EMIN_SCALINGS:
-        raise ValueError(f"emin_scaling must be one of {EMIN_SCALINGS}, got {emin_scaling!r}")
-    return emin_scaling
+def size_law_of(emin_scaling, material) -> SizeLaw:
+    """The :class:`SizeLaw` named or given by ``emin_scaling`` (parameters from ``material``)."""
+    if isinstance(emin_scaling, str) and emin_scaling not in SIZE_LAWS:
+        raise ValueError(f"emin_scaling (size law) must be one of {SIZE_LAWS}, got {emin_scaling!r}")
+    return as_size_law(emin_scaling, rock_material(material))
+
+
+def _check_scaling(emin_scaling, mat: Material) -> SizeLaw:
+    return size_law_of(emin_scaling, mat)
 
 
 def _out(value, *inputs):
@@ -79,14 +95,11 @@ def _out(value, *inputs):
     return value
 
 
-def _emin(d, mat: Material, emin_scaling: str):
-    ratio = d / mat.d_ref_m
-    if emin_scaling == "vogel_peukert":
-        return mat.e_min_ref_j_per_kg / ratio
-    return mat.e_min_ref_j_per_kg * ratio
+def _emin(d, mat: Material, law: SizeLaw):
+    return law.min_energy(d, mat.d_ref_m, mat.e_min_ref_j_per_kg)
 
 
-def min_specific_energy(d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING):
+def min_specific_energy(d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
     """Threshold specific energy Emin(d) in J/kg of a particle of size ``d_m``.
 
     ``"vogel_peukert"`` (default): Emin = Emin,ref * dref / d (Vogel & Peukert 2003:
@@ -95,33 +108,33 @@ def min_specific_energy(d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING)
     8.69 J/kg (vogel_peukert), 15.8 * 0.02 / 0.011 = 28.73 J/kg (paper).
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
+    law = _check_scaling(emin_scaling, mat)
     d = check_positive("d_m", d_m)
-    return _out(_emin(np.asarray(d, dtype=float), mat, emin_scaling), d_m)
+    return _out(_emin(np.asarray(d, dtype=float), mat, law), d_m)
 
 
-def excess_specific_energy(e_cum_j_per_kg, d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING):
+def excess_specific_energy(e_cum_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
     """Ecum of paper Eq. 7 in J/kg: max(E'cum + E - Emin(d), 0).
 
     ``e_cum_j_per_kg`` is E'cum + E (stored damage plus the current event's
     specific energy), >= 0.
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
+    law = _check_scaling(emin_scaling, mat)
     e = np.asarray(check_finite_nonneg("e_cum_j_per_kg", e_cum_j_per_kg), dtype=float)
     d = np.asarray(check_positive("d_m", d_m), dtype=float)
-    return _out(np.maximum(e - _emin(d, mat, emin_scaling), 0.0), e_cum_j_per_kg, d_m)
+    return _out(np.maximum(e - _emin(d, mat, law), 0.0), e_cum_j_per_kg, d_m)
 
 
-def _saturation(e_cum_j_per_kg, d_m, mat: Material, emin_scaling: str):
-    """1 - exp(-S * Ecum * d/dref), the common factor of Eqs. 6 and 9."""
+def _saturation(e_cum_j_per_kg, d_m, mat: Material, law: SizeLaw):
+    """1 - exp(-S * Ecum * g(d)), the common factor of Eqs. 6 and 9 (g = d/dref in the paper)."""
     e = np.asarray(check_finite_nonneg("e_cum_j_per_kg", e_cum_j_per_kg), dtype=float)
     d = np.asarray(check_positive("d_m", d_m), dtype=float)
-    ecum = np.maximum(e - _emin(d, mat, emin_scaling), 0.0)
-    return -np.expm1(-mat.selection_s_kg_per_j * ecum * (d / mat.d_ref_m))
+    ecum = np.maximum(e - _emin(d, mat, law), 0.0)
+    return -np.expm1(-mat.selection_s_kg_per_j * ecum * law.size_factor(d, mat.d_ref_m))
 
 
-def breakage_probability(e_cum_j_per_kg, d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING):
+def breakage_probability(e_cum_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
     """Breakage probability Pb of one stressing event (paper Eqs. 6-8).
 
     ``e_cum_j_per_kg``: E'cum + E in J/kg, the specific energy of the current
@@ -129,17 +142,19 @@ def breakage_probability(e_cum_j_per_kg, d_m, material, emin_scaling: str = DEFA
     function forms Ecum = max(E'cum + E - Emin(d), 0) (Eq. 7, Emin per
     ``emin_scaling``) and returns Pb = 1 - exp(-S * Ecum * d/dref) (Eq. 6), so
     Pb = 0 at or below the threshold. ``d_m``: particle size in m (> 0).
-    Broadcasts e and d; scalars give a float.
+    Broadcasts e and d; scalars give a float. For a damaged body this equals Pb(Ecum) of
+    :func:`stressing_outcome` only for an event above Emin; an event below Emin does not
+    count there at all (the body's criterion is :func:`stressing_outcome`).
 
     Example: limestone, d = 0.02 m, E'cum + E = 30 J/kg (vogel_peukert):
     Emin = 8.69, Ecum = 21.31, Pb = 1 - exp(-0.033 * 21.31 * 0.02/0.011) = 0.722.
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
-    return _out(_saturation(e_cum_j_per_kg, d_m, mat, emin_scaling), e_cum_j_per_kg, d_m)
+    law = _check_scaling(emin_scaling, mat)
+    return _out(_saturation(e_cum_j_per_kg, d_m, mat, law), e_cum_j_per_kg, d_m)
 
 
-def t10(e_cum_j_per_kg, d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING):
+def t10(e_cum_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
     """Fineness index t10 (fraction of the parent mass passing d/10, in [0, A]), paper Eq. 9.
 
     Same energy convention as :func:`breakage_probability`: ``e_cum_j_per_kg``
@@ -148,12 +163,12 @@ def t10(e_cum_j_per_kg, d_m, material, emin_scaling: str = DEFAULT_EMIN_SCALING)
     t10 = 0 at or below the threshold. Returned as a fraction (not percent).
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
-    return _out(mat.t10_max * _saturation(e_cum_j_per_kg, d_m, mat, emin_scaling), e_cum_j_per_kg, d_m)
+    law = _check_scaling(emin_scaling, mat)
+    return _out(mat.t10_max * _saturation(e_cum_j_per_kg, d_m, mat, law), e_cum_j_per_kg, d_m)
 
 
 def damage_after_event(e_damage_j_per_kg, e_event_j_per_kg, d_m, material,
-                       emin_scaling: str = DEFAULT_EMIN_SCALING):
+                       emin_scaling=DEFAULT_EMIN_SCALING):
     """New stored damage E'cum (J/kg) after an event the particle SURVIVED.
 
     E'cum_after = E'cum_before + max(E - Emin(d), 0): only the part of the
@@ -164,26 +179,93 @@ def damage_after_event(e_damage_j_per_kg, e_event_j_per_kg, d_m, material,
     Broadcasts; scalars give a float.
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
+    law = _check_scaling(emin_scaling, mat)
     dmg = np.asarray(check_finite_nonneg("e_damage_j_per_kg", e_damage_j_per_kg), dtype=float)
     e = np.asarray(check_finite_nonneg("e_event_j_per_kg", e_event_j_per_kg), dtype=float)
     d = np.asarray(check_positive("d_m", d_m), dtype=float)
-    new = dmg + np.maximum(e - _emin(d, mat, emin_scaling), 0.0)
+    new = dmg + np.maximum(e - _emin(d, mat, law), 0.0)
     return _out(new, e_damage_j_per_kg, e_event_j_per_kg, d_m)
+
+
+def excess_probability(e_excess_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
+    """Pb of Eq. 6 at an accumulated excess energy Ecum (J/kg, already above Emin): 1 - exp(-S Ecum g(d)).
+
+    The criterion of a body with strength u (:func:`stressing_outcome`) compares this with u.
+    Broadcasts; scalars give a float.
+    """
+    mat = rock_material(material)
+    law = _check_scaling(emin_scaling, mat)
+    x = np.asarray(check_finite_nonneg("e_excess_j_per_kg", e_excess_j_per_kg), dtype=float)
+    d = np.asarray(check_positive("d_m", d_m), dtype=float)
+    return _out(-np.expm1(-mat.selection_s_kg_per_j * x * law.size_factor(d, mat.d_ref_m)), e_excess_j_per_kg, d_m)
+
+
+def excess_t10(e_excess_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALING):
+    """t10 of Eq. 9 at an accumulated excess energy Ecum (J/kg): A * :func:`excess_probability`."""
+    mat = rock_material(material)
+    return mat.t10_max * excess_probability(e_excess_j_per_kg, d_m, mat, emin_scaling)
+
+
+@dataclass(frozen=True)
+class StressOutcome:
+    """What one stressing event does to a body of strength u (see :func:`stressing_outcome`). J/kg."""
+
+    counts: bool              # E > Emin(d): the event accumulates damage and may break the body
+    e_min_j_per_kg: float
+    e_excess_j_per_kg: float  # Ecum of Eq. 7 after the event: E'cum + (E - Emin) if it counts, else E'cum
+    pb: float                 # Pb(Ecum) of Eq. 6, the cumulative breakage probability after the event
+    broke: bool               # counts and Pb(Ecum) >= u
+    e_damage_after_j_per_kg: float  # stored damage if the body survives (= e_excess_j_per_kg)
+
+
+def stressing_outcome(e_damage_j_per_kg: float, e_event_j_per_kg: float, d_m: float, strength: float,
+                      material, emin_scaling=DEFAULT_EMIN_SCALING) -> StressOutcome:
+    """One stressing event of a body of size ``d_m``, stored damage E'cum and strength u in [0, 1).
+
+    The body's strength u is drawn once, when the body is created (Rocky's breakage models give
+    every particle a strength at creation and break it when P(e_cum) exceeds it; LIGGGHTS-PFM
+    draws a "breakability" per particle). Pb(Ecum) of Eq. 6 is a cumulative probability of the
+    accumulated energy, so the body breaks at the first event where it reaches u:
+
+    * an event with E <= Emin(d) does not count: damage and outcome unchanged, never breaks;
+    * otherwise Ecum = E'cum + E - Emin(d) (Eq. 7) and the body breaks iff Pb(Ecum) >= u;
+      a survivor stores E'cum = Ecum.
+
+    With u uniform on [0, 1), the probability of breaking by an event is Pb(Ecum): the paper's
+    Pb, whatever the number of events it took to accumulate Ecum.
+    """
+    mat = rock_material(material)
+    law = _check_scaling(emin_scaling, mat)
+    dmg = float(check_finite_nonneg("e_damage_j_per_kg", e_damage_j_per_kg))
+    e = float(check_finite_nonneg("e_event_j_per_kg", e_event_j_per_kg))
+    d = float(check_positive("d_m", d_m))
+    u = float(strength)
+    if not 0.0 <= u <= 1.0:
+        raise ValueError(f"strength must lie in [0, 1], got {strength!r}")
+    emin = float(_emin(d, mat, law))
+    counts = e > emin
+    x = dmg + (e - emin) if counts else dmg
+    pb = float(-np.expm1(-mat.selection_s_kg_per_j * x * float(law.size_factor(d, mat.d_ref_m))))
+    broke = bool(counts and pb >= u)
+    return StressOutcome(counts=bool(counts), e_min_j_per_kg=emin, e_excess_j_per_kg=x, pb=pb, broke=broke,
+                         e_damage_after_j_per_kg=x)
 
 
 @dataclass(frozen=True, eq=False)
 class DamageHistory:
     """Per-event record of :func:`accumulate_damage` (arrays of length n_events, J/kg).
 
-    ``e_damage_before``: E'cum stored before each event; ``e_cum``: Ecum of Eq. 7,
-    max(E'cum + E - Emin, 0); ``e_damage_after``: E'cum after the event if the
-    particle survives it; ``breakage_probability``: Pb of each event (Eq. 6);
-    ``survival_probability``: probability of surviving events 0..k, prod(1 - Pb).
+    ``e_damage_before``: E'cum stored before each event; ``counts``: E > Emin (the event
+    accumulates damage); ``e_cum``: Ecum of Eq. 7 after the event (E'cum + E - Emin if it
+    counts, else E'cum); ``e_damage_after``: E'cum after the event if the particle survives it
+    (= ``e_cum``); ``breakage_probability``: Pb(Ecum) of Eq. 6, the probability that a body of
+    uniform random strength has broken by the end of the event; ``survival_probability``:
+    1 - Pb(Ecum) (one strength per body: survival is not a product over events).
     """
 
     e_min_j_per_kg: float
     e_damage_before: np.ndarray
+    counts: np.ndarray
     e_cum: np.ndarray
     e_damage_after: np.ndarray
     breakage_probability: np.ndarray
@@ -191,18 +273,18 @@ class DamageHistory:
 
 
 def accumulate_damage(event_energies_j_per_kg, d_m, material,
-                      emin_scaling: str = DEFAULT_EMIN_SCALING,
+                      emin_scaling=DEFAULT_EMIN_SCALING,
                       e_damage0_j_per_kg: float = 0.0) -> DamageHistory:
     """Damage history of one particle of size ``d_m`` under a sequence of events.
 
-    Assumes the particle survives every event (the history a YADE callback
-    builds while no draw breaks it). For event k with specific energy E_k:
-    Ecum_k = max(E'cum_k + E_k - Emin, 0) (Eq. 7), Pb_k from Eq. 6,
-    E'cum_{k+1} = E'cum_k + max(E_k - Emin, 0) (only the part above Emin is stored).
-    ``e_damage0_j_per_kg``: damage stored before the first event.
+    For event k with specific energy E_k: it counts if E_k > Emin; Ecum_k = E'cum_k +
+    max(E_k - Emin, 0) (Eq. 7, only the part above Emin is stored, events below Emin change
+    nothing); Pb_k = Pb(Ecum_k) (Eq. 6). A body of strength u breaks at the first counting
+    event with Pb_k >= u (:func:`stressing_outcome`). ``e_damage0_j_per_kg``: damage stored
+    before the first event.
     """
     mat = rock_material(material)
-    _check_scaling(emin_scaling)
+    law = _check_scaling(emin_scaling, mat)
     e = np.atleast_1d(np.asarray(check_finite_nonneg("event_energies_j_per_kg", event_energies_j_per_kg), dtype=float))
     if e.ndim != 1:
         raise ValueError(f"event_energies_j_per_kg must be 1-D, got shape {e.shape}")
@@ -211,16 +293,16 @@ def accumulate_damage(event_energies_j_per_kg, d_m, material,
         raise ValueError(f"d_m must be a scalar size for one particle, got {d_m!r}")
     d = float(d)
     dmg0 = check_finite_nonneg("e_damage0_j_per_kg", e_damage0_j_per_kg)
-    emin = float(_emin(d, mat, emin_scaling))
+    emin = float(_emin(d, mat, law))
     after = dmg0 + np.cumsum(np.maximum(e - emin, 0.0))
     before = np.concatenate(([dmg0], after))[:-1]
-    ecum = np.maximum(before + e - emin, 0.0)
-    pb = -np.expm1(-mat.selection_s_kg_per_j * ecum * (d / mat.d_ref_m))
+    pb = -np.expm1(-mat.selection_s_kg_per_j * after * float(law.size_factor(d, mat.d_ref_m)))
     return DamageHistory(
         e_min_j_per_kg=emin,
         e_damage_before=before,
-        e_cum=ecum,
+        counts=e > emin,
+        e_cum=after,
         e_damage_after=after,
         breakage_probability=pb,
-        survival_probability=np.cumprod(1.0 - pb),
+        survival_probability=1.0 - pb,
     )

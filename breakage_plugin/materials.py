@@ -29,7 +29,10 @@ class Material:
     """One lithology (or the steel impactor). SI units throughout.
 
     Breakage fields (d_ref_m ... tn_alpha_beta) are None for the impactor.
-    ``tn_alpha_beta`` maps n -> (alpha_n, beta_n) of paper Eq. 10.
+    ``tn_alpha_beta`` maps n -> (alpha_n, beta_n) of paper Eq. 10. ``size_law_*`` are the
+    per-lithology parameters of the size laws (``size_law.py``: gamma of "power", d0 and
+    phi of "tavares"); ``provenance`` maps a field name to where its value comes from
+    (command, commit, date, interval), as written in ``data/materials.toml``.
     """
 
     name: str
@@ -45,6 +48,10 @@ class Material:
     selection_s_kg_per_j: float | None = None
     t10_max: float | None = None
     tn_alpha_beta: dict = field(default_factory=dict)
+    size_law_gamma: float | None = None
+    size_law_d0_m: float | None = None
+    size_law_phi: float | None = None
+    provenance: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dict (tn keys as strings), inverse of :meth:`from_dict`."""
@@ -121,3 +128,8 @@ def _validate(m: Material) -> None:
         missing = [n for n in TN_SIZES if n not in m.tn_alpha_beta]
         if missing:
             raise ValueError(f"material {m.name!r}: tn_alpha_beta lacks n = {missing}")
+        for key in ("size_law_gamma", "size_law_d0_m", "size_law_phi"):
+            v = getattr(m, key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
+                                  or not math.isfinite(v) or v < 0):
+                raise ValueError(f"material {m.name!r}: {key} must be a number >= 0, got {v!r}")

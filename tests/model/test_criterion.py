@@ -7,6 +7,7 @@ import pytest
 from breakage_plugin.criterion import (
     EMIN_SCALINGS,
     accumulate_damage,
+    stressing_outcome,
     breakage_probability,
     damage_after_event,
     excess_specific_energy,
@@ -91,26 +92,30 @@ def test_damage_after_event_by_hand(limestone):
 
 
 def test_accumulate_damage_by_hand(limestone):
-    # d = 0.02 m, Emin = 8.69. Events 10, 5, 20 J/kg:
-    # event 0: before 0,           Ecum = max(0 + 10 - 8.69, 0)    = 1.31,  after 1.31
-    # event 1: before 1.31,        Ecum = max(1.31 + 5 - 8.69, 0)  = 0,     after 1.31 (5 < Emin)
-    # event 2: before 1.31,        Ecum = 1.31 + 20 - 8.69         = 12.62, after 12.62
+    # d = 0.02 m, Emin = 8.69. Events 10, 5, 20 J/kg (one strength per body: Pb is cumulative):
+    # event 0: counts (10 > Emin), Ecum = 0 + 10 - 8.69 = 1.31
+    # event 1: does not count (5 < Emin): Ecum stays 1.31, damage unchanged
+    # event 2: counts, Ecum = 1.31 + 20 - 8.69 = 12.62
     h = accumulate_damage([10.0, 5.0, 20.0], 0.02, limestone)
     assert h.e_min_j_per_kg == pytest.approx(8.69)
+    np.testing.assert_array_equal(h.counts, [True, False, True])
     np.testing.assert_allclose(h.e_damage_before, [0.0, 1.31, 1.31], rtol=1e-12)
-    np.testing.assert_allclose(h.e_cum, [1.31, 0.0, 12.62], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(h.e_cum, [1.31, 1.31, 12.62], rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(h.e_damage_after, [1.31, 1.31, 12.62], rtol=1e-12)
-    # Pb of event 2: 1 - exp(-0.033 * 12.62 * 0.02/0.011) = 1 - exp(-0.757200) = 1 - 0.468978 = 0.531022
+    # Pb after event 2: 1 - exp(-0.033 * 12.62 * 0.02/0.011) = 1 - exp(-0.757200) = 0.531022
     assert h.breakage_probability[2] == pytest.approx(0.531022, abs=2e-6)
-    assert h.breakage_probability[1] == 0.0
-    # survival: (1 - Pb0)(1 - Pb1)(1 - Pb2); Pb0 = 1 - exp(-0.033*1.31*1.81818) = 1 - exp(-0.0786) = 0.075590
-    assert h.survival_probability[2] == pytest.approx((1 - 0.075590) * (1 - 0.531022), abs=3e-6)
-    # the history agrees with the single-step helper and with breakage_probability(E'cum + E)
+    # Pb after events 0 and 1: 1 - exp(-0.033*1.31*1.81818) = 1 - exp(-0.0786) = 0.075590
+    assert h.breakage_probability[0] == pytest.approx(0.075590, abs=2e-6)
+    assert h.breakage_probability[1] == h.breakage_probability[0]
+    # survival of a body of uniform random strength: 1 - Pb(Ecum), not a product over events
+    assert h.survival_probability[2] == pytest.approx(1 - 0.531022, abs=2e-6)
+    # the history agrees with the single-step helpers
     dmg = 0.0
     for k, e in enumerate([10.0, 5.0, 20.0]):
-        assert h.breakage_probability[k] == pytest.approx(breakage_probability(dmg + e, 0.02, limestone))
+        out = stressing_outcome(dmg, e, 0.02, 1.0, limestone)
+        assert out.counts == h.counts[k] and out.pb == pytest.approx(h.breakage_probability[k], rel=1e-12)
         dmg = damage_after_event(dmg, e, 0.02, limestone)
-        assert h.e_damage_after[k] == pytest.approx(dmg)
+        assert h.e_damage_after[k] == pytest.approx(dmg) == pytest.approx(out.e_damage_after_j_per_kg)
 
 
 def test_accumulate_damage_empty(limestone):
@@ -121,7 +126,7 @@ def test_accumulate_damage_empty(limestone):
 def test_accumulate_damage_initial_and_scaling(limestone):
     h = accumulate_damage([30.0], 0.02, limestone, emin_scaling="paper", e_damage0_j_per_kg=2.0)
     # paper Emin = 28.7273 ; Ecum = 2 + 30 - 28.7273 = 3.2727 ; after = 2 + 1.2727 = 3.2727
-    assert h.e_cum[0] == pytest.approx(32.0 - 15.8 * 0.02 / 0.011)
+    assert h.e_cum[0] == pytest.approx(2.0 + 30.0 - 15.8 * 0.02 / 0.011)
     assert h.e_damage_after[0] == pytest.approx(2.0 + 30.0 - 15.8 * 0.02 / 0.011)
 
 
