@@ -439,7 +439,7 @@ def trial_specs(plan: pd.DataFrame, emin_scaling: str = "vogel_peukert", fragmen
             kw["min_fragment_size_m"] = float(min_fragment_fraction) * float(r.particle_size_m)
         spec = DropWeightSpec(lithology=r.lithology, particle_size_m=float(r.particle_size_m),
                               velocity_m_per_s=float(r.velocity_m_per_s), seed=int(r.seed), breakage_enabled=True,
-                              emin_scaling=emin_scaling, fragment_representation=fragment_representation,
+                              size_law=emin_scaling, fragment_representation=fragment_representation,
                               vtk_frames=0, max_time_s=max_time_s, **kw)
         specs.append(spec.validate())
     return specs

@@ -12,12 +12,14 @@ accuracy study varies one at a time; every other field is physics or bookkeeping
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from breakage_plugin import known_materials, load_material
+from breakage_plugin import SIZE_LAWS, as_size_law, known_materials, load_material
 
 from . import __version__
 
@@ -25,6 +27,10 @@ G_M_PER_S2 = 9.81
 SCENE_KINDS = ("drop-weight", "rockfall")
 REPRESENTATIONS = ("polyhedron", "sphere")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
+#: the default size law of the breakage criterion (docs/breakage-model.md says why)
+DEFAULT_SIZE_LAW = "vogel_peukert"
+EVENT_RULES = ("impact", "first_drop")              # yade_scripts/breakage_events.py
+DRAW_MODES = ("independent", "paired")              # yade_scripts/draws.py
 
 #: fidelity knobs shared by both scenes
 COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "min_fragment_size_m",
@@ -61,7 +67,13 @@ class _SceneSpec:
     fragment_representation: str = "polyhedron"
     # -- physics / breakage switches
     breakage_enabled: bool = False
-    emin_scaling: str = "vogel_peukert"
+    size_law: str = DEFAULT_SIZE_LAW           # Emin(d) and the size factor of S (breakage_plugin/size_law.py)
+    size_law_gamma: float | None = None        # "power" exponent (None: the lithology's, data/materials.toml)
+    size_law_d0_m: float | None = None         # "tavares" saturation size, m (None: the lithology's)
+    size_law_phi: float | None = None          # "tavares" exponent below d0 (None: the lithology's)
+    event_rule: str = "impact"                 # stressing event: one per impact, or "first_drop"
+    breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
+    draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
     gravity_m_per_s2: float = G_M_PER_S2
     shape_n_vertices: int = 40              # points of the perturbed sphere (yade_scripts/shapes.py)
     shape_roughness: float = 0.3
@@ -88,7 +100,15 @@ class _SceneSpec:
         _check_choice("fragment_representation", self.fragment_representation, REPRESENTATIONS)
         if not isinstance(self.breakage_enabled, bool):
             raise ValueError(f"breakage_enabled must be true or false, got {self.breakage_enabled!r}")
-        _check_choice("emin_scaling", self.emin_scaling, EMIN_SCALINGS)
+        _check_choice("size_law", self.size_law, SIZE_LAWS)
+        for name in ("size_law_gamma", "size_law_d0_m", "size_law_phi"):
+            if getattr(self, name) is not None:
+                _check_number(name, getattr(self, name), lo=0)
+        self.resolved_size_law()
+        _check_choice("event_rule", self.event_rule, EVENT_RULES)
+        if not isinstance(self.breakage_record_only, bool):
+            raise ValueError(f"breakage_record_only must be true or false, got {self.breakage_record_only!r}")
+        _check_choice("draws", self.draws, DRAW_MODES)
         _check_number("gravity_m_per_s2", self.gravity_m_per_s2, lo=0)
         _check_number("shape_n_vertices", self.shape_n_vertices, lo=8, hi=500, integer=True)
         _check_number("shape_roughness", self.shape_roughness, lo=0, hi=0.9)
@@ -109,6 +129,24 @@ class _SceneSpec:
 
     def replace(self, **changes):
         return dataclasses.replace(self, **changes)
+
+    def resolved_size_law(self) -> dict:
+        """The size law with its parameters (spec overrides, else the lithology's), as params.json holds it."""
+        given = {"name": self.size_law, "gamma": self.size_law_gamma, "d0_m": self.size_law_d0_m,
+                 "phi": self.size_law_phi}
+        try:
+            return as_size_law(given, load_material(self.lithology)).to_dict()
+        except ValueError as exc:
+            raise ValueError(f"size_law={self.size_law!r}: {exc}") from None
+
+    #: the fields that make a run's case: with draws = "independent" they enter its generators' seed
+    DRAW_KEY_FIELDS = ("lithology",)
+
+    def draw_key(self) -> list:
+        """Two 32-bit words hashed from the scene kind and :attr:`DRAW_KEY_FIELDS` (yade_scripts/draws.py)."""
+        case = {"scene": self.kind, **{k: getattr(self, k) for k in self.DRAW_KEY_FIELDS}}
+        h = hashlib.sha256(json.dumps(case, sort_keys=True).encode()).digest()
+        return [int.from_bytes(h[0:4], "little"), int.from_bytes(h[4:8], "little")]
 
     def rock_size_m(self) -> float:
         raise NotImplementedError
@@ -135,8 +173,10 @@ class _SceneSpec:
                          "callback_period_steps": int(self.breakage_period_steps),
                          "fragment_representation": self.fragment_representation},
             "breakage": {"enabled": bool(self.breakage_enabled), "period_steps": int(self.breakage_period_steps),
-                         "min_fragment_size_m": float(min_frag), "emin_scaling": self.emin_scaling,
+                         "min_fragment_size_m": float(min_frag), "size_law": self.resolved_size_law(),
+                         "event_rule": self.event_rule, "record_only": bool(self.breakage_record_only),
                          "representation": self.fragment_representation},
+            "draws": {"mode": self.draws, "key": self.draw_key()},
             "guards": {"speed_factor": float(self.guard_speed_factor)},
             "paths": {"repo": str(repo_root) if repo_root else str(Path(__file__).resolve().parents[1])},
         }
@@ -164,6 +204,8 @@ class DropWeightSpec(_SceneSpec):
     post_separation_steps: int = 50
 
     kind = "drop-weight"
+    DRAW_KEY_FIELDS = ("lithology", "particle_size_m", "velocity_m_per_s", "ball_diameter_m", "impactor",
+                       "particle_shape")
     VELOCITY_RANGE_M_PER_S = (0.1, 10.0)
     SIZE_RANGE_M = (0.001, 0.1)
 
@@ -233,6 +275,7 @@ class RockfallSpec(_SceneSpec):
     stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
 
     kind = "rockfall"
+    DRAW_KEY_FIELDS = ("lithology", "block_size_m", "height_m")
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
                                          "bed_far_field", "bed_free_zone_factor")
 

@@ -92,11 +92,11 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     brk = params["breakage"]["enabled"]
     classes = ["ForceResetter", "InsertionSortCollider", "InteractionLoop", "NewtonIntegrator", "PyRunner"]
     classes += fn["bound"] + fn["ig2"] + fn["ip2"] + fn["law2"]
-    modules = ["contact", "outputs", "runtime", "timestep"] + (["drop_weight"] if scene == "drop-weight" else ["bed", "rockfall"])
+    modules = ["contact", "draws", "outputs", "runtime", "timestep"] + (["drop_weight"] if scene == "drop-weight" else ["bed", "rockfall"])
     ball = scene == "drop-weight" and params["impactor"] == "ball"
     L = []
     L.append(_header(f"scene: {scene}", repo_root))
-    L.append("import time\n\nimport numpy\nfrom yade import O, log\nfrom yade.wrapper import (\n")
+    L.append("import time\n\nfrom yade import O, log\nfrom yade.wrapper import (\n")
     L.append("".join(f"    {c},\n" for c in sorted(classes)) + ")\n\n")
     L.append(f"from yade_scripts import {', '.join(sorted(modules))}\n")
     if brk:
@@ -107,7 +107,7 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     L.append(f"    global {', '.join(glb)}  # PyRunner commands run in this module's namespace\n")
     L.append('    t_wall0 = time.time()\n    params = runtime.load_params("params.json")\n')
     L.append('    log.setLevel("Polyhedra_support.cpp", log.ERROR)  # touching faces flood stderr otherwise\n')
-    L.append('    rng = numpy.random.default_rng([params["seed"], 0])  # stream 0: shapes; stream 1: breakage\n')
+    L.append("    rng = draws.run_generator(params, draws.SHAPE_STREAM)  # stream 0: shapes; 1: breakage (yade_scripts/draws.py)\n")
     L.append("    registry = RockRegistry()  # every rock body (not anvil, ball or bed)\n\n")
     L.append("    # ---- bodies\n")
     if scene == "drop-weight":
@@ -136,7 +136,7 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     L.append('        NewtonIntegrator(gravity=(0.0, 0.0, -params["gravity_m_per_s2"]), damping=0.0),\n')
     L.append("    ]\n")
     if brk:
-        L.append("    breakage = BreakageCallback(O, params, registry, rng=numpy.random.default_rng([params[\"seed\"], 1]), out_dir=\".\")\n")
+        L.append("    breakage = BreakageCallback(O, params, registry, rng=draws.run_generator(params, draws.BREAKAGE_STREAM), out_dir=\".\")\n")
         L.append('    O.engines = O.engines + [PyRunner(command="breakage()", iterPeriod=params["breakage"]["period_steps"], label="breakage_runner")]\n')
     L.append("    O.trackEnergy = True\n")
     L.append("    dt_terms = timestep.timestep_terms(O, params, registry)\n")

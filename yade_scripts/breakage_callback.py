@@ -3,18 +3,21 @@
 Usage in a scene (the generated scene.py does this when params["breakage"]["enabled"])::
 
     from yade_scripts.breakage_callback import BreakageCallback
-    breakage = BreakageCallback(O, params, registry, rng=numpy.random.default_rng([seed, 1]), out_dir=".")
+    breakage = BreakageCallback(O, params, registry, rng=draws.run_generator(params, 1), out_dir=".")
     O.engines += [PyRunner(command="breakage()", iterPeriod=params["breakage"]["period_steps"],
                            label="breakage_runner")]
     ...
     breakage.finish()
 
-Each call: (1) samples the loading power of every contact of every rock body
-(``breakage_events``) and closes the stressing events whose stored work has
-started to fall; (2) for each closed event with specific energy E and stored
-damage E'cum, Pb = breakage_probability(E'cum + E, d) (paper Eqs. 6-8) is drawn
-against the run's seeded generator; survivors store damage (Eq. 7, only the
-part above Emin); (3) broken bodies get t10 (Eq. 9), sampled progeny volumes
+Every rock body gets one strength u, drawn from the run's generator when it is
+created (the block at the start, each fragment when it is made). Each call:
+(1) samples the loading power of every contact of every rock body
+(``breakage_events``) and closes the stressing events that have ended (by the
+event rule, default one event per impact); (2) for each closed event with
+specific energy E and stored damage E'cum: an event with E <= Emin(d) changes
+nothing; otherwise Ecum = E'cum + E - Emin (Eq. 7) and the body breaks iff
+Pb(Ecum) >= u (Eq. 6, with the run's size law), else stores Ecum as its damage
+(``breakage_plugin.criterion.stressing_outcome``); (3) broken bodies get t10 (Eq. 9), sampled progeny volumes
 and Laguerre cells (``breakage_plugin``), and are replaced by their fragments
 (``breakage_replace``: mass exact, rigid-body velocity field, no stored energy
 created); (4) the step after a replacement, the scene's kinetic and elastic
@@ -33,12 +36,12 @@ import yade
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
 from breakage_plugin import as_material
-from breakage_plugin.criterion import (breakage_probability, damage_after_event, min_specific_energy,
-                                       t10 as t10_of)
+from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, excess_t10, min_specific_energy, size_law_of,
+                                       stressing_outcome)
 
 from .breakage_energy import (body_kinetic_energy_j, elastic_energy_j, interactions_of, kinetic_energy_j,
                               vec, world_vertices)
-from .breakage_events import ContactSample, EventTracker, stiffness_share
+from .breakage_events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
 from .breakage_ledger import BreakageLedger
 from .breakage_replace import REPRESENTATIONS, replace_body
 
@@ -70,11 +73,17 @@ class BreakageCallback:
     """Breakage between YADE steps. ``__call__`` from a PyRunner; ``finish()`` at the end of the run.
 
     ``params["breakage"]`` keys: ``enabled``, ``period_steps``, ``min_fragment_size_m``
-    (None/absent: 0.1 x the largest initial rock d_eq), ``emin_scaling`` ("vogel_peukert"
-    or "paper"), ``representation`` ("polyhedron", "sphere", "polyhedron_above"),
-    optional ``sphere_below_m`` (for "polyhedron_above"), ``end_drop`` (event end, 0.1),
-    ``crush_fraction`` (0.5), ``flush_every_s`` (wall seconds between flushes, 30).
+    (None/absent: 0.1 x the largest initial rock d_eq), ``size_law`` (a name or a dict with
+    the law's parameters, see ``breakage_plugin/size_law.py``; ``emin_scaling`` is read when
+    it is absent), ``event_rule`` ("impact" or "first_drop"), ``record_only`` (track and
+    record events, never break), ``representation`` ("polyhedron", "sphere",
+    "polyhedron_above"), optional ``sphere_below_m`` (for "polyhedron_above"), ``end_drop``
+    ("first_drop" end, 0.1), ``end_fraction`` ("impact" end, 0.1), ``crush_fraction`` (0.5),
+    ``flush_every_s`` (wall seconds between flushes, 30).
     ``params["material"]``: the lithology (Material.to_dict()).
+
+    Bodies of generation 0 are also tracked with the other event rule (``event_rules.csv``),
+    so one run shows how the intact block's event energy depends on the rule.
     """
 
     def __init__(self, O, params: dict, registry, rng, out_dir: str = ".", runner_label: str = "breakage_runner"):
@@ -86,8 +95,12 @@ class BreakageCallback:
         self.rng = rng
         b = dict(params.get("breakage", {}))
         self.material = as_material(params["material"])
-        self.emin_scaling = b.get("emin_scaling", "vogel_peukert")
-        min_specific_energy(1.0, self.material, self.emin_scaling)   # validates the scaling name
+        self.size_law = size_law_of(b.get("size_law", b.get("emin_scaling", DEFAULT_EMIN_SCALING)), self.material)
+        self.emin_scaling = self.size_law                            # the criterion functions' argument
+        self.event_rule = b.get("event_rule", DEFAULT_EVENT_RULE)
+        if self.event_rule not in EVENT_RULES:
+            raise ValueError(f"params['breakage']['event_rule'] must be one of {EVENT_RULES}, got {self.event_rule!r}")
+        self.record_only = bool(b.get("record_only", False))
         self.representation = b.get("representation", "polyhedron")
         if self.representation not in REPRESENTATIONS:
             raise ValueError(f"params['breakage']['representation'] must be one of {REPRESENTATIONS}, "
@@ -102,7 +115,10 @@ class BreakageCallback:
         self.flush_every_s = float(b.get("flush_every_s", 30.0))
         self.move_runner = bool(b.get("move_runner_before_newton", True))
         self._velocity_leads = True
-        self.tracker = EventTracker(end_drop=float(b.get("end_drop", 0.1)))
+        ends = dict(end_drop=float(b.get("end_drop", 0.1)), end_fraction=float(b.get("end_fraction", 0.1)))
+        self.tracker = EventTracker(rule=self.event_rule, **ends)
+        other = next(r for r in EVENT_RULES if r != self.event_rule)
+        self.compare_tracker = EventTracker(rule=other, **ends)   # generation-0 bodies only (event_rules.csv)
         self.ledger = BreakageLedger(out_dir)
         self.runner_label = runner_label
         self._young_rock = float(self.material.young_pa)
@@ -116,7 +132,13 @@ class BreakageCallback:
         self.fines_mass_kg = 0.0
         self.n_calls = 0
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
+        for i in registry.ids():
+            self._draw_strength(i)
         silence_polyhedra_warnings()
+
+    def _draw_strength(self, bid: int) -> None:
+        """The body's strength u in [0, 1): one uniform draw from the run's generator, at creation."""
+        self.registry[bid].strength = float(self.rng.random())
 
     # ------------------------------------------------------------------ sampling
     def _share(self, other) -> float:
@@ -210,11 +232,19 @@ class BreakageCallback:
         forces = O.forces
         for bid in self.registry.ids():
             # no force on the body and no open event: nothing to sample (saves touching its interactions)
-            if not self.tracker.is_open(bid) and forces.f(bid).squaredNorm() == 0.0:
+            compare = self.registry[bid].generation == 0
+            if not self.tracker.is_open(bid) and not (compare and self.compare_tracker.is_open(bid)) \
+                    and forces.f(bid).squaredNorm() == 0.0:
                 continue
-            ev = self.tracker.update(bid, self._samples(bid), interval, now, dt, self._velocity_leads)
+            samples = self._samples(bid)
+            ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads)
             if ev is not None:
                 ended.append(ev)
+                self._record_rule(ev, primary=True)
+            if compare:
+                cev = self.compare_tracker.update(bid, samples, interval, now, dt, self._velocity_leads)
+                if cev is not None:
+                    self._record_rule(cev, primary=False)
         broken = []
         for ev in ended:
             row = self._evaluate(ev)
@@ -232,34 +262,46 @@ class BreakageCallback:
             e = self._emin_cache[bid] = min_specific_energy(d, self.material, self.emin_scaling)
         return e
 
+    def _record_rule(self, ev, primary: bool, truncated: bool = False):
+        """event_rules.csv row: an event of a generation-0 body under one of the two rules."""
+        info = self.registry[ev.body_id] if ev.body_id in self.registry else None
+        if info is None or info.generation != 0:
+            return
+        m = float(self.O.bodies[ev.body_id].state.mass)
+        self.ledger.rules.append(dict(
+            rule=ev.rule, primary=int(primary), truncated=int(truncated), body_id=ev.body_id,
+            t_start_s=ev.t_start_s, t_end_s=ev.t_end_s, mass_kg=m, d_m=info.d_eq_m, work_j=ev.work_j,
+            specific_energy_j_per_kg=ev.work_j / m, peak_work_j=ev.peak_work_j,
+            loading_work_j=ev.loading_work_j, n_contacts_max=ev.n_contacts_max))
+
     def _evaluate(self, ev):
-        """Draw breakage for one finished event; return a partial ledger row if the body breaks."""
+        """Apply one finished event to its body (strength criterion); return a partial ledger row if it breaks."""
         O = self.O
         info = self.registry[ev.body_id]
         m = float(O.bodies[ev.body_id].state.mass)
         d = info.d_eq_m
         e = ev.specific_energy_j_per_kg(m)
         dmg = info.e_damage_j_per_kg
-        e_tot = dmg + e
         emin = self._emin(ev.body_id, d)
-        if e_tot <= emin and e < EVENT_LOG_FRACTION * emin:
-            return None   # Pb = 0 and the damage does not change (only E above Emin accumulates): nothing to do
-        pb = breakage_probability(e_tot, d, self.material, self.emin_scaling)
-        u = float(self.rng.random()) if pb > 0 else float("nan")
-        broke = bool(pb > 0 and u < pb)
-        if e >= EVENT_LOG_FRACTION * emin:
-            self.ledger.events.append(dict(
-                step=O.iter, time_s=float(O.time), body_id=ev.body_id, generation=info.generation, mass_kg=m,
-                d_m=d, work_j=ev.work_j, specific_energy_j_per_kg=e, e_damage_before_j_per_kg=dmg,
-                e_cum_j_per_kg=e_tot, e_min_j_per_kg=emin, pb=pb, u=u, broke=int(broke)))
+        if e < EVENT_LOG_FRACTION * emin:
+            return None   # far below Emin: the event does not count (damage unchanged, no breakage), not logged
+        out = stressing_outcome(dmg, e, d, info.strength, self.material, self.size_law)
+        broke = out.broke and not self.record_only
+        self.ledger.events.append(dict(
+            step=O.iter, time_s=float(O.time), t_start_s=ev.t_start_s, body_id=ev.body_id,
+            generation=info.generation, mass_kg=m, d_m=d, rule=ev.rule, work_j=ev.work_j,
+            peak_work_j=ev.peak_work_j, loading_work_j=ev.loading_work_j, n_contacts_max=ev.n_contacts_max,
+            specific_energy_j_per_kg=e, e_damage_before_j_per_kg=dmg, e_cum_j_per_kg=dmg + e,
+            e_min_j_per_kg=emin, e_excess_j_per_kg=out.e_excess_j_per_kg, counts=int(out.counts), pb=out.pb,
+            strength=info.strength, broke=int(broke)))
         if not broke:
-            info.e_damage_j_per_kg = damage_after_event(dmg, e, d, self.material, self.emin_scaling)
+            info.e_damage_j_per_kg = out.e_damage_after_j_per_kg
             return None
         return dict(
             step=O.iter, time_s=float(O.time), parent_id=ev.body_id, generation=info.generation,
             parent_mass_kg=m, parent_d_m=d, specific_energy_j_per_kg=e, e_damage_before_j_per_kg=dmg,
-            e_cum_j_per_kg=e_tot, e_min_j_per_kg=emin, e_excess_j_per_kg=max(e_tot - emin, 0.0), pb=pb, u=u,
-            t10=t10_of(e_tot, d, self.material, self.emin_scaling),
+            e_cum_j_per_kg=dmg + e, e_min_j_per_kg=emin, e_excess_j_per_kg=out.e_excess_j_per_kg, pb=out.pb,
+            strength=info.strength, t10=excess_t10(out.e_excess_j_per_kg, d, self.material, self.size_law),
             contact_x_m=ev.contact_point[0], contact_y_m=ev.contact_point[1], contact_z_m=ev.contact_point[2],
             peak_force_n=ev.peak_force_n,
         )
@@ -294,6 +336,9 @@ class BreakageCallback:
             if sample.fines_volume_m3 > 0:
                 targets.append(float(sample.fines_volume_m3))
             self.tracker.forget(pid)
+            cev = self.compare_tracker.close(pid, float(O.time))
+            if cev is not None:
+                self._record_rule(cev, primary=False, truncated=True)
             if not targets or len(sample.volumes_m3) == 0:
                 cells, fines_idx, med = [self._parent_vertices(pid)], 0, 0.0
             elif len(targets) == 1:
@@ -315,6 +360,8 @@ class BreakageCallback:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
                                          if isinstance(O.bodies[i].shape, Sphere)), None)
             self.fines_mass_kg += rep.fines_mass_kg
+            for i in rep.fragment_ids:
+                self._draw_strength(i)
             speeds = [float(O.bodies[i].state.vel.norm()) for i in rep.fragment_ids]
             for i in rep.fragment_ids:
                 self.max_generation = max(self.max_generation, self.registry[i].generation)
@@ -410,7 +457,8 @@ class BreakageCallback:
             n_breakages=len(self.ledger.ledger), n_events=len(self.ledger.events),
             n_rock_bodies=len(self.registry), max_generation=self.max_generation,
             min_fragment_size_m=self.min_size_m, representation=self.representation,
-            emin_scaling=self.emin_scaling, calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
+            size_law=self.size_law.to_dict(), event_rule=self.event_rule, record_only=self.record_only,
+            calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
         )
 
     def flush(self):
@@ -418,7 +466,26 @@ class BreakageCallback:
         self._last_flush = time.time()
 
     def finish(self):
-        """Complete a pending row (energies of the current state) and write every file atomically."""
+        """Close the events still open (evaluated like any other), complete a pending row, write every file."""
         if self._pending is not None:
+            self._complete_pending()
+        now = float(self.O.time)
+        broken = []
+        for bid in self.tracker.open_ids():
+            if bid not in self.registry:
+                continue
+            ev = self.tracker.close(bid, now)
+            if ev is None:
+                continue
+            self._record_rule(ev, primary=True, truncated=True)
+            row = self._evaluate(ev)
+            if row is not None:
+                broken.append(row)
+        for bid in self.compare_tracker.open_ids():
+            cev = self.compare_tracker.close(bid, now)
+            if cev is not None:
+                self._record_rule(cev, primary=False, truncated=True)
+        if broken:
+            self._replace_batch(broken)
             self._complete_pending()
         self.flush()

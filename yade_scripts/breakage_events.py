@@ -22,10 +22,26 @@ Definition used by the breakage callback (docs/breakage-callback.md):
   velocities that moved the bodies between the two force samples (for a
   callback every step, du = v(n - 1/2) dt exactly; for a period of N steps,
   the velocity is interpolated). Using F . v at the sample instead (a lag of
-  one step) underestimates W by about (pi/2) / (steps per quarter period). The event ends at the first sample where W has fallen below
-  ``(1 - end_drop)`` of its peak (unloading has begun) or b has lost all its
-  contacts; the event's energy is the peak of W, and its specific energy
-  ``E = W_peak / m_b`` (J/kg) enters paper Eq. 7 as E.
+  one step) underestimates W by about (pi/2) / (steps per quarter period).
+* Two rules for where an event ends and what its energy is (:data:`EVENT_RULES`):
+
+  - ``"impact"`` (default): one impact, one event. The event ends when b has lost
+    all its contacts, or when its net stored work W has fallen to ``end_fraction``
+    (10 %) of its peak (the impact's loading has been released) at a sample where no
+    contact took load (a new contact loading as the first one unloads continues the
+    impact). Its energy is the loading
+    work L: the work of the contact forces on b while each contact's overlap grows,
+    summed over b's contacts for the whole impact (Ansys Rocky's impact energy, "the
+    energy accumulated during loading in a collision, the period in which the overlap
+    increases"). A block sinking into a granular bed loads many bed contacts one after
+    the other; all of them belong to its one impact.
+  - ``"first_drop"``: the event ends at the first sample where W has fallen below
+    ``(1 - end_drop)`` (90 %) of its peak, or b has lost all its contacts; its energy
+    is the peak of W. One contact is one event (LIGGGHTS-PFM takes the energy at
+    first touch); an impact into a bed is cut into many sub-events.
+
+  For one contact that loads and unloads once, L = peak W (both rules agree). The
+  event's specific energy ``E = energy / m_b`` (J/kg) enters paper Eq. 7 as E.
   Hand check: a rock of mass m dropped at speed v onto a fixed rigid slab
   stores its whole normal kinetic energy at maximum compression, so
   E = v**2 / 2; a heavy ball of kinetic energy K crushing a light particle on
@@ -38,8 +54,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: fraction of the peak stored work that must be released before an event counts as finished
+#: the event rules (see the module docstring); the first is the default
+EVENT_RULES = ("impact", "first_drop")
+DEFAULT_EVENT_RULE = "impact"
+#: "first_drop": fraction of the peak stored work that must be released before an event ends
 DEFAULT_END_DROP = 0.1
+#: "impact": the event ends when the stored work has fallen to this fraction of its peak
+DEFAULT_END_FRACTION = 0.1
 
 
 def stiffness_share(young_self_pa: float, young_other_pa: float, other_fixed: bool = False) -> float:
@@ -89,13 +110,17 @@ class StressingEvent:
     """A finished stressing event of one rock body."""
 
     body_id: int
-    work_j: float                 # peak net loading work taken by the body (J)
+    work_j: float                 # the event's energy by its rule (J): loading work ("impact") or peak W ("first_drop")
     t_start_s: float
     t_peak_s: float
     t_end_s: float
     contact_point: tuple          # contact point of the largest force at the peak (m)
     peak_force_n: float
     n_samples: int
+    peak_work_j: float = 0.0      # peak of the net stored work W (J)
+    loading_work_j: float = 0.0   # loading work L: sum over contacts of the work while the overlap grows (J)
+    n_contacts_max: int = 0
+    rule: str = DEFAULT_EVENT_RULE
 
     def specific_energy_j_per_kg(self, mass_kg: float) -> float:
         """E = W_peak / m (J/kg), the event's E of paper Eq. 7."""
@@ -114,6 +139,8 @@ class _Open:
     peak_force_n: float = 0.0
     last: dict = field(default_factory=dict)   # other_id -> (share * F, approach) at the previous sample
     n_samples: int = 0
+    loading_j: float = 0.0
+    n_contacts_max: int = 0
 
 
 class EventTracker:
@@ -123,11 +150,38 @@ class EventTracker:
     body's current contacts and the time elapsed since the previous sample.
     """
 
-    def __init__(self, end_drop: float = DEFAULT_END_DROP):
+    def __init__(self, end_drop: float = DEFAULT_END_DROP, rule: str = DEFAULT_EVENT_RULE,
+                 end_fraction: float = DEFAULT_END_FRACTION):
+        if rule not in EVENT_RULES:
+            raise ValueError(f"event rule must be one of {EVENT_RULES}, got {rule!r}")
         if not (0.0 < end_drop < 1.0):
             raise ValueError(f"end_drop must be in (0, 1), got {end_drop!r}")
+        if not (0.0 <= end_fraction < 1.0):
+            raise ValueError(f"end_fraction must be in [0, 1), got {end_fraction!r}")
+        self.rule = rule
         self.end_drop = float(end_drop)
+        self.end_fraction = float(end_fraction)
         self._open: dict[int, _Open] = {}
+
+    def open_ids(self) -> list:
+        """Bodies with an open event, sorted."""
+        return sorted(self._open)
+
+    def close(self, body_id: int, now_s: float):
+        """Close the open event of ``body_id`` now (end of the run); return it, or None."""
+        ev = self._open.pop(body_id, None)
+        return None if ev is None else self._finished(body_id, ev, now_s)
+
+    def _finished(self, body_id: int, ev: "_Open", now_s: float):
+        energy = ev.loading_j if self.rule == "impact" else ev.peak_j
+        if not (energy > 0.0 and math.isfinite(energy)):
+            return None
+        return StressingEvent(
+            body_id=body_id, work_j=energy, t_start_s=ev.t_start_s, t_peak_s=ev.t_peak_s,
+            t_end_s=now_s, contact_point=ev.peak_point, peak_force_n=ev.peak_force_n,
+            n_samples=ev.n_samples, peak_work_j=ev.peak_j, loading_work_j=ev.loading_j,
+            n_contacts_max=ev.n_contacts_max, rule=self.rule,
+        )
 
     def is_open(self, body_id: int) -> bool:
         return body_id in self._open
@@ -157,6 +211,7 @@ class EventTracker:
         dt = interval_s if dt_s is None or not dt_s > 0 else min(float(dt_s), interval_s)
         frac = 1.0 - dt / interval_s if interval_s > 0 else 0.0    # (N - 1) / N
         dw = 0.0
+        load = 0.0
         new_last = {}
         for c in contacts:
             f_now = c.share * c.force_n
@@ -166,14 +221,22 @@ class EventTracker:
                 du = interval_s * (a0 + 0.5 * (a1 - a0) * frac)
             else:
                 du = interval_s * (a1 - 0.5 * (a1 - a0) * frac)
-            dw += 0.5 * (f0 + f_now) * du
+            dwc = 0.5 * (f0 + f_now) * du
+            dw += dwc
+            if dwc > 0.0:
+                load += dwc
             new_last[c.other_id] = (f_now, c.approach_m_per_s)
         for other, (f0, a0) in ev.last.items():   # contacts that ended during the interval
             if other not in new_last and velocity_leads:
-                dw += 0.5 * f0 * a0 * interval_s
+                dwc = 0.5 * f0 * a0 * interval_s
+                dw += dwc
+                if dwc > 0.0:
+                    load += dwc
         ev.last = new_last
         ev.work_j += dw
+        ev.loading_j += load
         ev.n_samples += 1
+        ev.n_contacts_max = max(ev.n_contacts_max, len(contacts))
         if ev.work_j > ev.peak_j:
             ev.peak_j = ev.work_j
             ev.t_peak_s = now_s
@@ -181,14 +244,11 @@ class EventTracker:
                 top = max(contacts, key=lambda c: c.force_n)
                 ev.peak_point = tuple(float(x) for x in top.point)
                 ev.peak_force_n = float(top.force_n)
-        released = ev.peak_j > 0 and ev.work_j <= (1.0 - self.end_drop) * ev.peak_j
+        if self.rule == "impact":    # released, and no contact took load in this sample (the next one may begin)
+            released = ev.peak_j > 0 and ev.work_j <= self.end_fraction * ev.peak_j and load <= 0.0
+        else:
+            released = ev.peak_j > 0 and ev.work_j <= (1.0 - self.end_drop) * ev.peak_j
         if released or not contacts:
             del self._open[body_id]
-            if ev.peak_j <= 0.0 or not math.isfinite(ev.peak_j):
-                return None
-            return StressingEvent(
-                body_id=body_id, work_j=ev.peak_j, t_start_s=ev.t_start_s, t_peak_s=ev.t_peak_s,
-                t_end_s=now_s, contact_point=ev.peak_point, peak_force_n=ev.peak_force_n,
-                n_samples=ev.n_samples,
-            )
+            return self._finished(body_id, ev, now_s)
         return None

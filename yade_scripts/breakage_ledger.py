@@ -2,7 +2,10 @@
 
 * ``ledger.csv``: one row per breakage (columns :data:`LEDGER_COLUMNS`).
 * ``events.csv``: one row per evaluated stressing event, broken or not
-  (columns :data:`EVENT_COLUMNS`), for checking Pb against observed frequencies.
+  (columns :data:`EVENT_COLUMNS`), with the body's strength, for checking Pb against
+  observed frequencies.
+* ``event_rules.csv``: the events of the original (generation-0) bodies under both event
+  rules (columns :data:`RULE_COLUMNS`; ``primary`` = the rule breakage used).
 * ``fines.csv``: per breakage and fines size class: event, time_s, parent_id,
   class_upper_m, mass_kg (class j holds sizes in (upper[j+1], upper[j]]).
 * ``breakage.json``: the mass balance of the run.
@@ -21,7 +24,7 @@ import os
 LEDGER_COLUMNS = [
     "event", "batch_step", "step", "time_s", "parent_id", "generation", "parent_mass_kg", "parent_d_m",
     "specific_energy_j_per_kg", "e_damage_before_j_per_kg", "e_cum_j_per_kg", "e_min_j_per_kg",
-    "e_excess_j_per_kg", "pb", "u", "t10",
+    "e_excess_j_per_kg", "pb", "strength", "t10",
     "n_fragments", "fragments_mass_kg", "fines_mass_kg", "fines_lump_mass_kg", "crushed_mass_kg",
     "sampled_fines_mass_kg", "n_clipped", "max_density_factor",
     "kinetic_before_j", "kinetic_after_j", "elastic_before_j", "elastic_after_j",
@@ -31,8 +34,13 @@ LEDGER_COLUMNS = [
     "geometry_median_rel_error", "replace_wall_s", "representation", "fragment_ids",
 ]
 EVENT_COLUMNS = [
-    "step", "time_s", "body_id", "generation", "mass_kg", "d_m", "work_j", "specific_energy_j_per_kg",
-    "e_damage_before_j_per_kg", "e_cum_j_per_kg", "e_min_j_per_kg", "pb", "u", "broke",
+    "step", "time_s", "t_start_s", "body_id", "generation", "mass_kg", "d_m", "rule", "work_j", "peak_work_j",
+    "loading_work_j", "n_contacts_max", "specific_energy_j_per_kg", "e_damage_before_j_per_kg", "e_cum_j_per_kg",
+    "e_min_j_per_kg", "e_excess_j_per_kg", "counts", "pb", "strength", "broke",
+]
+RULE_COLUMNS = [
+    "rule", "primary", "truncated", "body_id", "t_start_s", "t_end_s", "mass_kg", "d_m", "work_j",
+    "specific_energy_j_per_kg", "peak_work_j", "loading_work_j", "n_contacts_max",
 ]
 FINES_COLUMNS = ["event", "time_s", "parent_id", "class_upper_m", "mass_kg"]
 
@@ -72,6 +80,7 @@ class BreakageLedger:
         self.ledger: list[dict] = []
         self.events: list[dict] = []
         self.fines: list[dict] = []
+        self.rules: list[dict] = []
         os.makedirs(out_dir, exist_ok=True)
 
     def path(self, name: str) -> str:
@@ -81,5 +90,6 @@ class BreakageLedger:
         write_csv_atomic(self.path("ledger.csv"), LEDGER_COLUMNS, self.ledger)
         write_csv_atomic(self.path("events.csv"), EVENT_COLUMNS, self.events)
         write_csv_atomic(self.path("fines.csv"), FINES_COLUMNS, self.fines)
+        write_csv_atomic(self.path("event_rules.csv"), RULE_COLUMNS, self.rules)
         if summary is not None:
             write_json_atomic(self.path("breakage.json"), summary)

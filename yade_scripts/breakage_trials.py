@@ -89,9 +89,9 @@ def run_trial(spec: dict, k: int) -> dict:
     cb.finish()
     return dict(trial=k, steps=int(O.iter), wall_s=time.time() - t0, finite=finite, ke0_j=ke0,
                 v_impact_m_per_s=v_impact, v_first_touch_m_per_s=v_touch, max_rock_speed_m_per_s=max_speed,
-                events=cb.ledger.events, ledger=cb.ledger.ledger, summary=cb.summary(),
+                events=cb.ledger.events, ledger=cb.ledger.ledger, rules=cb.ledger.rules, summary=cb.summary(),
                 registry=[dict(id=i, parent_id=reg[i].parent_id, generation=reg[i].generation,
-                               mass_kg=float(O.bodies[i].state.mass)) for i in reg.ids()])
+                               mass_kg=float(O.bodies[i].state.mass), strength=reg[i].strength) for i in reg.ids()])
 
 
 def run_spec(spec: dict) -> list:

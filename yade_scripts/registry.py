@@ -26,6 +26,7 @@ class RockInfo:
     generation: int = 0
     representation: str = "polyhedron"  # or "sphere"
     e_damage_j_per_kg: float = 0.0      # E'cum of paper Eq. 7 (damage carried between events)
+    strength: float = float("nan")      # drawn once when the body is created: it breaks when Pb(Ecum) reaches it
     extra: dict = field(default_factory=dict)
 
     @property

@@ -47,14 +47,15 @@ def _spring_contact_history(m, k, v0, dt):
     return out
 
 
+@pytest.mark.parametrize("rule", ["impact", "first_drop"])
 @pytest.mark.parametrize("period", [1, 3])
-def test_peak_work_of_a_spring_impact_equals_kinetic_energy(period):
+def test_peak_work_of_a_spring_impact_equals_kinetic_energy(period, rule):
     # hand case: a mass m at v0 on a rigid wall stores 0.5 m v0^2 at maximum compression
     m, k, v0 = 0.1, 1e6, 2.0
     omega = math.sqrt(k / m)
     dt = (math.pi / 2 / omega) / 40          # 40 steps per quarter period
     hist = _spring_contact_history(m, k, v0, dt)
-    tr = EventTracker(end_drop=0.1)
+    tr = EventTracker(end_drop=0.1, rule=rule)
     events = []
     t = 0.0
     for n, (f, v) in enumerate(hist, start=1):
@@ -71,10 +72,57 @@ def test_peak_work_of_a_spring_impact_equals_kinetic_energy(period):
     assert ev.work_j == pytest.approx(0.5 * m * v0**2, rel=tol)
     assert ev.specific_energy_j_per_kg(m) == pytest.approx(0.5 * v0**2, rel=tol)
     assert ev.t_start_s < ev.t_peak_s < ev.t_end_s
+    # one contact loading once: the loading work is the peak stored work
+    assert ev.loading_work_j == pytest.approx(ev.peak_work_j, rel=1e-9) and ev.rule == rule
+
+
+def _two_contacts(tr):
+    """Contact A (id 2) loads and unloads, contact B (id 3) loads as A unloads (1 s samples, share 1).
+
+    Leapfrog convention: the displacement between samples j-1 and j is the approach at j-1.
+      j1: A F=10 a=+1 (new: dW = 0.5*10*1 = 5)            W = 5   L = 5
+      j2: A F=20 a=-1 (dW = 0.5*(10+20)*(+1) = 15)         W = 20  L = 20 (peak 20)
+      j3: A F=10 a=-1 (dW = 0.5*(20+10)*(-1) = -15); B F=10 a=+1 (new: +5)   W = 10  L = 25
+      j4: A gone (dW = 0.5*10*(-1) = -5); B F=20 a=-1 (dW = 0.5*(10+20)*(+1) = 15)   W = 20  L = 40
+      j5: B F=10 a=-1 (dW = -15)                           W = 5
+      j6: B gone (dW = 0.5*10*(-1) = -5), no contacts      W = 0: the impact ends, E = L = 40
+    "first_drop" ends at j3 (W = 10 <= 0.9 * 20) with E = peak W = 20; the restarted event at j4
+    never stores positive work (B's force is falling), so it gives no event.
+    """
+    A, B = 2, 3
+    seq = [[(A, 10, 1)], [(A, 20, -1)], [(A, 10, -1), (B, 10, 1)], [(B, 20, -1)], [(B, 10, -1)], []]
+    evs = []
+    for j, cs in enumerate(seq, start=1):
+        c = [ContactSample(other_id=o, force_n=float(f), approach_m_per_s=float(a), share=1.0, point=(0, 0, j))
+             for o, f, a in cs]
+        ev = tr.update(9, c, interval_s=1.0, now_s=float(j), dt_s=1.0)
+        if ev:
+            evs.append(ev)
+    return evs
+
+
+def test_impact_rule_takes_the_whole_loading_first_drop_cuts_it():
+    evs = _two_contacts(EventTracker(rule="impact"))
+    assert len(evs) == 1
+    assert evs[0].work_j == pytest.approx(40.0) and evs[0].loading_work_j == pytest.approx(40.0)
+    assert evs[0].peak_work_j == pytest.approx(20.0) and evs[0].n_contacts_max == 2
+    assert evs[0].t_end_s == 6.0
+    evs = _two_contacts(EventTracker(rule="first_drop"))
+    assert len(evs) == 1 and evs[0].work_j == pytest.approx(20.0) and evs[0].t_end_s == 3.0
+    # an open event is closed at the end of the run: the loading so far
+    tr = EventTracker(rule="impact")
+    tr.update(4, [ContactSample(other_id=1, force_n=10.0, approach_m_per_s=1.0, share=1.0, point=(0, 0, 0))],
+              interval_s=1.0, now_s=1.0, dt_s=1.0)
+    assert tr.open_ids() == [4]
+    ev = tr.close(4, 1.5)
+    assert ev.work_j == pytest.approx(5.0) and ev.t_end_s == 1.5 and tr.open_ids() == []
+    assert tr.close(4, 2.0) is None
+    with pytest.raises(ValueError, match="event rule"):
+        EventTracker(rule="contact")
 
 
 def test_share_halves_the_work_and_no_contact_no_event():
-    tr = EventTracker()
+    tr = EventTracker(rule="first_drop")
     assert tr.update(1, [], 1e-3, 0.0) is None
     assert not tr.is_open(1)
     # load then unload one contact with share 0.5: work is half the force-displacement integral

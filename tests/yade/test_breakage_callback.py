@@ -134,15 +134,17 @@ def test_breakage_frequency_follows_pb(tmp_path):
 def test_block_on_sphere_layer_fragments_break_again(tmp_path):
     """A 0.5 m limestone block at 50 m/s onto 3 layers of spheres: it breaks while fast, and fragments break again.
 
-    Re-breaking needs a fragment above the minimum size to meet a second energetic
-    contact, which is a matter of trajectory: two seeded trials, at least one reaches
-    generation 2 (with this code and these seeds: the first).
+    The "first_drop" event rule ends an event at the first release of stored work, so the
+    block breaks early in its impact, still fast (with the default "impact" rule it breaks
+    only once its impact is over, see the next test). Re-breaking needs a fragment above the
+    minimum size to meet a second energetic contact, which is a matter of trajectory: two
+    seeded trials, at least one reaches generation 2.
     """
     res = run_trials(tmp_path, {
         "scene": "block_drop", "trials": 2, "seed": 1, "shape_seed": 2, "lithology": "limestone",
         "max_steps": 1500, "chunk": 50, "after_break_steps": 10**6, "stop_on_first_event": False,
         "breakage": {"period_steps": 1, "min_fragment_size_m": 0.03, "representation": "polyhedron_above",
-                     "sphere_below_m": 0.15},
+                     "sphere_below_m": 0.15, "event_rule": "first_drop"},
         "scene_kwargs": {"block_size_m": 0.5, "speed_m_per_s": 50.0, "bed_sphere_ratio": 0.2, "bed_layers": 3}})
     best = 0
     for t in res["trials"]:
@@ -157,6 +159,37 @@ def test_block_on_sphere_layer_fragments_break_again(tmp_path):
         if t["summary"]["max_generation"] >= 2:
             assert max(gens) >= 1                      # a generation-1 fragment broke into generation-2 bodies
     assert best >= 2
+
+
+def test_one_impact_one_event_and_strength_kept(tmp_path):
+    """A 0.5 m block at 20 m/s into 3 layers of spheres, events recorded, never broken (record_only).
+
+    The "impact" rule gives the intact block one event for its whole impact into the layer;
+    "first_drop" (tracked beside it, event_rules.csv) cuts the same loading into pieces, each
+    at most the whole impact's loading work. The block keeps one strength over all its events.
+    """
+    res = run_trials(tmp_path, {
+        "scene": "block_drop", "trials": 1, "seed": 1, "shape_seed": 2, "lithology": "limestone",
+        "max_steps": 2500, "chunk": 50, "stop_on_first_event": False,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.1, "record_only": True},
+        "scene_kwargs": {"block_size_m": 0.5, "speed_m_per_s": 20.0, "bed_sphere_ratio": 0.2, "bed_layers": 3}})
+    t = res["trials"][0]
+    assert t["finite"] and t["ledger"] == [] and len(t["registry"]) == 1
+    impact = [r for r in t["rules"] if r["rule"] == "impact"]
+    first = [r for r in t["rules"] if r["rule"] == "first_drop"]
+    assert impact and first and all(r["primary"] == 1 for r in impact)
+    big = max(impact, key=lambda r: r["specific_energy_j_per_kg"])
+    assert big["specific_energy_j_per_kg"] == pytest.approx(big["loading_work_j"] / big["mass_kg"], rel=1e-12)
+    assert big["n_contacts_max"] > 1
+    # the impact rule's main event holds at least as much as any first_drop piece inside it
+    inside = [r for r in first if big["t_start_s"] - 1e-12 <= r["t_start_s"] <= big["t_end_s"] + 1e-12]
+    assert len(inside) >= 1
+    assert big["specific_energy_j_per_kg"] >= max(r["specific_energy_j_per_kg"] for r in inside) * (1 - 1e-9)
+    # one strength for every event of the body, and it is the one the registry holds
+    u = {e["strength"] for e in t["events"]}
+    assert len(u) == 1 and u == {t["registry"][0]["strength"]} and 0.0 <= u.pop() < 1.0
+    # record_only: the Pb reached is recorded, nothing broke
+    assert all(e["broke"] == 0 for e in t["events"])
 
 
 @pytest.mark.parametrize("representation", ["polyhedron_above"])
