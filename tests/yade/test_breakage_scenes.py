@@ -60,6 +60,13 @@ def test_drop_weight_scene_breaks_far_above_emin(tmp_path):
     e = float(first["specific_energy_j_per_kg"])
     assert 10 * float(first["e_min_j_per_kg"]) < e
     assert any(int(f["generation"]) == 1 for f in frags) or float(first["fines_mass_kg"]) > 0
+    # the particle's strength is the first draw of the run's breakage generator, on every row it has
+    from yade_scripts.draws import BREAKAGE_STREAM, run_generator
+    params = json.loads((tmp_path / "dw" / "params.json").read_text())
+    u0 = float(run_generator(params, BREAKAGE_STREAM).random())
+    own = [r for r in _rows(tmp_path / "dw" / "events.csv") if int(r["body_id"]) == int(first["parent_id"])]
+    assert own and all(float(r["strength"]) == u0 for r in own)
+    assert float(first["strength"]) == u0 and float(first["pb"]) >= u0
 
 
 def test_rockfall_scene_200m_4m_hs_sandstone(tmp_path):

@@ -1,0 +1,99 @@
+"""``rockfrag calibrate-field``: fit the size law's field-scale parameter to Table 1 (with 95% intervals)."""
+from __future__ import annotations
+
+import math
+import shlex
+import sys
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "calibrate-field",
+        help="fit the size law's field-scale parameter (tavares d0, power gamma) to Table 1, with a held-out test",
+        description=(
+            "Runs every in-situ block of the events as rockfrag validate does, with breakage recorded but not "
+            "applied; evaluates the criterion offline on the recorded impacts for each parameter value (first "
+            "breakage; fragments are not broken again); fits the parameter to Table 1's block counts and largest "
+            "blocks by maximum likelihood with 95%% profile intervals: shared by the lithologies, per lithology, "
+            "and held out (fit on two events, predict the third). Writes DIR/field_fit.json, profile.csv, "
+            "held_out.csv, histories.csv, material_<lithology>_field.toml and the figure; never data/. Without "
+            "--ibsd the IBSDs are SYNTHETIC, the documented rule for seeds 1..--ibsd-seeds."),
+    )
+    p.add_argument("--event", action="append", default=None, metavar="NAME",
+                   help="vallirana, omells or lluca (repeatable; default: all three)")
+    p.add_argument("--ibsd", metavar="CSV", default=None, help="in-situ block volumes (volume_m3) of one --event")
+    p.add_argument("--ibsd-seeds", default="5", metavar="K", help="synthetic IBSD draws, seeds 1..K (default 5)")
+    p.add_argument("--family", action="append", default=None, choices=("tavares", "power"),
+                   help="size-law family to fit (repeatable; default both)")
+    p.add_argument("--replicates", default="200", metavar="R", help="replicates per IBSD and parameter value")
+    p.add_argument("--count-sigma", default=None, metavar="S", help="log observation error of a count (default ln(63/57))")
+    p.add_argument("--volume-sigma", default=None, metavar="S", help="log observation error of the largest volume (0.25)")
+    p.add_argument("--no-run", action="store_true", help="use the record runs already in DIR, run nothing")
+    p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one record run (s)")
+    p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address")
+    p.add_argument("--dask-local", default=None, metavar="N", help="Dask LocalCluster of N workers")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines")
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory (records and results)")
+    p.set_defaults(func=main)
+    return p
+
+
+def _number(name, text, lo, hi=math.inf, integer=False):
+    try:
+        v = int(text) if integer else float(text)
+    except ValueError:
+        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'}, got {text!r}") from None
+    if not (math.isfinite(v) and lo <= v <= hi):
+        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {text!r}")
+    return v
+
+
+def main(args) -> int:
+    from .. import field_calibration as fc
+    from .. import field_validation as fv
+    from ..executors import make_executor
+    from ..field_records import run_records
+
+    known = list(fv.load_events())
+    events = list(dict.fromkeys(args.event)) if args.event else known
+    for e in events:
+        if e not in known:
+            raise ValueError(f"--event must be one of {', '.join(known)}, got {e!r}")
+    if args.ibsd and len(events) != 1:
+        raise ValueError("--ibsd holds the blocks of one event: give exactly one --event")
+    k = _number("--ibsd-seeds", args.ibsd_seeds, 1, 1000, integer=True)
+    reps = _number("--replicates", args.replicates, 1, 10**6, integer=True)
+    sn = _number("--count-sigma", args.count_sigma, 1e-6, 10) if args.count_sigma is not None else fc.COUNT_SIGMA
+    sv = _number("--volume-sigma", args.volume_sigma, 1e-6, 10) if args.volume_sigma is not None else fc.VOLUME_SIGMA
+    timeout = _number("--timeout", args.timeout, 1e-3)
+    families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
+    workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
+    dask_local = _number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
+    executor = None if args.no_run else make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
+    if not args.ibsd:
+        print(f"note: no --ibsd given: the IBSDs are SYNTHETIC (seeds 1..{k}, docs/validation.md)")
+    records = run_records(events, args.out, ibsd_seeds=range(1, k + 1), ibsd_csv=args.ibsd, executor=executor,
+                          timeout_s=timeout, progress=not args.no_progress, run=not args.no_run)
+    missing = [(n, ib.seed, b.index, b.status) for n, per in records.items() for ib, bl in per for b in bl
+               if b.status != "completed"]
+    for m in missing:
+        print(f"warning: record run of {m[0]} IBSD {m[1]} block {m[2]} is {m[3]}: left out of the fit")
+    progress = None if args.no_progress else fc.main_progress
+    fit = fc.fit_field(records, families=families, n_replicates=reps, sigma_n=sn, sigma_v=sv, progress=progress)
+    command = "rockfrag " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["calibrate-field"] \
+        else "rockfrag calibrate-field " + " ".join(f"--event {e}" for e in events) + f" --out {args.out}"
+    files = fc.write_outputs(fit, records, args.out, command)
+    for fam, f in fit.fits.items():
+        s = f["shared"]
+        print(f"{fam}: {f['parameter']} = {s['value']:.4g} (95% {s['ci95']}), log-lik {s['loglik_max']:.2f}"
+              f" (MC s.e. {s['mc_se_at_max']:.2f})" + ("  <- adopted" if fam == fit.adopted else ""))
+        for n, pe in f["per_event"].items():
+            print(f"  {n} ({pe['lithology']}) alone: {pe['value']:.4g} (95% {pe['ci95']})")
+    for r in fit.held_out.itertuples():
+        print(f"held out {r.held_out_event} ({r.family}, fitted on {r.fitted_on}: {r.fitted_value:.4g}): "
+              f"blocks {r.predicted_blocks:.0f} [{r.predicted_blocks_p05:.0f}, {r.predicted_blocks_p95:.0f}] vs "
+              f"{r.reported_blocks}; largest {r.predicted_largest_m3:.3g} m3 vs {r.reported_largest_m3:g}")
+    for f in files:
+        print(f"wrote {f}")
+    return 0 if not missing else 1

@@ -1,0 +1,358 @@
+"""``rockfrag calibrate-field``: the size law's field-scale parameter fitted to Table 1, with 95% intervals.
+
+What is fitted, and on what
+---------------------------
+Only what the field measured: for each event of Table 1, the number of blocks at or above
+its smallest measured volume (``rbsd_measured_blocks``) and the largest measured block.
+The free parameter is the field-scale parameter of a size-law family
+(``breakage_plugin/size_law.py``): d0 of ``"tavares"`` (phi fixed at 1, Vogel-Peukert
+below d0) or gamma of ``"power"``. Every other constant is Table 3's. The IBSD is the
+documented synthetic rule for a fixed list of seeds (default 1-5, fixed before any fit and
+never chosen for its result) or the user's ``--ibsd``; the synthetic IBSD is an unknown
+input, so the fit averages over those draws instead of picking one.
+
+Model of one event (``field_surrogate``): the recorded stressing events of every in-situ
+block (``field_records``, runs exactly like ``rockfrag validate``'s, with breakage recorded
+but not applied), the criterion evaluated offline, the progeny sampled; replicates over
+strengths, progeny draws and IBSD seeds give the predictive distribution of (N, V_max).
+
+Likelihood: the field values are one observation each, with an observation error taken
+log-normal and independent, sigma_N for the count and sigma_V for the largest volume
+(defaults :data:`COUNT_SIGMA`, :data:`VOLUME_SIGMA`, documented assumptions); the
+likelihood of an event is the predictive density of the observation, estimated from the
+replicates as mean_r phi_N(ln N_obs - ln N_r) phi_V(ln V_obs - ln V_r) (a kernel estimate
+whose kernel IS the observation error, so it is unbiased for that error model). Events are
+independent: the log-likelihoods add. The maximum is found on a grid of the parameter and
+the 95% interval is the profile-likelihood set 2 (l_max - l) <= 3.84 (chi-square, 1 dof),
+its ends interpolated between grid points; an interval that reaches the grid's end is
+reported open on that side. The Monte-Carlo standard error of l at the maximum is reported.
+
+Fits: shared by the three lithologies (all events), each lithology on its own event, and
+the held-out test (fit a shared value on two events, predict the third, each event in
+turn), reported whatever it shows.
+"""
+from __future__ import annotations
+
+import datetime
+import json
+import math
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from breakage_plugin import SizeLaw, load_material
+
+from . import field_validation as fv
+from .atomic_io import write_text_atomic
+from .field_surrogate import EventOutcomes, simulate_event
+
+__all__ = ["FAMILIES", "COUNT_SIGMA", "VOLUME_SIGMA", "DEFAULT_IBSD_SEEDS", "Family", "event_loglik",
+           "profile_interval", "FieldFit", "fit_field", "write_outputs"]
+
+#: observation error of a field count (log scale): Table 1's two counts of Vallirana, ln(63 / 57)
+COUNT_SIGMA = math.log(63.0 / 57.0)
+#: observation error of the largest measured volume (log scale): assumed, a volume from three
+#: tape-measured axes of +-8% each (3 x 0.08 ~ 0.25); not given by the paper
+VOLUME_SIGMA = 0.25
+DEFAULT_IBSD_SEEDS = (1, 2, 3, 4, 5)
+DEFAULT_REPLICATES = 200      # per IBSD draw and parameter value
+CHI2_1_95 = 3.841458820694124
+
+
+@dataclass(frozen=True)
+class Family:
+    """A size-law family with its one field-scale parameter and the grid it is scanned on."""
+
+    law: str
+    parameter: str
+    grid: tuple
+    log_scale: bool
+    fixed: dict = field(default_factory=dict)
+
+    def size_law(self, value: float) -> SizeLaw:
+        return SizeLaw(self.law, **{self.parameter: float(value)}, **self.fixed)
+
+
+FAMILIES = {
+    "tavares": Family("tavares", "d0_m", tuple(float(x) for x in np.geomspace(1e-3, 10.0, 49)), True, {"phi": 1.0}),
+    "power": Family("power", "gamma", tuple(float(x) for x in np.linspace(0.0, 1.2, 49)), False),
+}
+
+
+def event_loglik(out: EventOutcomes, n_obs: float, v_obs_m3: float, sigma_n: float = COUNT_SIGMA,
+                 sigma_v: float = VOLUME_SIGMA) -> tuple:
+    """(log-likelihood, its Monte-Carlo standard error) of one event's observation (module docstring)."""
+    if out.pieces.size == 0:
+        return -math.inf, math.nan
+    zn = (math.log(n_obs) - np.log(np.maximum(out.pieces, 1e-300))) / sigma_n
+    zv = (math.log(v_obs_m3) - np.log(np.maximum(out.largest_m3, 1e-300))) / sigma_v
+    logk = -0.5 * (zn ** 2 + zv ** 2) - math.log(2.0 * math.pi * sigma_n * sigma_v)
+    m = float(logk.max())
+    w = np.exp(logk - m)
+    mean = float(w.mean())
+    se = float(w.std(ddof=1) / (mean * math.sqrt(w.size))) if w.size > 1 and mean > 0 else math.nan
+    return m + math.log(mean), se
+
+
+def profile_interval(grid, loglik, log_scale: bool) -> dict:
+    """Maximum on the grid and the 95% profile-likelihood interval (ends interpolated; None = open)."""
+    x = np.asarray(grid, dtype=float)
+    ll = np.asarray(loglik, dtype=float)
+    if not np.any(np.isfinite(ll)):
+        return {"value": None, "ci95": [None, None], "loglik_max": None, "interval_is_connected": False}
+    i = int(np.nanargmax(ll))
+    thr = ll[i] - CHI2_1_95 / 2.0
+    inside = np.isfinite(ll) & (ll >= thr)
+    t = np.log(x) if log_scale else x
+
+    def cross(j_out, j_in):
+        a, b = ll[j_out], ll[j_in]
+        f = 0.0 if not np.isfinite(a) else (thr - a) / (b - a)
+        v = t[j_out] + f * (t[j_in] - t[j_out])
+        return float(math.exp(v)) if log_scale else float(v)
+
+    lo_j, hi_j = i, i
+    while lo_j > 0 and inside[lo_j - 1]:
+        lo_j -= 1
+    while hi_j < len(x) - 1 and inside[hi_j + 1]:
+        hi_j += 1
+    lo = None if lo_j == 0 else cross(lo_j - 1, lo_j)
+    hi = None if hi_j == len(x) - 1 else cross(hi_j + 1, hi_j)
+    connected = bool(np.all(inside[lo_j:hi_j + 1])) and int(inside.sum()) == hi_j - lo_j + 1
+    return {"value": float(x[i]), "ci95": [lo, hi], "loglik_max": float(ll[i]), "interval_is_connected": connected}
+
+
+def _summary(out: EventOutcomes, n_obs: float, v_obs: float) -> dict:
+    """Median and 5-95% of the predicted count and largest piece; share of replicates within the tolerances."""
+    within = (np.abs(out.pieces / n_obs - 1.0) <= 0.25) & (np.maximum(out.largest_m3 / v_obs, v_obs / out.largest_m3) <= 1.5)
+    q = lambda a, p: float(np.quantile(a, p)) if a.size else math.nan  # noqa: E731
+    return {"median_blocks": q(out.pieces, 0.5), "p05_blocks": q(out.pieces, 0.05), "p95_blocks": q(out.pieces, 0.95),
+            "median_largest_m3": q(out.largest_m3, 0.5), "p05_largest_m3": q(out.largest_m3, 0.05),
+            "p95_largest_m3": q(out.largest_m3, 0.95), "mean_broken": float(out.n_broken.mean()) if out.n_broken.size else math.nan,
+            "share_within_tolerance": float(within.mean()) if within.size else math.nan}
+
+
+@dataclass
+class FieldFit:
+    profile: pd.DataFrame                 # family, value, event, loglik, mc_se, predictions
+    fits: dict                            # family -> {"shared": ..., "per_event": {event: ...}}
+    held_out: pd.DataFrame
+    adopted: str
+    settings: dict
+    outcomes: dict = field(default_factory=dict)   # (family, value, event) -> EventOutcomes (kept for figures)
+
+
+def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = DEFAULT_REPLICATES,
+              sigma_n: float = COUNT_SIGMA, sigma_v: float = VOLUME_SIGMA, seed: int = 1,
+              min_fragment_fraction: float = 0.25, progress=None) -> FieldFit:
+    """Scan each family's grid, fit shared / per-event / held-out values (module docstring).
+
+    ``records``: {event: [(ibsd, [BlockHistory, ...]), ...]} from ``field_records.run_records``.
+    """
+    known = fv.load_events()
+    evs = {name: known[name] for name in records}
+    rows, outcomes = [], {}
+    for fam_name in families:
+        fam = FAMILIES[fam_name]
+        for value in fam.grid:
+            law = fam.size_law(value)
+            for name, per in records.items():
+                ev = evs[name]
+                mat = load_material(ev.lithology)
+                out = simulate_event([blocks for _, blocks in per], mat, law, float(ev.min_measured_volume_m3),
+                                     min_fragment_fraction, n_replicates, seed)
+                ll, se = event_loglik(out, ev.rbsd_measured_blocks, ev.max_measured_volume_m3, sigma_n, sigma_v)
+                outcomes[(fam_name, value, name)] = out
+                rows.append({"family": fam_name, "parameter": fam.parameter, "value": value, "event": name,
+                             "lithology": ev.lithology, "loglik": ll, "mc_se": se,
+                             **_summary(out, ev.rbsd_measured_blocks, ev.max_measured_volume_m3)})
+            if progress:
+                progress(f"calibrate-field: {fam_name} {fam.parameter} = {value:.4g} done")
+    prof = pd.DataFrame(rows)
+    fits, held = {}, []
+    names = list(records)
+    for fam_name in families:
+        fam = FAMILIES[fam_name]
+        p = prof[prof.family == fam_name]
+        piv = p.pivot(index="value", columns="event", values="loglik").loc[list(fam.grid)]
+
+        def fit_on(subset):
+            ll = piv[subset].sum(axis=1).to_numpy()
+            return profile_interval(fam.grid, ll, fam.log_scale)
+
+        shared = fit_on(names)
+        shared["mc_se_at_max"] = float(np.sqrt(sum(
+            float(p[(p.value == shared["value"]) & (p.event == n)].mc_se.iloc[0]) ** 2 for n in names))) \
+            if shared["value"] is not None else None
+        per_event = {n: {**fit_on([n]), "lithology": evs[n].lithology} for n in names}
+        fits[fam_name] = {"parameter": fam.parameter, "fixed": dict(fam.fixed), "shared": shared,
+                          "per_event": per_event}
+        for n in names:
+            rest = [m for m in names if m != n]
+            if not rest:
+                continue
+            f = fit_on(rest)
+            out = outcomes[(fam_name, f["value"], n)]
+            s = _summary(out, evs[n].rbsd_measured_blocks, evs[n].max_measured_volume_m3)
+            held.append({"family": fam_name, "parameter": fam.parameter, "held_out_event": n,
+                         "fitted_on": " ".join(rest), "fitted_value": f["value"], "ci95_lo": f["ci95"][0],
+                         "ci95_hi": f["ci95"][1], "predicted_blocks": s["median_blocks"],
+                         "predicted_blocks_p05": s["p05_blocks"], "predicted_blocks_p95": s["p95_blocks"],
+                         "reported_blocks": int(evs[n].rbsd_measured_blocks),
+                         "predicted_largest_m3": s["median_largest_m3"],
+                         "predicted_largest_m3_p05": s["p05_largest_m3"], "predicted_largest_m3_p95": s["p95_largest_m3"],
+                         "reported_largest_m3": float(evs[n].max_measured_volume_m3),
+                         "share_within_tolerance": s["share_within_tolerance"]})
+    best = max(fits, key=lambda f: fits[f]["shared"]["loglik_max"] if fits[f]["shared"]["loglik_max"] is not None
+               else -math.inf)
+    settings = {"families": list(families), "n_replicates_per_ibsd": n_replicates, "sigma_n": sigma_n,
+                "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction,
+                "events": names,
+                "ibsd": {n: [{"seed": ib.seed, "synthetic": ib.synthetic, "blocks": len(ib.volumes_m3),
+                              "failed_records": sum(b.status != "completed" for b in bl)}
+                             for ib, bl in records[n]] for n in names}}
+    return FieldFit(prof, fits, pd.DataFrame(held), best, settings, outcomes)
+
+
+# --------------------------------------------------------------------------- outputs
+def _git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).resolve().parents[1],
+                              capture_output=True, text=True, timeout=10).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(command: str) -> dict:
+    return {"command": command, "commit": _git_commit(),
+            "date": datetime.date.today().isoformat()}
+
+
+def material_toml(lithology: str, fam: str, value: float, fit: dict, prov: dict) -> str:
+    """A lithology table in the schema of data/materials.toml with the field-fitted size-law parameter."""
+    mat = load_material(lithology)
+    f = FAMILIES[fam]
+    lo, hi = fit["shared"]["ci95"]
+    per = fit["per_event"]
+    own = next((v for v in per.values() if v["lithology"] == lithology), None)
+    lines = [f"# Field-calibrated by `rockfrag calibrate-field` (size law {fam!r}); NOT part of data/materials.toml.",
+             "# Load with breakage_plugin.load_material(name, path=this_file), or copy the table by hand.",
+             f"# Shared fit (all events): {f.parameter} = {value:.6g}, 95% interval [{lo}, {hi}].",
+             f"# This lithology's own event alone: {f.parameter} = {own['value'] if own else None}, "
+             f"95% interval {own['ci95'] if own else None}.",
+             f"[{lithology}]"]
+    for key in ("kind", "label", "young_pa", "poisson", "density_kg_per_m3", "friction_static", "restitution",
+                "d_ref_m", "e_min_ref_j_per_kg", "selection_s_kg_per_j", "t10_max"):
+        v = getattr(mat, key)
+        lines.append(f"{key} = {json.dumps(v) if isinstance(v, str) else repr(float(v))}")
+    params = {**{f.parameter: value}, **f.fixed}
+    for p, v in params.items():
+        lines.append(f"size_law_{p} = {float(v)!r}")
+    lines.append(f"[{lithology}.tn_alpha_beta]")
+    for n in sorted(mat.tn_alpha_beta):
+        a, b = mat.tn_alpha_beta[n]
+        lines.append(f"\"{n:g}\" = [{float(a)!r}, {float(b)!r}]")
+    lines.append(f"[{lithology}.provenance.size_law_{f.parameter}]")
+    lines.append(f"command = {json.dumps(prov['command'])}")
+    lines.append(f"commit = {json.dumps(prov['commit'])}")
+    lines.append(f"date = {json.dumps(prov['date'])}")
+    lines.append(f"ci95 = [{lo if lo is not None else 'nan'}, {hi if hi is not None else 'inf'}]")
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(fit: FieldFit, records: dict, out_dir, command: str) -> list:
+    """field_fit.json, profile.csv, held_out.csv, histories.csv, a material TOML per lithology, the figure."""
+    from breakage_plugin import data_dir
+
+    from .field_records import histories_table
+    out_dir = Path(out_dir)
+    prov = provenance(command)
+    files = []
+    doc = {"provenance": prov, "adopted_family": fit.adopted, "fits": fit.fits, "settings": fit.settings,
+           "observations": {n: {"blocks": int(fv.load_events()[n].rbsd_measured_blocks),
+                                "largest_m3": float(fv.load_events()[n].max_measured_volume_m3)}
+                            for n in records},
+           "model": "offline evaluation of the criterion on recorded intact-block events, first breakage "
+                    "only (workflows/field_surrogate.py); confirm with rockfrag validate"}
+    p = out_dir / "field_fit.json"
+    write_text_atomic(p, json.dumps(doc, indent=2, default=float) + "\n")
+    files.append(p)
+    for name, df in (("profile.csv", fit.profile), ("held_out.csv", fit.held_out),
+                     ("histories.csv", histories_table(records))):
+        p = out_dir / name
+        write_text_atomic(p, df.to_csv(index=False))
+        files.append(p)
+    fam = fit.adopted
+    value = fit.fits[fam]["shared"]["value"]
+    for lith in sorted({fv.load_events()[n].lithology for n in records}):
+        p = out_dir / f"material_{lith}_field.toml"
+        if p.resolve() == (data_dir() / "materials.toml").resolve():
+            raise ValueError(f"refusing to write over {p}")
+        write_text_atomic(p, material_toml(lith, fam, value, fit.fits[fam], prov))
+        files.append(p)
+    files += plot_field_fit(fit, out_dir / "field_calibration")
+    return files
+
+
+def plot_field_fit(fit: FieldFit, out_base) -> list:
+    """(a) log-likelihood profiles per event and shared; (b) predicted count and (c) largest block vs Table 1."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .figures import save_figure
+
+    fams = list(fit.fits)
+    fig, axes = plt.subplots(len(fams), 3, figsize=(13, 3.6 * len(fams)), squeeze=False)
+    events = fit.settings["events"]
+    obs = {n: (fv.load_events()[n].rbsd_measured_blocks, fv.load_events()[n].max_measured_volume_m3) for n in events}
+    colors = dict(zip(events, ("C0", "C1", "C2", "C3")))
+    for row, fam_name in zip(axes, fams):
+        fam = FAMILIES[fam_name]
+        p = fit.profile[fit.profile.family == fam_name]
+        ax = row[0]
+        tot = None
+        for n in events:
+            q = p[p.event == n].sort_values("value")
+            ax.plot(q.value, q.loglik - q.loglik.max(), "-", color=colors[n], label=f"{n} alone")
+            tot = q.loglik.to_numpy() if tot is None else tot + q.loglik.to_numpy()
+        q = p[p.event == events[0]].sort_values("value")
+        ax.plot(q.value, tot - np.nanmax(tot), "k-", lw=2, label="shared (all events)")
+        ax.axhline(-CHI2_1_95 / 2, color="grey", ls=":", lw=1)
+        ax.set_ylim(-15, 1)
+        if fam.log_scale:
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{fam_name}: {fam.parameter}")
+        ax.set_ylabel("log-likelihood - max")
+        ax.legend(fontsize=7)
+        for k, (col, lab, j) in enumerate((("median_blocks", "blocks >= smallest measured volume", 0),
+                                           ("median_largest_m3", "largest block (m3)", 1))):
+            ax = row[1 + k]
+            for n in events:
+                q = p[p.event == n].sort_values("value")
+                lo = "p05_blocks" if j == 0 else "p05_largest_m3"
+                hi = "p95_blocks" if j == 0 else "p95_largest_m3"
+                ax.plot(q.value, q[col], "-", color=colors[n], label=f"{n} (median, 5-95%)")
+                ax.fill_between(q.value, q[lo], q[hi], color=colors[n], alpha=0.15)
+                ax.axhline(obs[n][j], color=colors[n], ls="--", lw=1)
+            v = fit.fits[fam_name]["shared"]["value"]
+            if v is not None:
+                ax.axvline(v, color="k", lw=1)
+            ax.set_yscale("log")
+            if fam.log_scale:
+                ax.set_xscale("log")
+            ax.set_xlabel(f"{fam_name}: {fam.parameter}")
+            ax.set_ylabel(lab + " (dashed: Table 1)")
+            ax.legend(fontsize=7)
+    fig.suptitle("Field calibration of the size law on Table 1 (offline criterion on recorded impacts, "
+                 "synthetic IBSDs; first breakage only)", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, out_base)
+
+
+def main_progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)

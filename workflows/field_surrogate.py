@@ -1,0 +1,106 @@
+"""Offline evaluation of the breakage criterion on recorded intact-block events (the field calibration's model).
+
+For a size law, a block of size d with recorded event energies E_1..E_n (``field_records``)
+and a strength u ~ U[0, 1) (drawn here, one per block and replicate, as the callback draws
+it at creation): Ecum_k = sum_{j <= k} max(E_j - Emin(d), 0) (Eq. 7, events at or below
+Emin do not count), Pb_k = 1 - exp(-S g(d) Ecum_k) (Eq. 6); the block breaks at the first
+counting event with Pb_k >= u, with t10 = A Pb_k (Eq. 9), and its progeny is drawn with
+``breakage_plugin.sample_fragment_volumes`` at the validation's minimum fragment size, as
+the callback does. This is exactly what a full run does up to the block's first breakage.
+
+What it leaves out (the surrogate part, stated wherever its results are used): the
+fragments are not broken again, and the Laguerre geometry, clipping and crushing at the
+replacement are not applied (the sampled volumes are taken as the fragments). With one
+event per impact the block breaks once its impact is over, so its fragments start nearly
+at rest; full runs of the adopted defaults (``rockfrag validate``) measure what is left out.
+
+Replicates use common random numbers: the strengths and progeny generators depend on the
+replicate and the block, not on the size law's parameter, so a parameter scan is smooth.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from breakage_plugin import Material, as_size_law, sample_fragment_volumes
+
+from .piece_counts import largest_piece_m3, pieces_at_least
+
+__all__ = ["EventOutcomes", "first_breakage", "simulate_event"]
+
+
+def first_breakage(energies_j_per_kg, d_m: float, mat: Material, law, strengths) -> tuple:
+    """(broke, pb at the breaking event) for each strength in ``strengths`` (arrays).
+
+    ``law``: a SizeLaw (or name/dict). ``pb`` is NaN where the block does not break.
+    """
+    law = as_size_law(law, mat)
+    e = np.asarray(energies_j_per_kg, dtype=float)
+    u = np.asarray(strengths, dtype=float)
+    emin = float(law.min_energy(d_m, mat.d_ref_m, mat.e_min_ref_j_per_kg))
+    g = float(law.size_factor(d_m, mat.d_ref_m))
+    counting = e[e > emin]
+    if counting.size == 0:
+        return np.zeros(u.shape, dtype=bool), np.full(u.shape, np.nan)
+    pb = -np.expm1(-mat.selection_s_kg_per_j * g * np.cumsum(counting - emin))
+    k = np.searchsorted(pb, u, side="left")      # first counting event with Pb >= u (pb is increasing)
+    broke = k < pb.size
+    out = np.full(u.shape, np.nan)
+    out[broke] = pb[k[broke]]
+    return broke, out
+
+
+@dataclass
+class EventOutcomes:
+    """Per replicate: pieces >= the detection volume (bodies + fines), the largest piece, blocks broken."""
+
+    pieces: np.ndarray
+    largest_m3: np.ndarray
+    n_broken: np.ndarray
+    ibsd_seed: np.ndarray
+
+
+def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float, min_fragment_fraction: float,
+                   n_replicates: int, seed: int = 1) -> EventOutcomes:
+    """Replicates of one event: ``n_replicates`` per IBSD (``histories_by_ibsd``: lists of BlockHistory).
+
+    Blocks whose record run failed are left out (the event then lacks their volume; the
+    caller reports how many failed).
+    """
+    if not (isinstance(n_replicates, int) and n_replicates >= 1):
+        raise ValueError(f"n_replicates must be an integer >= 1, got {n_replicates!r}")
+    law = as_size_law(law, mat)
+    pieces, largest, broken, seeds = [], [], [], []
+    for blocks in histories_by_ibsd:
+        ok = [b for b in blocks if b.status == "completed"]
+        if not ok:
+            continue
+        s0 = ok[0].ibsd_seed
+        u = np.random.default_rng([int(seed), int(s0), 7]).random((n_replicates, len(ok)))
+        res = [first_breakage(b.energies_j_per_kg, b.d_m, mat, law, u[:, j]) for j, b in enumerate(ok)]
+        for r in range(n_replicates):
+            bodies, ups, vols = [], [], []
+            nb = 0
+            for j, b in enumerate(ok):
+                broke, pb = res[j][0][r], res[j][1][r]
+                if not broke:
+                    bodies.append(np.array([b.volume_m3]))
+                    continue
+                nb += 1
+                rng = np.random.default_rng([int(seed), int(s0), int(r), int(j)])
+                smp = sample_fragment_volumes(b.volume_m3, mat.t10_max * float(pb), mat,
+                                              min_fragment_fraction * b.d_m, rng)
+                bodies.append(np.asarray(smp.volumes_m3, dtype=float))
+                ups.append(np.asarray(smp.fines_class_upper_m, dtype=float))
+                vols.append(np.asarray(smp.fines_class_volume_m3, dtype=float))
+            allb = np.concatenate(bodies) if bodies else np.empty(0)
+            up = np.concatenate(ups) if ups else np.empty(0)
+            vo = np.concatenate(vols) if vols else np.empty(0)
+            pieces.append(pieces_at_least(allb, up, vo, v_min_m3))
+            largest.append(largest_piece_m3(allb, up, vo))
+            broken.append(nb)
+            seeds.append(s0)
+    return EventOutcomes(np.asarray(pieces, float), np.asarray(largest, float), np.asarray(broken, int),
+                         np.asarray(seeds, int))
+
