@@ -8,7 +8,7 @@ from .criterion import (  # breakage criterion (paper Eqs. 6-9), damage, strengt
     EMIN_SCALINGS, DamageHistory, StressOutcome, accumulate_damage, breakage_probability, damage_after_event,
     excess_probability, excess_t10, min_specific_energy, stressing_outcome, t10,
 )
-from .progeny import tn, progeny_passing, progeny_table, tail_exponent  # t_n family (Eq. 10), progeny curve
+from .progeny import tn, progeny_passing, progeny_table, tail_exponent, ultimate_passing  # t_n family (Eq. 10)
 from .sampling import FragmentSample, sample_fragment_volumes  # fragment volumes from the progeny curve
 from .geometry import (  # convex polyhedron helpers (Qhull)
     check_convex_polyhedron, polyhedron_centroid, polyhedron_halfspaces, polyhedron_volume, shrink_about_centroid,
@@ -21,7 +21,7 @@ __all__ += ["SIZE_LAWS", "SizeLaw", "as_size_law"]
 __all__ += ["EMIN_SCALINGS", "DamageHistory", "StressOutcome", "accumulate_damage", "breakage_probability",
             "damage_after_event", "excess_probability", "excess_t10", "min_specific_energy", "stressing_outcome",
             "t10"]
-__all__ += ["tn", "progeny_passing", "progeny_table", "tail_exponent"]
+__all__ += ["tn", "progeny_passing", "progeny_table", "tail_exponent", "ultimate_passing"]
 __all__ += ["FragmentSample", "sample_fragment_volumes"]
 __all__ += ["check_convex_polyhedron", "polyhedron_centroid", "polyhedron_halfspaces", "polyhedron_volume",
             "shrink_about_centroid", "laguerre_cells", "Fragmentation", "fragment_polyhedron",

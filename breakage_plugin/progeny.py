@@ -36,7 +36,7 @@ from .criterion import rock_material
 from .materials import TN_SIZES, Material
 from .validation import check_finite_nonneg, check_fraction
 
-__all__ = ["TN_KEYS", "KNOT_N", "tn", "tail_exponent", "progeny_table", "progeny_passing"]
+__all__ = ["TN_KEYS", "KNOT_N", "tn", "tail_exponent", "progeny_table", "progeny_passing", "ultimate_passing"]
 
 #: keys of the dict returned by :func:`tn`: the Table 3 sizes plus n = 10 (t10 itself), ascending
 TN_KEYS = tuple(sorted(TN_SIZES + (10.0,)))
@@ -149,3 +149,26 @@ def progeny_passing(size_ratio, t10, material):
             and not isinstance(t10, np.ndarray):
         return float(f)
     return f
+
+
+def ultimate_passing(sizes_m, parent_sizes_m, parent_masses_kg, material):
+    """The model's ultimate distribution Fu(d): every parent broken once at t10 = A (mass fraction passing d).
+
+    Fu(d) = sum_i m_i F(d / D_i; t10 = A) / sum_i m_i over the initial bodies i (sizes D_i,
+    masses m_i), F from :func:`progeny_passing`. It is the finest progeny the breakage model
+    gives a parent in one breakage; used as Fu in the relative breakage Br (Einav 2007) it
+    bounds the progeny of a single breakage (Br <= 1 for it), unlike a fractal Fu, which the
+    model's progeny at t10 = A exceeds near the top sizes (F(D/2) = 0.99 against 0.71).
+    """
+    mat = rock_material(material)
+    d = np.asarray(check_finite_nonneg("sizes_m", sizes_m), dtype=float)
+    dp = np.atleast_1d(np.asarray(parent_sizes_m, dtype=float))
+    mp = np.atleast_1d(np.asarray(parent_masses_kg, dtype=float))
+    if dp.shape != mp.shape or dp.ndim != 1 or dp.size == 0:
+        raise ValueError(f"parent_sizes_m and parent_masses_kg must be 1-D of one length >= 1, got {dp.shape}, {mp.shape}")
+    if not (np.all(np.isfinite(dp)) and np.all(dp > 0) and np.all(np.isfinite(mp)) and np.all(mp >= 0) and mp.sum() > 0):
+        raise ValueError("parent sizes must be > 0 and parent masses >= 0 with a positive total")
+    out = np.zeros(d.shape)
+    for di, mi in zip(dp, mp):
+        out = out + mi * progeny_passing(d / di, mat.t10_max, mat)
+    return out / mp.sum()

@@ -155,3 +155,17 @@ def test_closed_form_material_is_consistent(closed_form):
     assert got[2.0] == pytest.approx(1 - (1 - t) ** 4)
     assert got[50.0] == pytest.approx(t ** 2)
     assert math.isclose(got[10.0], t)
+
+
+def test_ultimate_passing_is_the_progeny_at_a_mass_weighted():
+    from breakage_plugin.progeny import progeny_passing, ultimate_passing
+    mat = load_material("limestone")
+    d = np.array([0.5, 0.1, 0.0133, 1.0, 2.0])
+    one = ultimate_passing(d, [1.0], [3.0], mat)
+    np.testing.assert_allclose(one, progeny_passing(d / 1.0, 0.533, mat), rtol=1e-14)
+    assert one[1] == pytest.approx(0.533) and one[3] == 1.0 and one[4] == 1.0
+    # two parents of 1 m (mass 1) and 0.5 m (mass 3): Fu = (F(d/1) + 3 F(d/0.5)) / 4
+    two = ultimate_passing(d, [1.0, 0.5], [1.0, 3.0], mat)
+    np.testing.assert_allclose(two, (progeny_passing(d, 0.533, mat) + 3 * progeny_passing(d / 0.5, 0.533, mat)) / 4)
+    with pytest.raises(ValueError, match="parent"):
+        ultimate_passing(d, [1.0], [0.0], mat)

@@ -1,0 +1,96 @@
+"""The field calibration's pieces (no YADE): piece counts, the offline criterion, likelihood, intervals, outputs."""
+import math
+
+import numpy as np
+import pytest
+
+from breakage_plugin import SizeLaw, load_material
+from workflows import field_calibration as fc
+from workflows.field_records import BlockHistory
+from workflows.field_surrogate import EventOutcomes, first_breakage, simulate_event
+from workflows.piece_counts import fines_pieces_at_least, largest_piece_m3, pieces_at_least
+
+
+def test_fines_pieces_by_hand():
+    # one class (0.05, 0.1] m holding 1e-3 m3, mass uniform in ln d:
+    # pieces larger than d: V / ln 2 * (6/pi) * (d^-3 - 0.1^-3) / 3
+    v = 1e-3
+    all_ = v / math.log(2) * (6 / math.pi) * (0.05 ** -3 - 0.1 ** -3) / 3
+    assert fines_pieces_at_least([0.1], [v], math.pi / 6 * 0.01 ** 3) == pytest.approx(all_, rel=1e-12)
+    d = 0.07   # detection inside the class: only the part above it
+    part = v / math.log(2) * (6 / math.pi) * (d ** -3 - 0.1 ** -3) / 3
+    assert fines_pieces_at_least([0.1], [v], math.pi / 6 * d ** 3) == pytest.approx(part, rel=1e-12)
+    assert fines_pieces_at_least([0.1], [v], math.pi / 6 * 0.2 ** 3) == 0.0   # all below detection
+    # bodies counted one by one at or above the detection volume
+    assert pieces_at_least([0.5, 0.01, 1e-4], [0.1], [v], 0.01) == 2.0
+    assert largest_piece_m3([0.5, 0.01]) == 0.5
+    assert largest_piece_m3([], [0.1, 0.05], [1e-3, 0.0]) == pytest.approx(math.pi / 6 * 0.001)
+    with pytest.raises(ValueError, match="v_min_m3"):
+        fines_pieces_at_least([0.1], [v], 0.0)
+
+
+def test_first_breakage_by_hand():
+    mat = load_material("limestone")
+    # Vogel-Peukert, d = 0.02: Emin = 8.69, S g = 0.06. Events 15, 3, 13.5, 9.2 (cf. tests/model/test_strength.py)
+    e = [15.0, 3.0, 13.5, 9.2]
+    broke, pb = first_breakage(e, 0.02, mat, "vogel_peukert", [0.3, 0.5, 0.6, 0.0])
+    assert list(broke) == [True, True, False, True]
+    np.testing.assert_allclose(pb[[0, 1, 3]], [1 - math.exp(-0.06 * 6.31), 1 - math.exp(-0.06 * 11.63),
+                                               1 - math.exp(-0.06 * 6.31)], rtol=1e-12)
+    assert math.isnan(pb[2])
+    # all events below Emin: nothing ever breaks, not even a strength of 0
+    broke, _ = first_breakage([1.0, 8.0, 8.69], 0.02, mat, "vogel_peukert", [0.0, 0.5])
+    assert not broke.any()
+
+
+def _hist(event, v, energies, seed=1, i=0):
+    d = (6 * v / math.pi) ** (1 / 3)
+    return BlockHistory(event, seed, i, v, d, np.asarray(energies, float))
+
+
+def test_simulate_event_unbroken_and_certain_breakage():
+    mat = load_material("limestone")
+    blocks = [_hist("vallirana", 0.2, [0.01]), _hist("vallirana", 0.1, [0.02], i=1)]
+    out = simulate_event([blocks], mat, SizeLaw("tavares", d0_m=0.01, phi=1.0), 2e-5, 0.25, 20)
+    assert np.all(out.pieces == 2) and np.all(out.largest_m3 == 0.2) and np.all(out.n_broken == 0)
+    hot = [_hist("vallirana", 0.2, [500.0])]     # Pb = 1 under Vogel-Peukert: always breaks, t10 = A
+    out = simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 10)
+    assert np.all(out.n_broken == 1) and np.all(out.largest_m3 < 0.2) and np.all(out.pieces > 100)
+    # common random numbers: the same replicates for the same inputs
+    again = simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 10)
+    np.testing.assert_array_equal(out.pieces, again.pieces)
+
+
+def test_loglik_and_profile_interval():
+    out = EventOutcomes(np.full(10, 63.0), np.full(10, 0.2), np.zeros(10, int), np.ones(10, int))
+    ll, _ = fc.event_loglik(out, 63, 0.2, 0.1, 0.25)
+    assert ll == pytest.approx(-math.log(2 * math.pi * 0.1 * 0.25))
+    off = EventOutcomes(np.full(10, 63.0 * math.exp(0.2)), np.full(10, 0.2), np.zeros(10, int), np.ones(10, int))
+    assert fc.event_loglik(off, 63, 0.2, 0.1, 0.25)[0] == pytest.approx(ll - 0.5 * 2.0 ** 2)
+    # a quadratic log-likelihood -(x - 2)^2 / (2 * 0.5^2): 95% interval 2 -+ 1.95996 * 0.5
+    x = np.linspace(0, 4, 401)
+    r = fc.profile_interval(x, -(x - 2) ** 2 / (2 * 0.25), log_scale=False)
+    assert r["value"] == pytest.approx(2.0)
+    assert r["ci95"][0] == pytest.approx(2 - 1.959964 * 0.5, abs=2e-3)
+    assert r["ci95"][1] == pytest.approx(2 + 1.959964 * 0.5, abs=2e-3)
+    # reaching the grid's end: open on that side
+    r = fc.profile_interval(x, -x, log_scale=False)
+    assert r["value"] == 0.0 and r["ci95"][0] is None and r["ci95"][1] == pytest.approx(1.9207, abs=1e-3)
+
+
+def test_fit_field_outputs_and_held_out(tmp_path):
+    """Fake recorded energies for the three events: fits, held-out rows, material TOMLs that load."""
+    rec = {}
+    for name, v, e in (("vallirana", 0.2, 3.0), ("omells", 1.1, 4.0), ("lluca", 8.47, 1.5)):
+        rec[name] = [(type("I", (), {"seed": 1, "synthetic": True, "volumes_m3": [v]})(), [_hist(name, v, [e, 0.1 * e])])]
+    fit = fc.fit_field(rec, families=("tavares",), n_replicates=8)
+    assert set(fit.held_out.held_out_event) == {"vallirana", "omells", "lluca"}
+    for col in ("predicted_blocks", "reported_blocks", "predicted_largest_m3", "reported_largest_m3"):
+        assert col in fit.held_out
+    assert fit.adopted == "tavares"
+    files = fc.write_outputs(fit, rec, tmp_path, "rockfrag calibrate-field --out X")
+    names = {f.name for f in files}
+    assert {"field_fit.json", "held_out.csv", "profile.csv", "material_limestone_field.toml"} <= names
+    mat = load_material("limestone", path=tmp_path / "material_limestone_field.toml")
+    assert mat.size_law_d0_m == pytest.approx(fit.fits["tavares"]["shared"]["value"]) and mat.size_law_phi == 1.0
+    assert mat.provenance["size_law_d0_m"]["command"] == "rockfrag calibrate-field --out X"
