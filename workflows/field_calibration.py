@@ -78,8 +78,8 @@ class Family:
 
 
 FAMILIES = {
-    "tavares": Family("tavares", "d0_m", tuple(float(x) for x in np.geomspace(1e-3, 10.0, 49)), True, {"phi": 1.0}),
-    "power": Family("power", "gamma", tuple(float(x) for x in np.linspace(0.0, 1.2, 49)), False),
+    "tavares": Family("tavares", "d0_m", tuple(float(x) for x in np.geomspace(3e-3, 3.0, 61)), True, {"phi": 1.0}),
+    "power": Family("power", "gamma", tuple(float(x) for x in np.linspace(0.0, 1.2, 61)), False),
 }
 
 
@@ -123,7 +123,10 @@ def profile_interval(grid, loglik, log_scale: bool) -> dict:
     lo = None if lo_j == 0 else cross(lo_j - 1, lo_j)
     hi = None if hi_j == len(x) - 1 else cross(hi_j + 1, hi_j)
     connected = bool(np.all(inside[lo_j:hi_j + 1])) and int(inside.sum()) == hi_j - lo_j + 1
-    return {"value": float(x[i]), "ci95": [lo, hi], "loglik_max": float(ll[i]), "interval_is_connected": connected}
+    # fewer than three grid points inside: the interval's width is set by the grid and the
+    # Monte-Carlo noise of the profile as much as by the data
+    return {"value": float(x[i]), "ci95": [lo, hi], "loglik_max": float(ll[i]), "interval_is_connected": connected,
+            "grid_points_inside": int(hi_j - lo_j + 1), "grid_limited": bool(hi_j - lo_j + 1 < 3)}
 
 
 def _summary(out: EventOutcomes, n_obs: float, v_obs: float) -> dict:
