@@ -28,7 +28,7 @@ SCENE_KINDS = ("drop-weight", "rockfall")
 REPRESENTATIONS = ("polyhedron", "sphere")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
 #: the default size law of the breakage criterion (docs/breakage-model.md says why)
-DEFAULT_SIZE_LAW = "vogel_peukert"
+DEFAULT_SIZE_LAW = "tavares"
 EVENT_RULES = ("impact", "first_drop")              # yade_scripts/breakage_events.py
 DRAW_MODES = ("independent", "paired")              # yade_scripts/draws.py
 
