@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from workflows.scenes import DropWeightSpec, RockfallSpec
+from workflows.scene.specs import DropWeightSpec, RockfallSpec
 from yade_scripts.draws import BREAKAGE_STREAM, SHAPE_STREAM, run_generator, seed_sequence
 
 

@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 from breakage_plugin import SizeLaw, load_material
-from workflows import field_calibration as fc
-from workflows.field_records import BlockHistory
-from workflows.field_surrogate import EventOutcomes, first_breakage, simulate_event
-from workflows.piece_counts import fines_pieces_at_least, largest_piece_m3, pieces_at_least
+from workflows.analysis import field_fit as fc
+from workflows.analysis.field_surrogate import EventOutcomes, first_breakage, simulate_event
+from workflows.analysis.piece_counts import fines_pieces_at_least, largest_piece_m3, pieces_at_least
+from workflows.studies.field_calibration import write_outputs
+from workflows.studies.field_records import BlockHistory
 
 
 def test_fines_pieces_by_hand():
@@ -88,7 +89,7 @@ def test_fit_field_outputs_and_held_out(tmp_path):
     for col in ("predicted_blocks", "reported_blocks", "predicted_largest_m3", "reported_largest_m3"):
         assert col in fit.held_out
     assert fit.adopted == "tavares"
-    files = fc.write_outputs(fit, rec, tmp_path, "rockfrag calibrate-field --out X")
+    files = write_outputs(fit, rec, tmp_path, "rockfrag calibrate-field --out X")
     names = {f.name for f in files}
     assert {"field_fit.json", "held_out.csv", "profile.csv", "material_limestone_field.toml"} <= names
     mat = load_material("limestone", path=tmp_path / "material_limestone_field.toml")
