@@ -106,7 +106,11 @@ def test_compare_event_counts_and_differences(tmp_path):
     ]
     row = fv.compare_event(ev, ib, blocks, wall_time_s=12.0)
     assert row["simulated_bodies_all"] == 6
-    assert row["simulated_blocks"] == 5  # the 1e-5 m3 body is below the 2e-5 m3 detection limit
+    assert row["simulated_bodies_blocks"] == 5  # the 1e-5 m3 body is below the 2e-5 m3 detection limit
+    assert row["simulated_blocks"] == 5         # no fines classes recorded here
+    assert row["reported_blocks"] == 63 and row["reported_largest_m3"] == 0.2
+    assert row["simulated_largest_m3"] == 0.2 and row["within_factor_1p5_largest"]
+    assert not row["within_25pct_blocks"]
     assert row["rel_diff_blocks_vs_measured"] == pytest.approx((5 - 63) / 63)
     assert row["rel_diff_blocks_vs_estimated"] == pytest.approx((5 - 57) / 57)
     assert row["simulated_min_volume_m3"] == 1e-5 and row["simulated_max_volume_m3"] == 0.2
@@ -137,20 +141,20 @@ def test_plot_validation_writes_png_and_svg(tmp_path):
 
 
 def test_fines_counted_per_size_class():
-    # class (0.05, 0.1] m holding 1e-3 m3: d_rep = 0.1/sqrt(2) = 0.07071 m, v_rep = pi/6 d^3 = 1.851e-4 m3
-    v_rep, n = fv.fines_block_estimate([0.1, 0.05], [1e-3, 1e-4])
-    assert v_rep[0] == pytest.approx(math.pi / 6 * (0.1 / math.sqrt(2)) ** 3)
-    assert n[0] == pytest.approx(1e-3 / v_rep[0]) and n[1] == pytest.approx(1e-4 / v_rep[1])
+    """simulated_blocks: bodies and fines pieces at or above the detection volume (mass uniform in ln d per class)."""
+    from workflows.analysis.piece_counts import fines_pieces_at_least
     ev = fv.load_event("omells")  # detection 7e-4 m3 (d_eq 0.110 m)
     ib = fv.IBSD(np.array([0.5]), False, "x")
-    b = fv.BlockResult(0.5, np.array([0.3, 0.1]), fines_volume_m3=0.1,
-                       fines_class_upper_m=np.array([0.3, 0.15, 0.075]),
-                       fines_class_volume_m3=np.array([0.06, 0.03, 0.01]))
+    up, vol = np.array([0.3, 0.15, 0.075]), np.array([0.06, 0.03, 0.01])
+    b = fv.BlockResult(0.5, np.array([0.3, 0.1]), fines_volume_m3=0.1, fines_class_upper_m=up, fines_class_volume_m3=vol)
     row = fv.compare_event(ev, ib, [b])
-    vr, nr = fv.fines_block_estimate([0.3, 0.15, 0.075], [0.06, 0.03, 0.01])
-    expected = 2 + nr[vr >= 7e-4].sum()   # classes with d_rep 0.212 and 0.106 m: v_rep 5.0e-3 and 6.25e-4
-    assert row["simulated_blocks_incl_fines_estimate"] == pytest.approx(expected)
-    assert row["simulated_blocks"] == 2
+    # classes (0.15, 0.3] wholly and (0.075, 0.15] above d = 0.110 m count; (0.0375, 0.075] does not
+    d = (6 * 7e-4 / math.pi) ** (1 / 3)
+    n1 = 0.06 / math.log(2) * (6 / math.pi) * (0.15 ** -3 - 0.3 ** -3) / 3
+    n2 = 0.03 / math.log(2) * (6 / math.pi) * (d ** -3 - 0.15 ** -3) / 3
+    assert fines_pieces_at_least(up, vol, 7e-4) == pytest.approx(n1 + n2, rel=1e-12)
+    assert row["simulated_blocks"] == pytest.approx(2 + n1 + n2, rel=1e-12)
+    assert row["simulated_bodies_blocks"] == 2 and row["simulated_largest_m3"] == 0.3
 
 
 def test_validate_cli_refuses_bad_input(tmp_path, capsys):

@@ -15,7 +15,7 @@ block is set to exactly v_max (the only value satisfying both). The remaining
 volume R = V - v_max is filled with blocks drawn from a truncated power law,
 the fractal fragmentation model of Turcotte (1986): the number of blocks
 larger than v is N(>v) ~ v^(-D_f/3) on [v_lo, v_max], with D_f = 2.5 (a
-common fractal dimension of rock-mass fragmentation) and v_lo = 0.01 v_max.
+common fractal dimension of rock-mass fragmentation) and v_lo = 0.1 v_max.
 Blocks are drawn (inverse-CDF, ``numpy.random.default_rng(seed)``) until their
 sum reaches R; then all drawn blocks are scaled by R / sum (<= 1), so the
 total is exact and no block exceeds v_max. The number of blocks is thus an
@@ -23,13 +23,15 @@ outcome of the rule, not an input.
 
 Comparison with Table 1
 -----------------------
-Simulated RBSD = every rock body at the end of every block's run (fines, the
-mass below the scenes' minimum simulated size, are counted in the total
-volume but are not blocks). Field counts are of blocks that were found and
-measured, so the simulated count compared with them counts bodies at least as
-large as the event's smallest measured volume (``min_measured_volume_m3``, the
-field's detection limit); the count of all bodies is reported too.
-Relative differences are (simulated - reported) / reported.
+Simulated RBSD = every rock body at the end of every block's run plus the fines
+(the mass below the scenes' minimum simulated size, recorded per size class).
+The field counted every block it found at or above its smallest measured volume
+(``min_measured_volume_m3``), so ``simulated_blocks`` counts every piece at or
+above it, bodies and fines alike (fines by their size classes,
+``piece_counts.pieces_at_least``); ``simulated_bodies_blocks`` counts the bodies
+alone, ``simulated_bodies_all`` every body. ``simulated_largest_m3`` is the
+largest piece. Relative differences are (simulated - reported) / reported; the
+``within_*`` columns apply the tolerances 25% (count) and a factor 1.5 (largest).
 
 Normalised impact velocity (the figure's second panel): v* = v / sqrt(g D),
 with v = sqrt(2 g H) the free-fall speed from the event's total impact height
@@ -53,6 +55,7 @@ from breakage_plugin import data_dir, known_materials
 from ..core.atomic_io import write_text_atomic
 from ..core.physics import G_M_PER_S2, d_eq_from_volume
 from ..core.tables import fail_row, numeric_column, read_csv_table, require_columns
+from .piece_counts import largest_piece_m3, pieces_at_least
 
 
 __all__ = [
@@ -257,32 +260,18 @@ class BlockResult:
         return count_large_fragments(self.fragment_volumes_m3, self.initial_volume_m3)
 
 
-def fines_block_estimate(class_upper_m, class_volume_m3, class_ratio: float = 2.0):
-    """(representative volume, estimated number) of fine blocks per size class.
-
-    Fines are recorded as volume per size class (sizes in (upper/ratio, upper]),
-    not as bodies. A class of volume V is counted as V / v_rep blocks of the
-    class's geometric-mean size d_rep = upper / sqrt(ratio) (v_rep = pi/6 d_rep^3).
-    This is an estimate, used only beside the count of simulated bodies.
-    """
-    up = np.asarray(class_upper_m, dtype=float)
-    vol = np.asarray(class_volume_m3, dtype=float)
-    d_rep = up / math.sqrt(class_ratio)
-    v_rep = math.pi / 6.0 * d_rep ** 3
-    return v_rep, vol / v_rep
-
-
 VALIDATION_COLUMNS = [
-    "event", "case", "location", "lithology", "ibsd_synthetic", "ibsd_source", "ibsd_blocks",
+    "event", "reported_blocks", "simulated_blocks", "reported_largest_m3", "simulated_largest_m3",
+    "within_25pct_blocks", "within_factor_1p5_largest",
+    "case", "location", "lithology", "ibsd_synthetic", "ibsd_source", "ibsd_blocks",
     "ibsd_total_volume_m3", "ibsd_max_volume_m3", "total_impact_height_m", "runs", "runs_failed",
     "reported_estimated_blocks", "reported_measured_blocks",
-    "simulated_blocks", "simulated_bodies_all", "detection_volume_m3",
+    "simulated_bodies_blocks", "simulated_bodies_all", "detection_volume_m3",
     "rel_diff_blocks_vs_measured", "rel_diff_blocks_vs_estimated",
     "reported_min_volume_m3", "simulated_min_volume_m3", "rel_diff_min_volume",
     "reported_max_volume_m3", "simulated_max_volume_m3", "rel_diff_max_volume",
     "reported_total_volume_m3", "simulated_total_volume_m3", "simulated_fines_volume_m3",
-    "rel_diff_total_volume", "simulated_large_fragments",
-    "simulated_blocks_incl_fines_estimate", "rel_diff_blocks_incl_fines_vs_measured", "wall_time_s",
+    "rel_diff_total_volume", "simulated_large_fragments", "wall_time_s",
 ]
 
 
@@ -306,22 +295,26 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     smin = float(frags.min()) if frags.size else math.nan
     smax = float(frags.max()) if frags.size else math.nan
     stot = float(frags.sum() + fines) if ok else math.nan
-    n_fines_est = 0.0
-    for b in ok:
-        v_rep, n_est = fines_block_estimate(b.fines_class_upper_m, b.fines_class_volume_m3)
-        n_fines_est += float(n_est[v_rep >= detect].sum())
-    n_incl = n_det + n_fines_est
+    ups = np.concatenate([np.asarray(b.fines_class_upper_m, float) for b in ok]) if ok else np.empty(0)
+    vols = np.concatenate([np.asarray(b.fines_class_volume_m3, float) for b in ok]) if ok else np.empty(0)
+    n_all = pieces_at_least(frags, ups, vols, detect) if ok else math.nan
+    largest = largest_piece_m3(frags, ups, vols) if ok else math.nan
+    rep_n, rep_v = int(event.rbsd_measured_blocks), float(event.max_measured_volume_m3)
     return {
-        "event": event.name, "case": event.case, "location": event.location, "lithology": event.lithology,
+        "event": event.name, "reported_blocks": rep_n, "simulated_blocks": n_all,
+        "reported_largest_m3": rep_v, "simulated_largest_m3": largest,
+        "within_25pct_blocks": bool(ok) and abs(n_all / rep_n - 1.0) <= 0.25,
+        "within_factor_1p5_largest": bool(ok) and math.isfinite(largest) and max(largest / rep_v, rep_v / largest) <= 1.5,
+        "case": event.case, "location": event.location, "lithology": event.lithology,
         "ibsd_synthetic": bool(ibsd.synthetic), "ibsd_source": ibsd.source, "ibsd_blocks": len(ibsd.volumes_m3),
         "ibsd_total_volume_m3": ibsd.total_volume_m3, "ibsd_max_volume_m3": float(np.max(ibsd.volumes_m3)),
         "total_impact_height_m": float(event.total_impact_height_m),
         "runs": len(blocks), "runs_failed": len(blocks) - len(ok),
         "reported_estimated_blocks": int(event.rbsd_estimated_blocks),
         "reported_measured_blocks": int(event.rbsd_measured_blocks),
-        "simulated_blocks": n_det, "simulated_bodies_all": int(frags.size), "detection_volume_m3": detect,
-        "rel_diff_blocks_vs_measured": _rel(n_det, event.rbsd_measured_blocks) if ok else math.nan,
-        "rel_diff_blocks_vs_estimated": _rel(n_det, event.rbsd_estimated_blocks) if ok else math.nan,
+        "simulated_bodies_blocks": n_det, "simulated_bodies_all": int(frags.size), "detection_volume_m3": detect,
+        "rel_diff_blocks_vs_measured": _rel(n_all, event.rbsd_measured_blocks) if ok else math.nan,
+        "rel_diff_blocks_vs_estimated": _rel(n_all, event.rbsd_estimated_blocks) if ok else math.nan,
         "reported_min_volume_m3": float(event.min_measured_volume_m3), "simulated_min_volume_m3": smin,
         "rel_diff_min_volume": _rel(smin, event.min_measured_volume_m3),
         "reported_max_volume_m3": float(event.max_measured_volume_m3), "simulated_max_volume_m3": smax,
@@ -330,8 +323,6 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
         "simulated_fines_volume_m3": fines,
         "rel_diff_total_volume": _rel(stot, event.total_volume_rbsd_m3),
         "simulated_large_fragments": int(sum(b.n_large for b in ok)),
-        "simulated_blocks_incl_fines_estimate": n_incl if ok else math.nan,
-        "rel_diff_blocks_incl_fines_vs_measured": _rel(n_incl, event.rbsd_measured_blocks) if ok else math.nan,
         "wall_time_s": float(wall_time_s),
     }
 

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.field_validation import fines_block_estimate, normalised_impact_velocity
+from ..analysis.field_validation import normalised_impact_velocity
+from ..analysis.piece_counts import pieces_at_least
 from ..core.physics import d_eq_from_volume
 from .canvas import pyplot, save_figure
 
@@ -35,18 +36,14 @@ def plot_validation(results: list, out_base) -> list:
         if frags.size:
             ax.loglog(frags, np.arange(1, frags.size + 1), "o", ms=3.5, color=c,
                       label=f"{ev.location}: simulated RBSD ({frags.size} bodies)")
-        vr, nr = [], []
-        for b in ok:
-            v_rep, n_est = fines_block_estimate(b.fines_class_upper_m, b.fines_class_volume_m3)
-            keep = v_rep >= 0.01 * ev.min_measured_volume_m3   # the figure stops two decades below detection
-            vr.append(v_rep[keep])
-            nr.append(n_est[keep])
-        if vr and np.concatenate(vr).size:
-            vv = np.concatenate([frags, np.concatenate(vr)])
-            nn = np.concatenate([np.ones(frags.size), np.concatenate(nr)])
-            order = np.argsort(vv)[::-1]
-            ax.loglog(vv[order], np.cumsum(nn[order]), ":", color=c, lw=1.3,
-                      label=f"{ev.location}: bodies + fines (fines counted per size class, estimate)")
+        ups = np.concatenate([b.fines_class_upper_m for b in ok]) if ok else np.empty(0)
+        vols = np.concatenate([b.fines_class_volume_m3 for b in ok]) if ok else np.empty(0)
+        if vols.size and vols.sum() > 0:   # N(>= v) of bodies and fines, down to two decades below detection
+            top = max(float(frags.max()) if frags.size else 0.0, float(np.pi / 6 * ups.max() ** 3))
+            vv = np.geomspace(0.01 * ev.min_measured_volume_m3, top, 80)
+            nn = [pieces_at_least(frags, ups, vols, v) for v in vv]
+            ax.loglog(vv, nn, ":", color=c, lw=1.3,
+                      label=f"{ev.location}: bodies + fines (fines counted by size class)")
         iv = np.sort(ibsd.volumes_m3)[::-1]
         ax.step(iv, np.arange(1, iv.size + 1), "--", where="post", color=c, lw=1,
                 label=f"{ev.location}: IBSD{' (synthetic)' if ibsd.synthetic else ''}")

@@ -219,10 +219,11 @@ class ValidationResult:
         for r in self.rows:
             lines.append(
                 f"  {r['event']}: {'SYNTHETIC IBSD' if r['ibsd_synthetic'] else 'IBSD from file'} "
-                f"({r['ibsd_blocks']} blocks); blocks >= {r['detection_volume_m3']:g} m3: simulated "
-                f"{r['simulated_blocks']} vs measured {r['reported_measured_blocks']} "
-                f"(estimated {r['reported_estimated_blocks']}); max volume {r['simulated_max_volume_m3']:.3g} vs "
-                f"{r['reported_max_volume_m3']:g} m3; total {r['simulated_total_volume_m3']:.3g} vs "
+                f"({r['ibsd_blocks']} blocks); pieces >= {r['detection_volume_m3']:g} m3 (bodies and fines): "
+                f"simulated {r['simulated_blocks']:.0f} vs measured {r['reported_measured_blocks']} "
+                f"(estimated {r['reported_estimated_blocks']}; bodies alone {r['simulated_bodies_blocks']}); "
+                f"largest {r['simulated_largest_m3']:.3g} vs {r['reported_largest_m3']:g} m3; "
+                f"total {r['simulated_total_volume_m3']:.3g} vs "
                 f"{r['reported_total_volume_m3']:g} m3; runs failed {r['runs_failed']}/{r['runs']}")
         for name, msg in self.failed:
             lines.append(f"  FAILED {name}: {msg}")
