@@ -2,7 +2,9 @@
 
 Not YADE output: a run's current distribution is built as the mixture
 Fc ~ w Fu + (1 - w) F0 (Br close to w), w drawn from a known saturation law, so the
-analysis can be exercised end to end and its fits checked against known constants.
+analysis can be exercised end to end and its fits checked against known constants. Fu is
+the analysis's default, the model's progeny at t10 = A (``ultimate="model"``), or the
+fractal one (``ultimate="fractal"``).
 """
 from __future__ import annotations
 
@@ -17,8 +19,8 @@ DENSITY = {"hs_sandstone": 2930.0, "limestone": 2710.0, "ls_sandstone": 2650.0}
 
 
 def write_run(run_dir, lithology, block_size_m, height_m, seed, w, fractal_dimension=2.5, status="completed",
-              fines_below_ratio=0.1, n_bins=40, d_min_ratio=1e-3):
-    """One run directory whose fragments+fines follow (1 - w) block + w fractal, by mass."""
+              fines_below_ratio=0.1, n_bins=40, d_min_ratio=1e-3, ultimate="model"):
+    """One run directory whose fragments+fines follow (1 - w) block + w Fu, by mass."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     rho = DENSITY.get(lithology, 2700.0)
@@ -35,7 +37,11 @@ def write_run(run_dir, lithology, block_size_m, height_m, seed, w, fractal_dimen
     if w < 1:
         rows.append(((1 - w) * v0, 0))
     edges = np.geomspace(d_min_ratio * d0, d0, n_bins + 1)
-    fu = (edges / d0) ** (3 - fractal_dimension)
+    if ultimate == "model":
+        from breakage_plugin import load_material, progeny_passing
+        fu = progeny_passing(edges / d0, load_material(lithology).t10_max, load_material(lithology))
+    else:
+        fu = (edges / d0) ** (3 - fractal_dimension)
     fu[0] = 0.0  # everything below dm in the first bin
     for k in range(n_bins):
         mass = w * m0 * (fu[k + 1] - fu[k])

@@ -37,8 +37,8 @@ from ..run.rundir import read_params, run_status
 from . import fits as F
 from .breakage_metrics import (length_ratio, normalised_breakage_index, potential_breakage, relative_breakage,
                                specific_impact_energy_j_per_kg)
-from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFAULT_N_GRID, RunDistributions,
-                            run_distributions)
+from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFAULT_N_GRID, DEFAULT_ULTIMATE,
+                            ULTIMATES, RunDistributions, run_distributions)
 from .reading import density_from_params, read_fines, read_fragments
 
 __all__ = ["AnalysisOptions", "AnalysisResult", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
@@ -46,13 +46,14 @@ __all__ = ["AnalysisOptions", "AnalysisResult", "find_run_dirs", "analyze_run", 
 
 BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Bp", "eta", "n_fragments", "largest_fragment_fraction",
                     "fines_fraction", "seed", "run_dir", "scene", "energy_j_per_kg", "d0_m", "d0_source",
-                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg"]
+                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "ultimate"]
 
 
 @dataclass(frozen=True)
 class AnalysisOptions:
     """Settings of an analysis (recorded in fits.json)."""
 
+    ultimate: str = DEFAULT_ULTIMATE                 # Fu: "model" (progeny at t10 = A) or "fractal"
     fractal_dimension: float = DEFAULT_FRACTAL_DIMENSION
     d_min_ratio: float = DEFAULT_D_MIN_RATIO
     d_min_m: float | None = None
@@ -62,6 +63,8 @@ class AnalysisOptions:
     figures: bool = True
 
     def __post_init__(self):
+        if self.ultimate not in ULTIMATES:
+            raise ValueError(f"ultimate={self.ultimate!r} must be one of {ULTIMATES}")
         if not (math.isfinite(self.fractal_dimension) and 0 < self.fractal_dimension < 3):
             raise ValueError(f"fractal_dimension={self.fractal_dimension!r} must lie in (0, 3)")
         if not (math.isfinite(self.d_min_ratio) and 0 < self.d_min_ratio < 1):
@@ -185,6 +188,16 @@ def _display_path(run_dir, out_dir) -> str:
     return str(run_dir)
 
 
+def _rock_material(params: dict):
+    """The run's lithology with its breakage parameters: params.json's material, else data/materials.toml."""
+    from breakage_plugin import Material
+
+    m = params.get("material")
+    if isinstance(m, dict) and m.get("t10_max") is not None and m.get("tn_alpha_beta"):
+        return Material.from_dict(m)
+    return load_material(_lithology(params))
+
+
 def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=None) -> tuple[dict, RunDistributions]:
     """Row of breakage.csv and the distributions (F0, Fc, Fu) of one run directory.
 
@@ -221,7 +234,9 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                              fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
                              d_min_m=options.d_min_m, d_min_ratio=options.d_min_ratio,
                              fractal_dimension=options.fractal_dimension, n_grid=options.n_grid,
-                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None)
+                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None,
+                             ultimate=options.ultimate,
+                             material=_rock_material(params) if options.ultimate == "model" else None)
     br = relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
     bp = potential_breakage(dist.sizes_m, dist.F0, dist.Fu)
     D = _lookup(params, "block_size_m", "particle_size_m", "D_m")
@@ -244,7 +259,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                energy_j_per_kg=specific_impact_energy_j_per_kg(h), d0_m=d0, d0_source=v0_source,
                d_min_m=dist.d_min_m, fractal_dimension=dist.fractal_dimension,
                mass_balance_rel=(total - m0) / m0 if m0 > 0 else float("nan"),
-               e_min_ref_j_per_kg=_e_min_ref(params))
+               e_min_ref_j_per_kg=_e_min_ref(params), ultimate=dist.ultimate)
     return row, dist
 
 
@@ -252,7 +267,8 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
 def compute_fits(breakage: pd.DataFrame, options: AnalysisOptions = AnalysisOptions()) -> dict:
     """Every fit of the analysis as a JSON-able dict (fits that cannot be made say why)."""
     nb, seed = options.n_boot, options.seed
-    out = dict(settings=dict(fractal_dimension=options.fractal_dimension, d_min_ratio=options.d_min_ratio,
+    out = dict(settings=dict(ultimate=options.ultimate, fractal_dimension=options.fractal_dimension,
+                             d_min_ratio=options.d_min_ratio,
                              d_min_m=options.d_min_m, n_grid=options.n_grid, n_boot=nb, seed=seed,
                              size_measure="equivalent-sphere diameter d_eq = (6V/pi)^(1/3)",
                              specific_energy=f"g h, g = {G_M_PER_S2:g} m/s2"),

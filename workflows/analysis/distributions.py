@@ -16,8 +16,15 @@ Conventions (documented in docs/analysis.md):
   interpolation of sieve data). The lower bound of a class is the next smaller class's
   upper bound; the smallest class gets the same size ratio as its neighbour (or a factor 2
   when there is a single class).
-* Fu is fractal by default, Fu(d) = (d/dM)^(3 - D_f), D_f = 2.5 (Einav 2007; the paper's
-  ultimate distribution), truncated at dm: the mass below dm is lumped at dm.
+* Fu is, by default (``ultimate="model"``), the breakage model's own ultimate distribution:
+  every initial body broken once at t10 = A, its progeny from the t_n curve of its
+  lithology (``breakage_plugin.ultimate_passing``), mass-weighted over the initial bodies.
+  ``ultimate="fractal"`` gives Fu(d) = (d/dM)^(3 - D_f), D_f = 2.5 (Einav 2007; the paper's
+  ultimate distribution), truncated at dm: the mass below dm is lumped at dm. The model's
+  progeny at t10 = A is finer than any fractal Fu near the top sizes (limestone:
+  F(D/2) = 0.99 against 0.71), so with the fractal Fu a single breakage at t10 = A gives
+  Br > 1; with the model's Fu such a breakage gives Br = 1 and Br is smooth in t10
+  (docs/analysis.md, docs/breakage-model.md).
 """
 from __future__ import annotations
 
@@ -26,9 +33,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "fines_passing_kg", "fines_class_bounds", "RunDistributions", "run_distributions",
-           "DEFAULT_FRACTAL_DIMENSION", "DEFAULT_D_MIN_RATIO", "DEFAULT_N_GRID"]
+from breakage_plugin import ultimate_passing
 
+__all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "fines_passing_kg", "fines_class_bounds", "RunDistributions", "run_distributions",
+           "DEFAULT_FRACTAL_DIMENSION", "DEFAULT_D_MIN_RATIO", "DEFAULT_N_GRID", "ULTIMATES", "DEFAULT_ULTIMATE"]
+
+#: the ultimate distributions Fu: the breakage model's progeny at t10 = A (default) or fractal
+ULTIMATES = ("model", "fractal")
+DEFAULT_ULTIMATE = "model"
 DEFAULT_FRACTAL_DIMENSION = 2.5
 DEFAULT_D_MIN_RATIO = 1e-3
 DEFAULT_N_GRID = 2001
@@ -135,13 +147,17 @@ class RunDistributions:
     d_min_m: float
     d_max_m: float
     fractal_dimension: float
+    ultimate: str = DEFAULT_ULTIMATE
 
 
 def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, initial_masses_kg,
                       fines_sizes_m=(), fines_masses_kg=(), d_min_m=None, d_min_ratio=DEFAULT_D_MIN_RATIO,
                       fractal_dimension=DEFAULT_FRACTAL_DIMENSION, n_grid=DEFAULT_N_GRID,
-                      fines_lower_m=None) -> RunDistributions:
-    """F0 (initial bodies), Fc (fragments plus fines) and fractal Fu on one log-size grid.
+                      fines_lower_m=None, ultimate: str = "fractal", material=None) -> RunDistributions:
+    """F0 (initial bodies), Fc (fragments plus fines) and Fu on one log-size grid.
+
+    ``ultimate``: "model" (the lithology ``material``'s progeny at t10 = A of every initial
+    body, mass-weighted; needs ``material``) or "fractal" (``fractal_dimension``).
 
     ``fines_sizes_m`` are the upper bounds of the fines classes (``fines_lower_m`` their
     lower bounds, derived from the class list when not given); their mass is spread
@@ -179,5 +195,12 @@ def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, ini
         raise ValueError("fragments plus fines have no mass: no current distribution Fc")
     frag_pass = cumulative_passing(frag_s, frag_w, grid) * frag_w.sum() if frag_w.sum() > 0 else 0.0
     Fc = np.clip((frag_pass + fines_passing_kg(grid, fin_s, fin_w, fines_lower_m)) / total, 0.0, 1.0)
-    Fu = fractal_ultimate(grid, d_max, fractal_dimension)
-    return RunDistributions(grid, F0, Fc, Fu, d_min, d_max, float(fractal_dimension))
+    if ultimate == "model":
+        if material is None:
+            raise ValueError("ultimate='model' needs the lithology's material (its t_n curve)")
+        Fu = np.clip(ultimate_passing(grid, init_s, initial_masses_kg, material), 0.0, 1.0)
+    elif ultimate == "fractal":
+        Fu = fractal_ultimate(grid, d_max, fractal_dimension)
+    else:
+        raise ValueError(f"ultimate must be one of {ULTIMATES}, got {ultimate!r}")
+    return RunDistributions(grid, F0, Fc, Fu, d_min, d_max, float(fractal_dimension), ultimate)

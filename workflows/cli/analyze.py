@@ -12,6 +12,9 @@ def add_parser(subparsers):
                     "(fits.json), figures (PNG and SVG) and report.md. Failed runs are skipped with a warning.")
     p.add_argument("paths", nargs="+", metavar="RUN_OR_SWEEP_DIR", help="run directories or their parents")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--ultimate", choices=("model", "fractal"), default="model",
+                   help="ultimate distribution Fu of Br: the breakage model's progeny at t10 = A (default; Br <= 1 "
+                        "for one breakage) or the fractal (d/dM)^(3-D_F)")
     p.add_argument("--fractal-dimension", type=float, default=2.5, metavar="D_F",
                    help="fractal dimension of the ultimate distribution Fu = (d/dM)^(3-D_F) (default 2.5)")
     p.add_argument("--d-min-ratio", type=float, default=1e-3, metavar="R",
@@ -28,7 +31,7 @@ def add_parser(subparsers):
 def run(args) -> int:
     from ..analysis.analyze import AnalysisOptions
     from ..present.analysis_outputs import analyze
-    opts = AnalysisOptions(fractal_dimension=args.fractal_dimension, d_min_ratio=args.d_min_ratio,
+    opts = AnalysisOptions(ultimate=args.ultimate, fractal_dimension=args.fractal_dimension, d_min_ratio=args.d_min_ratio,
                            d_min_m=args.d_min, n_boot=args.n_boot, seed=args.seed, figures=not args.no_figures)
     res = analyze(args.paths, args.out, opts)
     out = Path(args.out)

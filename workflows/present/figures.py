@@ -322,7 +322,7 @@ def fig_size_distributions(breakage: pd.DataFrame, dists, stem) -> list[Path]:
     """Cumulative mass passing against d (log x) for every run, one panel per lithology.
 
     ``dists`` is a list of (row, RunDistributions). Fc (fragments plus fines) is coloured
-    by l; F0 (the block) dotted and Fu (fractal) dashed, in grey, for each block size.
+    by l; F0 (the block) dotted and Fu (the analysis's ultimate distribution) dashed, in grey, for each block size.
     """
     liths = sorted({row["lithology"] for row, _ in dists})
     n = max(1, len(liths))
@@ -345,7 +345,7 @@ def fig_size_distributions(breakage: pd.DataFrame, dists, stem) -> list[Path]:
             key = round(d.d_max_m, 9)
             if key not in seen_d0:
                 seen_d0.add(key)
-                ax.plot(d.sizes_m, d.Fu, "--", color="0.5", lw=1.0, label="Fu (fractal)" if len(seen_d0) == 1 else None)
+                ax.plot(d.sizes_m, d.Fu, "--", color="0.5", lw=1.0, label=f"Fu ({d.ultimate})" if len(seen_d0) == 1 else None)
                 ax.plot([d.d_min_m, d.d_max_m, d.d_max_m], [0, 0, 1], ":", color="0.3", lw=1.2,
                         label="F0 (block)" if len(seen_d0) == 1 else None)
         ax.set_xscale("log")

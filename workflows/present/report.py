@@ -52,7 +52,9 @@ def _data_notes(breakage: pd.DataFrame) -> list[str]:
     out = []
     n_over = int((breakage["Br"] > 1).sum())
     if n_over:
-        out.append(f"- {n_over} of {len(breakage)} runs have Br > 1: their Fc is finer than the fractal Fu over "
+        fu = "the model's Fu (fragments broken again)" if "ultimate" in breakage and \
+            (breakage["ultimate"] == "model").all() else "the fractal Fu"
+        out.append(f"- {n_over} of {len(breakage)} runs have Br > 1: their Fc is finer than {fu} over "
                    "part of the size range (Br is not capped).")
     n_zero = int((breakage["Br"] == 0).sum())
     if n_zero:
@@ -76,15 +78,22 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
         L.append(f"- skipped `{sk['run_dir']}`: {sk['reason']}")
     dm = f"d_min_m = {s['d_min_m']:g} m" if s.get("d_min_m") else f"dm = {s.get('d_min_ratio', 1e-3):g} dM"
     dfr = s.get("fractal_dimension", 2.5)
-    bp_closed = (1 - s.get("d_min_ratio", 1e-3) ** (3 - dfr)) / (3 - dfr) if not s.get("d_min_m") else None
+    model_fu = s.get("ultimate", "fractal") == "model"
+    bp_closed = (1 - s.get("d_min_ratio", 1e-3) ** (3 - dfr)) / (3 - dfr) if not (s.get("d_min_m") or model_fu) else None
+    fu_text = ("Fu = the breakage model's ultimate distribution (the block broken once at t10 = A, its t_n "
+               "progeny curve), so one breakage gives Br <= 1" if model_fu else
+               f"Fu = fractal (d/dM)^(3 − D_f) with D_f = {dfr:g}")
     L += ["", "## How the numbers were made", "",
           f"- Sizes: equivalent-sphere diameters d = (6V/π)^(1/3). F0 = the block (one size, dM), "
-          f"Fc = fragments plus fines, Fu = fractal (d/dM)^(3 − D_f) with D_f = {dfr:g}, on a log grid from "
+          f"Fc = fragments plus fines, {fu_text}, on a log grid from "
           f"{dm} to dM ({s.get('n_grid')} points); Br and Bp by paper Eq. 12, trapezoids in ln d.",
-          "- Bp depends on the size range chosen: for a single block and a fractal Fu, "
-          "Bp = [1 − (dm/dM)^(3 − D_f)]/(3 − D_f)"
-          + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
-             f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else "."),
+          ("- Bp depends on the size range chosen and on Fu; with the model's Fu it is the same for every "
+           "run of one lithology (a single block, a fixed relative size range), so η is Br times a "
+           "constant per lithology." if model_fu else
+           "- Bp depends on the size range chosen: for a single block and a fractal Fu, "
+           "Bp = [1 − (dm/dM)^(3 − D_f)]/(3 − D_f)"
+           + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
+              f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else ".")),
           "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
           *(_data_notes(breakage)),
           f"- 95 % intervals: nonparametric bootstrap over runs ({s.get('n_boot')} resamples, seed "
