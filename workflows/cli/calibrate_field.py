@@ -28,6 +28,12 @@ def add_parser(subparsers):
     p.add_argument("--replicates", default="200", metavar="R", help="replicates per IBSD and parameter value")
     p.add_argument("--count-sigma", default=None, metavar="S", help="log observation error of a count (default ln(63/57))")
     p.add_argument("--volume-sigma", default=None, metavar="S", help="log observation error of the largest volume (0.25)")
+    p.add_argument("--bed-size-ratio", default=None, metavar="R",
+                   help="largest block size / bed particle size of the record runs (default 5, as rockfrag validate)")
+    p.add_argument("--bed-extent-factor", default=None, metavar="F", help="bed side / largest block (default 2)")
+    p.add_argument("--bed-depth-factor", default=None, metavar="F", help="bed depth / largest block (default 0.5)")
+    p.add_argument("--min-fragment-fraction", default=None, metavar="F",
+                   help="smallest simulated fragment / its block's size (default 0.25, as rockfrag validate)")
     p.add_argument("--no-run", action="store_true", help="use the record runs already in DIR, run nothing")
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one record run (s)")
     p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
@@ -69,19 +75,29 @@ def main(args) -> int:
     sv = _number("--volume-sigma", args.volume_sigma, 1e-6, 10) if args.volume_sigma is not None else ff.VOLUME_SIGMA
     timeout = _number("--timeout", args.timeout, 1e-3)
     families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
+    fidelity = {}
+    for opt, lo, hi in (("bed_size_ratio", 2.0, 50.0), ("bed_extent_factor", 1.0, 50.0), ("bed_depth_factor", 0.2, 20.0)):
+        v = getattr(args, opt)
+        if v is not None:
+            fidelity[opt] = _number("--" + opt.replace("_", "-"), v, lo, hi)
+    from ..studies.validation import DEFAULT_MIN_FRAGMENT_FRACTION
+    mff = _number("--min-fragment-fraction", args.min_fragment_fraction, 1e-6, 0.999999) \
+        if args.min_fragment_fraction is not None else DEFAULT_MIN_FRAGMENT_FRACTION
     workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
     dask_local = _number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
     executor = None if args.no_run else make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSDs are SYNTHETIC (seeds 1..{k}, docs/validation.md)")
     records = run_records(events, args.out, ibsd_seeds=range(1, k + 1), ibsd_csv=args.ibsd, executor=executor,
-                          timeout_s=timeout, progress=not args.no_progress, run=not args.no_run)
+                          timeout_s=timeout, progress=not args.no_progress, run=not args.no_run,
+                          min_fragment_fraction=mff, fidelity=fidelity or None)
     missing = [(n, ib.seed, b.index, b.status) for n, per in records.items() for ib, bl in per for b in bl
                if b.status != "completed"]
     for m in missing:
         print(f"warning: record run of {m[0]} IBSD {m[1]} block {m[2]} is {m[3]}: left out of the fit")
     progress = None if args.no_progress else fc.main_progress
-    fit = ff.fit_field(records, families=families, n_replicates=reps, sigma_n=sn, sigma_v=sv, progress=progress)
+    fit = ff.fit_field(records, families=families, n_replicates=reps, sigma_n=sn, sigma_v=sv, progress=progress,
+                       min_fragment_fraction=mff)
     command = "rockfrag " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["calibrate-field"] \
         else "rockfrag calibrate-field " + " ".join(f"--event {e}" for e in events) + f" --out {args.out}"
     files = fc.write_outputs(fit, records, args.out, command)
