@@ -1,9 +1,11 @@
 """``rockfrag calibrate-field``: fit the size law's field-scale parameter to Table 1 (with 95% intervals)."""
 from __future__ import annotations
 
-import math
 import shlex
 import sys
+
+from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
+                         number as _number)
 
 
 def add_parser(subparsers):
@@ -28,10 +30,7 @@ def add_parser(subparsers):
     p.add_argument("--replicates", default="200", metavar="R", help="replicates per IBSD and parameter value")
     p.add_argument("--count-sigma", default=None, metavar="S", help="log observation error of a count (default ln(63/57))")
     p.add_argument("--volume-sigma", default=None, metavar="S", help="log observation error of the largest volume (0.25)")
-    p.add_argument("--bed-size-ratio", default=None, metavar="R",
-                   help="largest block size / bed particle size of the record runs (default 5, as rockfrag validate)")
-    p.add_argument("--bed-extent-factor", default=None, metavar="F", help="bed side / largest block (default 2)")
-    p.add_argument("--bed-depth-factor", default=None, metavar="F", help="bed depth / largest block (default 0.5)")
+    add_bed_options(p, " of the record runs")
     p.add_argument("--min-fragment-fraction", default=None, metavar="F",
                    help="smallest simulated fragment / its block's size (default 0.25, as rockfrag validate)")
     p.add_argument("--no-run", action="store_true", help="use the record runs already in DIR, run nothing")
@@ -45,44 +44,21 @@ def add_parser(subparsers):
     return p
 
 
-def _number(name, text, lo, hi=math.inf, integer=False):
-    try:
-        v = int(text) if integer else float(text)
-    except ValueError:
-        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'}, got {text!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {text!r}")
-    return v
-
-
 def main(args) -> int:
     from ..analysis import field_fit as ff
-    from ..analysis import field_validation as fv
     from ..studies import field_calibration as fc
     from ..studies.field_records import run_records
     from ..sweep.executors import make_executor
 
-    known = list(fv.load_events())
-    events = list(dict.fromkeys(args.event)) if args.event else known
-    for e in events:
-        if e not in known:
-            raise ValueError(f"--event must be one of {', '.join(known)}, got {e!r}")
-    if args.ibsd and len(events) != 1:
-        raise ValueError("--ibsd holds the blocks of one event: give exactly one --event")
+    events = events_from_args(args)
     k = _number("--ibsd-seeds", args.ibsd_seeds, 1, 1000, integer=True)
     reps = _number("--replicates", args.replicates, 1, 10**6, integer=True)
     sn = _number("--count-sigma", args.count_sigma, 1e-6, 10) if args.count_sigma is not None else ff.COUNT_SIGMA
     sv = _number("--volume-sigma", args.volume_sigma, 1e-6, 10) if args.volume_sigma is not None else ff.VOLUME_SIGMA
     timeout = _number("--timeout", args.timeout, 1e-3)
     families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
-    fidelity = {}
-    for opt, lo, hi in (("bed_size_ratio", 2.0, 50.0), ("bed_extent_factor", 1.0, 50.0), ("bed_depth_factor", 0.2, 20.0)):
-        v = getattr(args, opt)
-        if v is not None:
-            fidelity[opt] = _number("--" + opt.replace("_", "-"), v, lo, hi)
-    from ..studies.validation import DEFAULT_MIN_FRAGMENT_FRACTION
-    mff = _number("--min-fragment-fraction", args.min_fragment_fraction, 1e-6, 0.999999) \
-        if args.min_fragment_fraction is not None else DEFAULT_MIN_FRAGMENT_FRACTION
+    fidelity = bed_fidelity_from_args(args)
+    mff = min_fragment_fraction_from_args(args)
     workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
     dask_local = _number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
     executor = None if args.no_run else make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
