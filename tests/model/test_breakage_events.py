@@ -177,3 +177,32 @@ def test_chebyshev_ball_of_a_box():
     c, r = clip.chebyshev_ball(box)
     assert r == pytest.approx(0.5, rel=1e-9)
     assert c[2] == pytest.approx(0.5, rel=1e-9)
+
+
+def test_impact_stays_open_while_the_body_still_moves_into_the_ground():
+    """Contact A loads and unloads, two samples without contacts, contact B loads and unloads.
+
+    The body moves down at 10 m/s at first contact and still at 8 m/s between the contacts:
+    one impact, E = L = 20 (A) + 20 (B). Once it has slowed to 0.5 m/s (< 10 % of 10 m/s)
+    the event closes when its contacts are released. Without velocities the gap ends it.
+    """
+    A, B = 2, 3
+    seq = [([(A, 10, 1)], (0, 0, -10.0)), ([(A, 20, -1)], (0, 0, -9.0)), ([(A, 10, -1)], (0, 0, -8.5)),
+           ([], (0, 0, -8.0)), ([], (0, 0, -8.0)),
+           ([(B, 10, 1)], (0, 0, -7.0)), ([(B, 20, -1)], (0, 0, -3.0)), ([(B, 10, -1)], (0, 0, -0.5)),
+           ([], (0, 0, 0.2))]
+
+    def run(with_velocity):
+        tr, evs = EventTracker(rule="impact"), []
+        for j, (cs, v) in enumerate(seq, start=1):
+            c = [ContactSample(other_id=o, force_n=float(f), approach_m_per_s=float(a), share=1.0, point=(0, 0, 0))
+                 for o, f, a in cs]
+            ev = tr.update(9, c, interval_s=1.0, now_s=float(j), dt_s=1.0, velocity=v if with_velocity else None)
+            if ev:
+                evs.append(ev)
+        return evs
+
+    one = run(True)
+    assert len(one) == 1 and one[0].work_j == pytest.approx(40.0) and one[0].t_end_s == 9.0
+    two = run(False)
+    assert len(two) == 2 and [e.work_j for e in two] == pytest.approx([20.0, 20.0])

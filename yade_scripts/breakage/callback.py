@@ -78,7 +78,8 @@ class BreakageCallback:
     it is absent), ``event_rule`` ("impact" or "first_drop"), ``record_only`` (track and
     record events, never break), ``representation`` ("polyhedron", "sphere",
     "polyhedron_above"), optional ``sphere_below_m`` (for "polyhedron_above"), ``end_drop``
-    ("first_drop" end, 0.1), ``end_fraction`` ("impact" end, 0.1), ``crush_fraction`` (0.5),
+    ("first_drop" end, 0.1), ``end_fraction`` and ``speed_fraction`` ("impact" end, 0.1 each),
+    ``crush_fraction`` (0.5),
     ``flush_every_s`` (wall seconds between flushes, 30).
     ``params["material"]``: the lithology (Material.to_dict()).
 
@@ -115,7 +116,8 @@ class BreakageCallback:
         self.flush_every_s = float(b.get("flush_every_s", 30.0))
         self.move_runner = bool(b.get("move_runner_before_newton", True))
         self._velocity_leads = True
-        ends = dict(end_drop=float(b.get("end_drop", 0.1)), end_fraction=float(b.get("end_fraction", 0.1)))
+        ends = dict(end_drop=float(b.get("end_drop", 0.1)), end_fraction=float(b.get("end_fraction", 0.1)),
+                    speed_fraction=float(b.get("speed_fraction", 0.1)))
         self.tracker = EventTracker(rule=self.event_rule, **ends)
         other = next(r for r in EVENT_RULES if r != self.event_rule)
         self.compare_tracker = EventTracker(rule=other, **ends)   # generation-0 bodies only (event_rules.csv)
@@ -237,12 +239,14 @@ class BreakageCallback:
                     and forces.f(bid).squaredNorm() == 0.0:
                 continue
             samples = self._samples(bid)
-            ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads)
+            vel = O.bodies[bid].state.vel
+            vel = (vel[0], vel[1], vel[2])
+            ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
             if ev is not None:
                 ended.append(ev)
                 self._record_rule(ev, primary=True)
             if compare:
-                cev = self.compare_tracker.update(bid, samples, interval, now, dt, self._velocity_leads)
+                cev = self.compare_tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
                 if cev is not None:
                     self._record_rule(cev, primary=False)
         broken = []

@@ -25,11 +25,14 @@ Definition used by the breakage callback (docs/breakage-callback.md):
   one step) underestimates W by about (pi/2) / (steps per quarter period).
 * Two rules for where an event ends and what its energy is (:data:`EVENT_RULES`):
 
-  - ``"impact"`` (default): one impact, one event. The event ends when b has lost
-    all its contacts, or when its net stored work W has fallen to ``end_fraction``
-    (10 %) of its peak (the impact's loading has been released) at a sample where no
-    contact took load (a new contact loading as the first one unloads continues the
-    impact). Its energy is the loading
+  - ``"impact"`` (default): one impact, one event. The impact is over once b no longer
+    moves into the ground: its velocity along the direction it had at the event's first
+    contact has fallen below ``speed_fraction`` (10 %) of that speed (it has stopped, or
+    turned away, or rebounds). From then on the event ends when b has lost all its
+    contacts, or when its net stored work W has fallen to ``end_fraction`` (10 %) of its
+    peak at a sample where no contact took load. Before then it stays open, through
+    moments without contacts too: a block plunging into a bed of coarse particles loses
+    them all for a moment each time the particle it pushes flies off. Its energy is the loading
     work L: the work of the contact forces on b while each contact's overlap grows,
     summed over b's contacts for the whole impact (Ansys Rocky's impact energy, "the
     energy accumulated during loading in a collision, the period in which the overlap
@@ -61,6 +64,8 @@ DEFAULT_EVENT_RULE = "impact"
 DEFAULT_END_DROP = 0.1
 #: "impact": the event ends when the stored work has fallen to this fraction of its peak
 DEFAULT_END_FRACTION = 0.1
+#: "impact": ... and the body's speed into the ground is below this fraction of its speed at first contact
+DEFAULT_SPEED_FRACTION = 0.1
 
 
 def stiffness_share(young_self_pa: float, young_other_pa: float, other_fixed: bool = False) -> float:
@@ -141,6 +146,7 @@ class _Open:
     n_samples: int = 0
     loading_j: float = 0.0
     n_contacts_max: int = 0
+    v0: tuple | None = None        # the body's velocity at the event's first sample (m/s)
 
 
 class EventTracker:
@@ -151,14 +157,17 @@ class EventTracker:
     """
 
     def __init__(self, end_drop: float = DEFAULT_END_DROP, rule: str = DEFAULT_EVENT_RULE,
-                 end_fraction: float = DEFAULT_END_FRACTION):
+                 end_fraction: float = DEFAULT_END_FRACTION, speed_fraction: float = DEFAULT_SPEED_FRACTION):
         if rule not in EVENT_RULES:
             raise ValueError(f"event rule must be one of {EVENT_RULES}, got {rule!r}")
         if not (0.0 < end_drop < 1.0):
             raise ValueError(f"end_drop must be in (0, 1), got {end_drop!r}")
         if not (0.0 <= end_fraction < 1.0):
             raise ValueError(f"end_fraction must be in [0, 1), got {end_fraction!r}")
+        if not (0.0 <= speed_fraction < 1.0):
+            raise ValueError(f"speed_fraction must be in [0, 1), got {speed_fraction!r}")
         self.rule = rule
+        self.speed_fraction = float(speed_fraction)
         self.end_drop = float(end_drop)
         self.end_fraction = float(end_fraction)
         self._open: dict[int, _Open] = {}
@@ -191,7 +200,7 @@ class EventTracker:
         self._open.pop(body_id, None)
 
     def update(self, body_id: int, contacts: list, interval_s: float, now_s: float, dt_s: float | None = None,
-               velocity_leads: bool = True):
+               velocity_leads: bool = True, velocity=None):
         """Advance body ``body_id`` by one sample; return a :class:`StressingEvent` if one ended, else None.
 
         ``contacts``: list of :class:`ContactSample` (contacts carrying a nonzero
@@ -200,12 +209,15 @@ class EventTracker:
         ``velocity_leads``: True when sampled after YADE's NewtonIntegrator (the
         velocity v(n+1/2) already moved the bodies past the force sample), False
         when sampled before it (v(n-1/2) is the velocity that brought them there).
+        ``velocity``: the body's velocity (m/s), used by the "impact" rule to tell whether
+        the impact is still going on (without it, the impact ends as if the body had stopped).
         """
         ev = self._open.get(body_id)
         if ev is None:
             if not contacts:
                 return None
-            ev = _Open(t_start_s=now_s - interval_s)
+            ev = _Open(t_start_s=now_s - interval_s,
+                       v0=tuple(float(x) for x in velocity) if velocity is not None else None)
             self._open[body_id] = ev
         # trapezoid rule in displacement per contact; a new contact had no force at the previous sample
         dt = interval_s if dt_s is None or not dt_s > 0 else min(float(dt_s), interval_s)
@@ -246,9 +258,21 @@ class EventTracker:
                 ev.peak_force_n = float(top.force_n)
         if self.rule == "impact":    # released, and no contact took load in this sample (the next one may begin)
             released = ev.peak_j > 0 and ev.work_j <= self.end_fraction * ev.peak_j and load <= 0.0
+            if self._moving_in(ev, velocity):
+                return None
         else:
             released = ev.peak_j > 0 and ev.work_j <= (1.0 - self.end_drop) * ev.peak_j
         if released or not contacts:
             del self._open[body_id]
             return self._finished(body_id, ev, now_s)
         return None
+
+    def _moving_in(self, ev: "_Open", velocity) -> bool:
+        """Whether the body still moves along its first-contact direction faster than speed_fraction of that speed."""
+        if ev.v0 is None or velocity is None:
+            return False
+        v0 = np.asarray(ev.v0, dtype=float)
+        s0 = float(np.linalg.norm(v0))
+        if not s0 > 0.0:
+            return False
+        return float(np.dot(np.asarray(velocity, dtype=float), v0)) / s0 > self.speed_fraction * s0
