@@ -5,11 +5,11 @@ import argparse
 import sys
 
 from .. import __version__
-from . import accuracy, analyze, calibrate, calibrate_field, run, stability, study, sweep, validate
+from . import accuracy, analyze, calibrate, calibrate_field, render, run, stability, study, sweep, validate
 
 #: the sub-commands, in the order ``--help`` shows them; each module exposes ``add_parser(subparsers)``,
 #: whose parser sets ``func`` (called with the parsed args, returning an exit code)
-COMMANDS = (study, run, sweep, analyze, calibrate, calibrate_field, validate, accuracy, stability)
+COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability)
 
 
 def build_parser() -> argparse.ArgumentParser:
