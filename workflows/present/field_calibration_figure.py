@@ -36,8 +36,8 @@ def plot_field_fit(fit: FieldFit, out_base) -> list:
         ax.set_xlabel(f"{fam_name}: {fam.parameter}")
         ax.set_ylabel("log-likelihood - max")
         ax.legend(fontsize=7)
-        for k, (col, lab, j) in enumerate((("median_blocks", "blocks >= smallest measured volume", 0),
-                                           ("median_largest_m3", "largest block (m3)", 1))):
+        for k, (col, lab, j) in enumerate((("median_blocks", "pieces >= smallest measured vol.", 0),
+                                           ("median_largest_m3", "largest piece (m3)", 1))):
             ax = row[1 + k]
             for n in events:
                 q = p[p.event == n].sort_values("value")
@@ -53,9 +53,9 @@ def plot_field_fit(fit: FieldFit, out_base) -> list:
             if fam.log_scale:
                 ax.set_xscale("log")
             ax.set_xlabel(f"{fam_name}: {fam.parameter}")
-            ax.set_ylabel(lab + " (dashed: Table 1)")
+            ax.set_ylabel(lab + " (dashed: Table 1)", fontsize=9)
             ax.legend(fontsize=7)
     fig.suptitle("Field calibration of the size law on Table 1 (offline criterion on recorded impacts, "
                  "synthetic IBSDs; first breakage only)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     return save_figure(fig, out_base)
