@@ -1,7 +1,8 @@
 """``rockfrag validate``: simulate the Catalonia rockfalls of Table 1 and compare with the field data."""
 from __future__ import annotations
 
-import math
+from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
+                         number as _number)
 
 
 def add_parser(subparsers):
@@ -22,10 +23,7 @@ def add_parser(subparsers):
     p.add_argument("--seed", default="1", metavar="S", help="base seed (synthetic IBSD and block shapes)")
     p.add_argument("--bed", choices=("shared", "per-block"), default="shared",
                    help="one bed per event scaled to its largest block (default), or one per block")
-    p.add_argument("--bed-size-ratio", default=None, metavar="R",
-                   help="largest block size / bed particle size (default 5; the paper: 10)")
-    p.add_argument("--bed-extent-factor", default=None, metavar="F", help="bed side / largest block (default 2)")
-    p.add_argument("--bed-depth-factor", default=None, metavar="F", help="bed depth / largest block (default 0.5)")
+    add_bed_options(p)
     p.add_argument("--fragment-representation", choices=("polyhedron", "sphere"), default=None,
                    help="fragment bodies (default: the scene's, polyhedron)")
     p.add_argument("--min-fragment-fraction", default=None, metavar="F",
@@ -42,37 +40,14 @@ def add_parser(subparsers):
     return p
 
 
-def _number(name, text, lo, hi=math.inf, integer=False):
-    try:
-        v = int(text) if integer else float(text)
-    except ValueError:
-        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'}, got {text!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {text!r}")
-    return v
-
-
 def main(args) -> int:
-    from ..analysis import field_validation as fv
     from ..sweep.executors import make_executor
     from ..studies.validation import run_validation
 
-    known = list(fv.load_events())
-    events = list(dict.fromkeys(args.event)) if args.event else known
-    for e in events:
-        if e not in known:
-            raise ValueError(f"--event must be one of {', '.join(known)}, got {e!r}")
-    if args.ibsd and len(events) != 1:
-        raise ValueError("--ibsd holds the blocks of one event: give exactly one --event")
+    events = events_from_args(args)
     seed = _number("--seed", args.seed, 0, integer=True)
     timeout = _number("--timeout", args.timeout, 1e-3)
-    fidelity = {}
-    for opt, key, lo, hi in (("bed_size_ratio", "bed_size_ratio", 2.0, 50.0),
-                             ("bed_extent_factor", "bed_extent_factor", 1.0, 50.0),
-                             ("bed_depth_factor", "bed_depth_factor", 0.2, 20.0)):
-        v = getattr(args, opt)
-        if v is not None:
-            fidelity[key] = _number("--" + opt.replace("_", "-"), v, lo, hi)
+    fidelity = bed_fidelity_from_args(args)
     if args.fragment_representation:
         fidelity["fragment_representation"] = args.fragment_representation
     workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
@@ -80,10 +55,7 @@ def main(args) -> int:
     executor = make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSD of {', '.join(events)} is SYNTHETIC (docs/validation.md)")
-    from ..studies.validation import DEFAULT_MIN_FRAGMENT_FRACTION
-
-    mff = _number("--min-fragment-fraction", args.min_fragment_fraction, 1e-6, 0.999999) \
-        if args.min_fragment_fraction is not None else DEFAULT_MIN_FRAGMENT_FRACTION
+    mff = min_fragment_fraction_from_args(args)
     res = run_validation(events, args.out, ibsd_csv=args.ibsd, seed=seed, executor=executor, bed=args.bed,
                          timeout_s=timeout, fidelity=fidelity, retry_failed=args.retry_failed,
                          progress=not args.no_progress, min_fragment_fraction=mff)
