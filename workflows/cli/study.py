@@ -9,7 +9,7 @@ def add_parser(subparsers):
         description=(
             "Run a built-in rockfall study: the preset's sweep (data/sweeps/<preset>.toml) into "
             "DIR/runs, then the analysis (breakage.csv, fits.json, figures/, report.md) into DIR. "
-            "'quick' finishes in under 15 minutes on 2 cores; 'paper' is the paper's Table 4 grid "
+            "'quick' (100 runs) takes about 15 minutes on 2 cores; 'paper' is the paper's Table 4 grid "
             "for three lithologies. Run again on the same DIR, only what is missing is redone."),
     )
     p.add_argument("--out", metavar="DIR", default="results/study", help="study directory (default: results/study)")

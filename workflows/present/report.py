@@ -52,8 +52,8 @@ def _data_notes(breakage: pd.DataFrame) -> list[str]:
     out = []
     n_over = int((breakage["Br"] > 1).sum())
     if n_over:
-        fu = "the model's Fu (fragments broken again)" if "ultimate" in breakage and \
-            (breakage["ultimate"] == "model").all() else "the fractal Fu"
+        fu = ("the model's Fu (fragments broken again, or a progeny drawn finer than the curve it is drawn "
+              "from)") if "ultimate" in breakage and (breakage["ultimate"] == "model").all() else "the fractal Fu"
         out.append(f"- {n_over} of {len(breakage)} runs have Br > 1: their Fc is finer than {fu} over "
                    "part of the size range (Br is not capped).")
     n_zero = int((breakage["Br"] == 0).sum())
