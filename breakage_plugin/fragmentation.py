@@ -20,6 +20,8 @@ Method (see docs/fragment-geometry.md):
     gets smaller than half the smallest target or current volume and the
     volume misfit shrinks, so every cell stays non-empty (starting from the
     plain Voronoi diagram, where every seed owns a neighbourhood of itself).
+ Each diagram is computed at once from a lifted 4-D hull
+    (``power_diagram``; per-cell Qhull calls of ``laguerre`` only if that fails).
  4. Empty cells (only possible with near-coincident seeds) are merged: their
     target goes to the cell of the nearest seed, and the pair is reported in
     ``merged``. The non-empty cells always tile the parent exactly.
@@ -34,6 +36,7 @@ from scipy import sparse
 from scipy.sparse.linalg import spsolve
 
 from .laguerre import _Parent, _power_cells, _unique_rows
+from .power_diagram import PowerDiagramError, power_cells
 from .validation import check_finite, check_int_at_least, check_positive, check_rng
 
 _N_DIAGRAMS = [0]  # diagrams computed (diagnostic for the benchmark)
@@ -142,6 +145,19 @@ def _hints(diagram):
     return out
 
 
+def _diagram(parent, x, w, mirrors, min_volume=None, **per_cell):
+    """(cells of generators x with weights w, the mirror set for the next call).
+
+    All cells from one lifted 4-D hull (:mod:`breakage_plugin.power_diagram`), starting from
+    ``mirrors`` (None: its initial guess); if that fails on a degenerate configuration, one
+    Qhull call per cell (:func:`breakage_plugin.laguerre._power_cells`, with ``per_cell`` hints).
+    """
+    try:
+        return power_cells(parent, x, w, mirrors, min_volume)
+    except PowerDiagramError:
+        return _power_cells(parent, x, w, want_areas=True, min_volume=min_volume, **per_cell), None
+
+
 def _newton_step(jac, resid):
     """Solve jac dw = resid; jac is a Laplacian (constants in its kernel), so fix dw = 0 at the largest cell.
 
@@ -214,12 +230,12 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
     w = np.zeros(n)
     merged = []
 
-    diagram = _power_cells(parent, x, w, want_areas=True)
+    diagram, mirrors = _diagram(parent, x, w, None)
     _N_DIAGRAMS[0] += 1
     empty = ~(diagram.volumes > 0.0)
     if empty.any():
         x, w, targ, tidx, merged = _merge_empty(x, w, targ, tidx, empty)
-        diagram = _power_cells(parent, x, w, want_areas=True)
+        diagram, mirrors = _diagram(parent, x, w, None)
 
     it = 0
     tau_prev = 1.0
@@ -239,15 +255,8 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
         accepted = False
         hints = _hints(diagram)
         for _ in range(30):
-            trial = _power_cells(
-                parent,
-                x,
-                w + tau * dw,
-                want_areas=True,
-                hints=hints,
-                neighbour_hints=diagram.neighbours,
-                min_volume=floor,
-            )
+            trial, trial_mirrors = _diagram(parent, x, w + tau * dw, mirrors, min_volume=floor, hints=hints,
+                                            neighbour_hints=diagram.neighbours)
             _N_DIAGRAMS[0] += 1
             if trial is not None and np.abs(targ - trial.volumes).sum() <= (1.0 - 0.5 * tau) * norm0:
                 accepted = True
@@ -257,7 +266,7 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
             break
         w = w + tau * dw
         tau_prev = tau
-        diagram = trial
+        diagram, mirrors = trial, trial_mirrors
 
     vol = diagram.volumes
     rel = np.abs(vol - targ) / targ

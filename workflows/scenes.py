@@ -23,12 +23,15 @@ from . import __version__
 
 G_M_PER_S2 = 9.81
 SCENE_KINDS = ("drop-weight", "rockfall")
-REPRESENTATIONS = ("polyhedron", "sphere")
+REPRESENTATIONS = ("polyhedron", "sphere", "clump", "polyhedron_above")   # yade_scripts/breakage_replace.py
+SMALL_REPRESENTATIONS = ("sphere", "clump")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
+END_CRITERIA = ("max_time", "impact_over")   # yade_scripts/run_end.py
 
 #: fidelity knobs shared by both scenes
 COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "min_fragment_size_m",
-                   "breakage_period_steps", "fragment_representation")
+                   "breakage_period_steps", "fragment_representation", "polyhedron_above_fraction",
+                   "small_fragment_representation", "clump_max_spheres", "fragment_volume_tol")
 
 
 def _check_number(name, value, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
@@ -58,7 +61,11 @@ class _SceneSpec:
     overlap_per_step_fraction: float = 0.002  # v_impact * dt <= this * smallest body size
     min_fragment_size_m: float | None = None  # None: 0.1 x the initial rock size
     breakage_period_steps: int = 1          # breakage callback period (steps): 1 resolves the ~20-step impact contacts (docs/breakage-callback.md)
-    fragment_representation: str = "polyhedron"
+    fragment_representation: str = "polyhedron"   # or "sphere", "clump", "polyhedron_above" (docs/breakage-callback.md)
+    polyhedron_above_fraction: float = 0.3  # "polyhedron_above": cells of d_eq >= this x the rock size stay polyhedra
+    small_fragment_representation: str = "sphere"   # "polyhedron_above": the smaller cells as "sphere" or "clump"
+    clump_max_spheres: int = 5              # contact spheres of a clump fragment (plus six mass points)
+    fragment_volume_tol: float = 1e-3       # relative tolerance of the cells' volumes on the sampled ones
     # -- physics / breakage switches
     breakage_enabled: bool = False
     emin_scaling: str = "vogel_peukert"
@@ -86,6 +93,10 @@ class _SceneSpec:
             _check_number("min_fragment_size_m", self.min_fragment_size_m, lo=0, lo_open=True)
         _check_number("breakage_period_steps", self.breakage_period_steps, lo=1, integer=True)
         _check_choice("fragment_representation", self.fragment_representation, REPRESENTATIONS)
+        _check_number("polyhedron_above_fraction", self.polyhedron_above_fraction, lo=0, hi=1.0)
+        _check_choice("small_fragment_representation", self.small_fragment_representation, SMALL_REPRESENTATIONS)
+        _check_number("clump_max_spheres", self.clump_max_spheres, lo=1, hi=7, integer=True)
+        _check_number("fragment_volume_tol", self.fragment_volume_tol, lo=0, hi=0.5, lo_open=True)
         if not isinstance(self.breakage_enabled, bool):
             raise ValueError(f"breakage_enabled must be true or false, got {self.breakage_enabled!r}")
         _check_choice("emin_scaling", self.emin_scaling, EMIN_SCALINGS)
@@ -136,7 +147,11 @@ class _SceneSpec:
                          "fragment_representation": self.fragment_representation},
             "breakage": {"enabled": bool(self.breakage_enabled), "period_steps": int(self.breakage_period_steps),
                          "min_fragment_size_m": float(min_frag), "emin_scaling": self.emin_scaling,
-                         "representation": self.fragment_representation},
+                         "representation": self.fragment_representation,
+                         "sphere_below_m": float(self.polyhedron_above_fraction) * self.rock_size_m(),
+                         "small_representation": self.small_fragment_representation,
+                         "clump_max_spheres": int(self.clump_max_spheres),
+                         "volume_tol": float(self.fragment_volume_tol)},
             "guards": {"speed_factor": float(self.guard_speed_factor)},
             "paths": {"repo": str(repo_root) if repo_root else str(Path(__file__).resolve().parents[1])},
         }
@@ -231,10 +246,16 @@ class RockfallSpec(_SceneSpec):
     bed_seed: int = 0                      # the bed is shared by all block seeds
     placement_gap_fraction: float = 0.01   # gap above the bed, fraction of a bed particle
     stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
+    # -- run end (yade_scripts/run_end.py): "max_time" runs to rest or max_time_s; "impact_over"
+    # also stops once every rock body is at rest or can no longer break (or, breakage off, flies free)
+    end_criterion: str = "max_time"
+    end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
+    end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
+    end_energy_factor: float = 10.0        # margin on the run's largest event-energy / (v^2/2) ratio
 
     kind = "rockfall"
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
-                                         "bed_far_field", "bed_free_zone_factor")
+                                         "bed_far_field", "bed_free_zone_factor", "end_criterion")
 
     def validate(self):
         super().validate()
@@ -249,6 +270,10 @@ class RockfallSpec(_SceneSpec):
         _check_number("bed_seed", self.bed_seed, lo=0, integer=True)
         _check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
         _check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
+        _check_choice("end_criterion", self.end_criterion, END_CRITERIA)
+        _check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
+        _check_number("end_checks", self.end_checks, lo=1, hi=1000, integer=True)
+        _check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
         return self
 
     def rock_size_m(self) -> float:
@@ -283,12 +308,16 @@ class RockfallSpec(_SceneSpec):
             "placement_gap_fraction": float(self.placement_gap_fraction),
             "stop_ke_fraction": float(self.stop_ke_fraction),
             "max_time_s": float(self.max_time_s) if self.max_time_s is not None else self.default_max_time_s(),
+            "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
+                    "rest_speed_m_per_s": float(self.end_rest_speed_fraction) * max(self.impact_velocity_m_per_s(), 1e-3),
+                    "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor)},
         })
         p["fidelity"].update({"bed_size_ratio": float(self.bed_size_ratio),
                               "bed_extent_factor": float(self.bed_extent_factor),
                               "bed_depth_factor": float(self.bed_depth_factor),
                               "bed_far_field": self.bed_far_field,
-                              "bed_free_zone_factor": float(self.bed_free_zone_factor)})
+                              "bed_free_zone_factor": float(self.bed_free_zone_factor),
+                              "end_criterion": self.end_criterion})
         rec = self.record_period_steps or 50
         p["output"] = {"record_period_steps": int(rec),
                        "vtk_period_s": p["max_time_s"] / self.vtk_frames if self.vtk_frames else None}

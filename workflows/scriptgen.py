@@ -22,14 +22,15 @@ def functors(params: dict) -> dict:
     Body types: rock polyhedra always; the steel anvil (a polyhedron) and ball (a sphere)
     in the drop-weight test; bed spheres and walls in the rockfall. Polyhedron-polyhedron
     contacts exist in the drop-weight (rock on anvil) and, in the rockfall, only once
-    fragments exist (breakage enabled). Sphere fragments (representation "sphere") add
-    sphere-sphere and sphere-polyhedron contacts.
+    fragments exist (breakage enabled). Sphere and clump fragments (representations "sphere",
+    "clump", "polyhedron_above") add sphere-sphere and sphere-polyhedron contacts.
     """
     scene = params["scene"]
-    spheres_rep = params["breakage"]["enabled"] and params["breakage"]["representation"] == "sphere"
+    rep = params["breakage"]["representation"]
+    spheres_rep = params["breakage"]["enabled"] and rep in ("sphere", "clump", "polyhedron_above")
     bound, ig2, ip2, law2 = ["Bo1_Polyhedra_Aabb"], [], [], []
-    # sphere fragments replace the only polyhedron of a rockfall (the block) at its first breakage
-    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and not spheres_rep)
+    # sphere (or clump) fragments replace the only polyhedron of a rockfall (the block) at its first breakage
+    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and rep in ("polyhedron", "polyhedron_above"))
     sphere_poly = (scene == "drop-weight" and params["impactor"] == "ball") or scene == "rockfall" or spheres_rep
     if scene == "rockfall" or sphere_poly:
         bound.insert(0, "Bo1_Sphere_Aabb")
@@ -147,7 +148,7 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     if scene == "drop-weight":
         L.append(f"    monitor = drop_weight.DropWeightMonitor(params, impactor_id={impactor})\n")
     else:
-        L.append("    monitor = rockfall.RockfallMonitor(params, registry, rock_id, xyzr)\n")
+        L.append(f"    monitor = rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''})\n")
     L.append('    progress = runtime.Progress(t_end_s=params["max_time_s"])\n')
     L.append('    period, vtk_dt = params["output"]["record_period_steps"], params["output"]["vtk_period_s"]\n')
     L.append("    recorder.record()\n    vtk.write()\n\n")

@@ -40,7 +40,7 @@ from .breakage_energy import (body_kinetic_energy_j, elastic_energy_j, interacti
                               vec, world_vertices)
 from .breakage_events import ContactSample, EventTracker, stiffness_share
 from .breakage_ledger import BreakageLedger
-from .breakage_replace import REPRESENTATIONS, replace_body
+from .breakage_replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
 
 #: default minimum simulated fragment size, as a fraction of the largest initial rock body (d_eq)
 DEFAULT_MIN_SIZE_FRACTION = 0.1
@@ -71,8 +71,10 @@ class BreakageCallback:
 
     ``params["breakage"]`` keys: ``enabled``, ``period_steps``, ``min_fragment_size_m``
     (None/absent: 0.1 x the largest initial rock d_eq), ``emin_scaling`` ("vogel_peukert"
-    or "paper"), ``representation`` ("polyhedron", "sphere", "polyhedron_above"),
-    optional ``sphere_below_m`` (for "polyhedron_above"), ``end_drop`` (event end, 0.1),
+    or "paper"), ``representation`` ("polyhedron", "sphere", "clump", "polyhedron_above"),
+    optional ``sphere_below_m`` and ``small_representation`` ("sphere" or "clump", for
+    "polyhedron_above"), ``clump_max_spheres`` (5), ``volume_tol`` (relative tolerance of the
+    cells' volumes against the sampled fragment volumes, 1e-3), ``end_drop`` (event end, 0.1),
     ``crush_fraction`` (0.5), ``flush_every_s`` (wall seconds between flushes, 30).
     ``params["material"]``: the lithology (Material.to_dict()).
     """
@@ -98,6 +100,12 @@ class BreakageCallback:
         if not (self.min_size_m > 0 and math.isfinite(self.min_size_m)):
             raise ValueError(f"params['breakage']['min_fragment_size_m'] must be > 0, got {ms!r}")
         self.sphere_below_m = float(b.get("sphere_below_m", 0.3 * d0))
+        self.small_representation = b.get("small_representation", "sphere")
+        if self.small_representation not in SMALL_REPRESENTATIONS:
+            raise ValueError(f"params['breakage']['small_representation'] must be one of {SMALL_REPRESENTATIONS}, "
+                             f"got {self.small_representation!r}")
+        self.clump_max_spheres = int(b.get("clump_max_spheres", 5))
+        self.volume_tol = float(b.get("volume_tol", 1e-3))   # cells' volumes within this of the sampled ones
         self.crush_fraction = float(b.get("crush_fraction", 0.5))
         self.flush_every_s = float(b.get("flush_every_s", 30.0))
         self.move_runner = bool(b.get("move_runner_before_newton", True))
@@ -115,6 +123,10 @@ class BreakageCallback:
         self.initial_mass_kg = math.fsum(O.bodies[i].state.mass for i in registry.ids())
         self.fines_mass_kg = 0.0
         self.n_calls = 0
+        #: largest ratio, over the events so far, of an event's E to the body's v^2 / 2 when it began
+        #: (how much of its kinetic energy per unit mass an impact stored; run end, yade_scripts/run_end.py)
+        self.energy_ratio = 0.0
+        self._open_speed: dict = {}
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         silence_polyhedra_warnings()
 
@@ -138,27 +150,31 @@ class BreakageCallback:
 
     def _samples(self, bid: int) -> list:
         O = self.O
-        b = O.bodies[bid]
-        st = b.state
+        st = O.bodies[bid].state          # the rock body's motion (a clump's, for its member spheres)
         out = []
-        for i in b.intrs():
-            if not i.isReal:
-                continue
-            fn = i.phys.normalForce
-            fmag = fn.norm()
-            if not fmag > 0:
-                continue
-            other_id = i.id1 if i.id2 == bid else i.id2
-            ob = O.bodies[other_id]
-            f_on_b = fn if i.id2 == bid else -fn
-            c = i.geom.contactPoint
-            os_ = ob.state
-            v_b = st.vel + st.angVel.cross(c - st.pos)
-            v_o = os_.vel + os_.angVel.cross(c - os_.pos)
-            approach = f_on_b.dot(v_o - v_b) / fmag
-            out.append(ContactSample(other_id=other_id, force_n=float(fmag), approach_m_per_s=float(approach),
-                                     share=self._share(ob), point=(c[0], c[1], c[2])))
+        for cid in self.registry.contact_ids(bid):
+            for i in O.bodies[cid].intrs():
+                if not i.isReal:
+                    continue
+                fn = i.phys.normalForce
+                fmag = fn.norm()
+                if not fmag > 0:
+                    continue
+                other_id = i.id1 if i.id2 == cid else i.id2
+                ob = O.bodies[other_id]
+                f_on_b = fn if i.id2 == cid else -fn
+                c = i.geom.contactPoint
+                os_ = (O.bodies[ob.clumpId] if ob.isClumpMember else ob).state
+                v_b = st.vel + st.angVel.cross(c - st.pos)
+                v_o = os_.vel + os_.angVel.cross(c - os_.pos)
+                approach = f_on_b.dot(v_o - v_b) / fmag
+                out.append(ContactSample(other_id=other_id, force_n=float(fmag), approach_m_per_s=float(approach),
+                                         share=self._share(ob), point=(c[0], c[1], c[2])))
         return out
+
+    def _loaded(self, bid: int, forces) -> bool:
+        """Whether any body carrying the contacts of ``bid`` has a force on it this step."""
+        return any(forces.f(cid).squaredNorm() != 0.0 for cid in self.registry.contact_ids(bid))
 
     # ------------------------------------------------------------------ main entry
     def _place_runner(self):
@@ -210,8 +226,10 @@ class BreakageCallback:
         forces = O.forces
         for bid in self.registry.ids():
             # no force on the body and no open event: nothing to sample (saves touching its interactions)
-            if not self.tracker.is_open(bid) and forces.f(bid).squaredNorm() == 0.0:
+            if not self.tracker.is_open(bid) and not self._loaded(bid, forces):
                 continue
+            if not self.tracker.is_open(bid):
+                self._open_speed[bid] = float(O.bodies[bid].state.vel.norm())
             ev = self.tracker.update(bid, self._samples(bid), interval, now, dt, self._velocity_leads)
             if ev is not None:
                 ended.append(ev)
@@ -232,6 +250,22 @@ class BreakageCallback:
             e = self._emin_cache[bid] = min_specific_energy(d, self.material, self.emin_scaling)
         return e
 
+    def replacement_pending(self) -> bool:
+        """True between a replacement and the step after it (its energies not yet measured)."""
+        return self._pending is not None
+
+    def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
+        """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (or the peak
+        work per unit mass of its open event, if larger) could break it: Pb(E'cum + E) > 0, the
+        same Pb the draws use (run end, yade_scripts/run_end.py)."""
+        info = self.registry[bid]
+        m = float(self.O.bodies[bid].state.mass)
+        e = max(float(e_available_j_per_kg), self.tracker.open_peak_j(bid) / m if m > 0 else 0.0)
+        e_tot = info.e_damage_j_per_kg + e
+        if e_tot <= self._emin(bid, info.d_eq_m):
+            return False
+        return breakage_probability(e_tot, info.d_eq_m, self.material, self.emin_scaling) > 0.0
+
     def _evaluate(self, ev):
         """Draw breakage for one finished event; return a partial ledger row if the body breaks."""
         O = self.O
@@ -242,6 +276,9 @@ class BreakageCallback:
         dmg = info.e_damage_j_per_kg
         e_tot = dmg + e
         emin = self._emin(ev.body_id, d)
+        v_open = self._open_speed.pop(ev.body_id, 0.0)
+        if e >= EVENT_LOG_FRACTION * emin and v_open > 0.0:
+            self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
         if e_tot <= emin and e < EVENT_LOG_FRACTION * emin:
             return None   # Pb = 0 and the damage does not change (only E above Emin accumulates): nothing to do
         pb = breakage_probability(e_tot, d, self.material, self.emin_scaling)
@@ -267,6 +304,10 @@ class BreakageCallback:
     # ------------------------------------------------------------------ replacement
     def _parent_vertices(self, bid):
         b = self.O.bodies[bid]
+        local = self.registry[bid].extra.get("local_vertices")
+        if local is not None:     # a clump: its cell, stored in the clump's frame
+            st = b.state
+            return np.array([vec(st.pos + st.ori * yade.Vector3(*p)) for p in local], dtype=float)
         if isinstance(b.shape, Polyhedra):
             return world_vertices(b)
         if isinstance(b.shape, Sphere):
@@ -284,7 +325,7 @@ class BreakageCallback:
             t_wall0 = time.time()
             pid = row["parent_id"]
             info = self.registry[pid]
-            row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, [pid]))
+            row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, self.registry.contact_ids(pid)))
             row["parent_speed_m_per_s"] = float(O.bodies[pid].state.vel.norm())
             sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
             m_parent = row["parent_mass_kg"]
@@ -294,14 +335,16 @@ class BreakageCallback:
             if sample.fines_volume_m3 > 0:
                 targets.append(float(sample.fines_volume_m3))
             self.tracker.forget(pid)
+            vols = None
             if not targets or len(sample.volumes_m3) == 0:
                 cells, fines_idx, med = [self._parent_vertices(pid)], 0, 0.0
             elif len(targets) == 1:
                 cells, med = [self._parent_vertices(pid)], 0.0
             else:
                 cp = np.array([row["contact_x_m"], row["contact_y_m"], row["contact_z_m"]])
-                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng)
-                cells = frag.cells
+                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng,
+                                           tol=self.volume_tol)
+                cells, vols = frag.cells, frag.volumes_m3
                 med = frag.median_rel_error
                 if sample.fines_volume_m3 > 0:
                     lump = len(targets) - 1
@@ -310,10 +353,12 @@ class BreakageCallback:
             rep = replace_body(O, self.registry, self.params, pid, cells, fines_idx,
                                representation=self.representation, crush_fraction=self.crush_fraction,
                                min_size_m=self.min_size_m, sphere_below_m=self.sphere_below_m,
-                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads)
-            if self.representation != "polyhedron" and self._sphere_mat is None:
+                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads,
+                               cell_volumes_m3=vols, small_representation=self.small_representation,
+                               clump_max_spheres=self.clump_max_spheres)
+            if self._sphere_mat is None:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
-                                         if isinstance(O.bodies[i].shape, Sphere)), None)
+                                         if self.registry[i].representation == "sphere"), None)
             self.fines_mass_kg += rep.fines_mass_kg
             speeds = [float(O.bodies[i].state.vel.norm()) for i in rep.fragment_ids]
             for i in rep.fragment_ids:

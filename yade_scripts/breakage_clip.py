@@ -7,7 +7,7 @@ parent was touching (see docs/breakage-callback.md, "Placement").
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog, minimize
+from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
 
 
@@ -102,20 +102,48 @@ def max_projection_in_intersection(verts_a, verts_b, normal):
     return float(-r2.fun)
 
 
-def distance_point_polytope(point, verts) -> float:
-    """Euclidean distance (m) from a point to a convex polytope (0 inside)."""
-    hs = halfspaces(verts)
-    p = np.asarray(point, dtype=float)
-    if np.all(hs[:, :3] @ p + hs[:, 3] <= 0):
-        return 0.0
+def _point_triangle_distances(p, tri) -> np.ndarray:
+    """Distances (m) from point p to each triangle of ``tri`` (T, 3, 3): the foot in the
+    triangle's plane if it falls inside the triangle, else the nearest point of its edges."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.sqrt((n * n).sum(axis=1))
+    n = n / np.where(nn > 0, nn, 1.0)[:, None]
+    h = ((p - a) * n).sum(axis=1)
+    q = p - h[:, None] * n
+    inside = np.ones(len(tri), dtype=bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= (np.cross(v - u, q - u) * n).sum(axis=1) >= 0.0
+    best = np.where(inside & (nn > 0), np.abs(h), np.inf)
+    for u, v in ((a, b), (b, c), (c, a)):
+        e = v - u
+        t = np.clip(((p - u) * e).sum(axis=1) / np.maximum((e * e).sum(axis=1), 1e-300), 0.0, 1.0)
+        d = p - (u + t[:, None] * e)
+        best = np.minimum(best, np.sqrt((d * d).sum(axis=1)))
+    return best
+
+
+def distance_point_polytope(point, verts, hull=None) -> float:
+    """Euclidean distance (m) from a point to a convex polytope (0 inside).
+
+    Outside, the distance is that to the nearest boundary triangle of the hull (exact);
+    the largest facet-plane distance is a lower bound that settles most cases at once.
+    ``hull``: the polytope's ConvexHull, if at hand.
+    """
     v = np.asarray(verts, dtype=float)
-    x0 = v.mean(axis=0)
-    cons = {"type": "ineq", "fun": lambda x: -(hs[:, :3] @ x + hs[:, 3]), "jac": lambda x: -hs[:, :3]}
-    res = minimize(lambda x: float(((x - p) ** 2).sum()), x0, jac=lambda x: 2 * (x - p),
-                   constraints=[cons], method="SLSQP", options={"ftol": 1e-16, "maxiter": 200})
-    x = res.x
-    # the constrained minimiser may sit a hair outside: project the distance conservatively
-    return float(np.sqrt(max(((x - p) ** 2).sum(), 0.0)))
+    hull = hull if hull is not None else ConvexHull(v)
+    p = np.asarray(point, dtype=float)
+    g = hull.equations[:, :3] @ p + hull.equations[:, 3]
+    if np.all(g <= 0):
+        return 0.0
+    return float(_point_triangle_distances(p, v[hull.simplices]).min())
+
+
+def separated_by_a_facet(verts_a, hs_b, tol: float = 0.0) -> bool:
+    """True if some facet plane of polytope b (halfspaces ``hs_b``) has every vertex of a beyond it
+    (a quick, exact proof that a and b do not overlap; False proves nothing)."""
+    g = np.asarray(verts_a, dtype=float) @ hs_b[:, :3].T + hs_b[:, 3]
+    return bool((g.min(axis=0) >= -tol).any())
 
 
 def inscribed_radius_at(point, verts) -> float:

@@ -53,13 +53,14 @@ def body_kinetic_energy_j(body) -> float:
 
 
 def kinetic_energy_j(O, ids=None) -> float:
-    """Kinetic energy (J) of the given body ids (default: every body that is not fixed)."""
+    """Kinetic energy (J) of the given body ids (default: every body that is not fixed; a clump
+    counts as one body, its members not)."""
     total = []
     bodies = (O.bodies[i] for i in ids) if ids is not None else O.bodies
     for b in bodies:
         if b is None:
             continue
-        if ids is None and not b.dynamic:
+        if ids is None and (not b.dynamic or b.isClumpMember):
             continue
         total.append(body_kinetic_energy_j(b))
     return math.fsum(total)

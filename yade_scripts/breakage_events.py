@@ -132,6 +132,11 @@ class EventTracker:
     def is_open(self, body_id: int) -> bool:
         return body_id in self._open
 
+    def open_peak_j(self, body_id: int) -> float:
+        """Peak net loading work (J) of the open event of ``body_id`` (0 if none is open)."""
+        ev = self._open.get(body_id)
+        return ev.peak_j if ev is not None else 0.0
+
     def forget(self, body_id: int) -> None:
         """Drop any open event of ``body_id`` (the body broke or left the scene)."""
         self._open.pop(body_id, None)

@@ -26,8 +26,15 @@ Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (the
 largest ball inside the clipped cell, its Chebyshev ball, so spheres never
 overlap each other nor outside bodies; mass again that of the whole cell, so
 its density is raised by V_cell / V_ball; its velocity is the parent's field at
-the ball's centre). ``"polyhedron_above"`` keeps polyhedra for cells
-larger than ``sphere_below_m`` and spheres below.
+the ball's centre), or ``"clump"`` (a YADE clump of a few spheres inside the
+clipped cell plus six mass points, with exactly the mass, centroid and inertia
+tensor of the clipped cell at the whole cell's mass: ``clump_geometry``).
+``"polyhedron_above"`` keeps polyhedra for cells larger than ``sphere_below_m``
+and uses ``small_representation`` ("sphere" or "clump") below.
+
+A fragment's spin is set through its angular momentum too: YADE integrates an
+aspherical body (polyhedron, clump) from ``state.angMom`` and overwrites an
+``angVel`` set alone (measured: the spin was lost at the first step).
 """
 from __future__ import annotations
 
@@ -35,6 +42,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import ConvexHull
 
 import yade
 from yade import Vector3, polyhedra_utils
@@ -42,9 +50,11 @@ from yade.wrapper import FrictMat, Polyhedra, Sphere, Wall
 
 from . import breakage_clip as clip
 from .breakage_energy import vec, world_vertices
+from .clump_geometry import CONTACT_MASS_SHARE, clump_layout
 from .registry import RockInfo
 
-REPRESENTATIONS = ("polyhedron", "sphere", "polyhedron_above")
+REPRESENTATIONS = ("polyhedron", "sphere", "clump", "polyhedron_above")
+SMALL_REPRESENTATIONS = ("sphere", "clump")
 
 
 @dataclass
@@ -65,71 +75,112 @@ def _d_eq(volume_m3: float) -> float:
     return (6.0 * volume_m3 / math.pi) ** (1.0 / 3.0)
 
 
-def external_contacts(O, parent_id: int, fragment_like=()):
-    """[(other_id, normal from the other body towards the parent)] of every interaction of the parent."""
+def set_angular_velocity(state, w) -> None:
+    """Give a body the angular velocity ``w`` (world frame), through its angular momentum as well:
+    YADE's NewtonIntegrator advances aspherical bodies from ``angMom`` (world frame,
+    R (I * (R^T w)) with I the principal inertia), so an ``angVel`` set alone is lost."""
+    w = Vector3(*map(float, w))
+    state.angVel = w
+    wl = state.ori.conjugate() * w
+    ine = state.inertia
+    state.angMom = state.ori * Vector3(wl[0] * ine[0], wl[1] * ine[1], wl[2] * ine[2])
+
+
+def _own_ids(registry, parent_id):
+    return set(registry.contact_ids(parent_id)) if registry is not None and parent_id in registry else {parent_id}
+
+
+def external_contacts(O, parent_id: int, fragment_like=(), registry=None):
+    """[(other_id, normal from the other body towards the parent)] of every interaction of the parent
+    (of its member spheres, for a clump)."""
+    own = _own_ids(registry, parent_id)
     out = []
-    for i in O.bodies[parent_id].intrs():
-        other = i.id2 if i.id1 == parent_id else i.id1
-        if other in fragment_like or O.bodies[other] is None:
-            continue
-        g = i.geom
-        if g is None:
-            n = None
-        else:
-            n = vec(g.normal)
-            if i.id1 == parent_id:     # YADE's normal points from id1 to id2
-                n = -n
-        out.append((other, n))
+    for cid in sorted(own):
+        for i in O.bodies[cid].intrs():
+            other = i.id2 if i.id1 == cid else i.id1
+            if other in own or other in fragment_like or O.bodies[other] is None:
+                continue
+            g = i.geom
+            if g is None:
+                n = None
+            else:
+                n = vec(g.normal)
+                if i.id1 == cid:     # YADE's normal points from id1 to id2
+                    n = -n
+            out.append((other, n))
     return out
 
 
-def _clip_against(verts, O, other_id, normal, parent_centroid):
-    """Clip a fragment against one outside body; returns (vertices or None if nothing left, clipped?)."""
-    ob = O.bodies[other_id]
-    shape = ob.shape
-    if isinstance(shape, Polyhedra):
-        ov = world_vertices(ob)
-        n = normal if normal is not None else parent_centroid - vec(ob.state.pos)
-        n = n / np.linalg.norm(n)
-        h = clip.max_projection_in_intersection(verts, ov, n)
-        if h is None:
+class _Obstacle:
+    """A body the parent touched, prepared once per replacement for clipping its fragments."""
+
+    def __init__(self, O, other_id, normal, parent_centroid):
+        ob = O.bodies[other_id]
+        shape = ob.shape
+        self.kind = None
+        pos = vec(ob.state.pos)
+        if isinstance(shape, Polyhedra):
+            self.kind = "polyhedron"
+            self.verts = world_vertices(ob)
+            self.hs = clip.halfspaces(self.verts)
+            self.center = self.verts.mean(axis=0)
+            self.radius = float(np.sqrt(((self.verts - self.center) ** 2).sum(axis=1)).max())
+            n = normal if normal is not None else parent_centroid - pos
+        elif isinstance(shape, Sphere):
+            self.kind = "sphere"
+            self.center, self.radius = pos, float(shape.radius)
+            n = normal if normal is not None else parent_centroid - pos
+        elif isinstance(shape, Wall):
+            self.kind = "wall"
+            ax = shape.axis
+            side = 1.0 if parent_centroid[ax] >= pos[ax] else -1.0
+            n = np.zeros(3)
+            n[ax] = side
+            self.h = side * pos[ax]
+            self.center, self.radius = None, math.inf
+        else:
+            return
+        self.n = np.asarray(n, dtype=float) / np.linalg.norm(n)
+
+    def far_from(self, center, radius) -> bool:
+        """True if the bounding spheres do not meet (walls: never far)."""
+        return self.center is not None and float(np.linalg.norm(self.center - center)) >= self.radius + radius
+
+    def clip(self, verts, hull):
+        """(vertices or None if nothing is left, clipped?) of the fragment ``verts`` against this body."""
+        if self.kind == "polyhedron":
+            if clip.separated_by_a_facet(verts, self.hs) or clip.separated_by_a_facet(self.verts, hull.equations):
+                return verts, False
+            h = clip.max_projection_in_intersection(verts, self.verts, self.n)
+            if h is None:
+                return verts, False
+        elif self.kind == "sphere":
+            if clip.distance_point_polytope(self.center, verts, hull) >= self.radius:
+                return verts, False
+            h = float(self.n @ self.center) + self.radius
+        elif self.kind == "wall":
+            h = self.h
+            if np.all(verts @ self.n >= h):
+                return verts, False
+        else:
             return verts, False
-    elif isinstance(shape, Sphere):
-        c = vec(ob.state.pos)
-        r = float(shape.radius)
-        if clip.distance_point_polytope(c, verts) >= r:
-            return verts, False
-        n = normal if normal is not None else parent_centroid - c
-        n = n / np.linalg.norm(n)
-        h = float(n @ c) + r
-    elif isinstance(shape, Wall):
-        n = np.zeros(3)
-        ax = shape.axis
-        side = 1.0 if parent_centroid[ax] >= vec(ob.state.pos)[ax] else -1.0
-        n[ax] = side
-        h = side * vec(ob.state.pos)[ax]
-        if np.all(verts @ n >= h):
-            return verts, False
-    else:
-        return verts, False
-    size = float(np.ptp(verts, axis=0).max())
-    kept = clip.clip_keep_above(verts, n, h + 1e-9 * size)
-    return kept, True
+        size = float(np.ptp(verts, axis=0).max())
+        return clip.clip_keep_above(verts, self.n, h + 1e-9 * size), True
 
 
-def _sphere_material(O, body_mat, params):
-    """A FrictMat for sphere fragments with the lithology's E, nu, friction (cached on the callback)."""
+def _sphere_material(O, body_mat, params, density_factor: float = 1.0):
+    """A FrictMat with the lithology's E, nu, friction (sphere fragments; clump members: lighter)."""
     m = params["material"]
-    mat = FrictMat(young=m["young_pa"], poisson=m["poisson"], density=m["density_kg_per_m3"],
+    mat = FrictMat(young=m["young_pa"], poisson=m["poisson"], density=m["density_kg_per_m3"] * density_factor,
                    frictionAngle=math.atan(m["friction_static"]), label="")
     O.materials.append(mat)
     return mat
 
 
-def _make_polyhedron(O, verts, params, mat):
+def _make_polyhedron(O, verts, params, mat, volume_m3=None):
     try:
         from .contact import rock_material
-        mat = rock_material(params, _d_eq(clip.volume_m3(verts)), O)
+        mat = rock_material(params, _d_eq(volume_m3 if volume_m3 is not None else clip.volume_m3(verts)), O)
     except Exception:   # contact.py not present: fall back to the parent's material
         pass
     body = polyhedra_utils.polyhedra(mat, v=[Vector3(*map(float, p)) for p in verts], seed=0,
@@ -137,38 +188,66 @@ def _make_polyhedron(O, verts, params, mat):
     return body
 
 
-def cancel_contact_forces(O, parent_id: int) -> None:
+@dataclass
+class _PendingClump:
+    """A clump fragment laid out but not yet in the scene (YADE appends clumps as a whole)."""
+
+    layout: dict
+    member_mat: object
+    point_mat: object
+    local_vertices: np.ndarray = None   # world vertices of the clipped cell (stored in the clump frame)
+
+    def bodies(self, mask):
+        out = []
+        for c, r in zip(self.layout["centres"], self.layout["radii"]):
+            b = yade.utils.sphere(Vector3(*map(float, c)), float(r), material=self.member_mat, color=(0.8, 0.5, 0.3))
+            b.mask = mask
+            out.append(b)
+        for p in self.layout["points"]:
+            b = yade.utils.sphere(Vector3(*map(float, p)), self.layout["point_radius_m"], material=self.point_mat)
+            b.bounded = False       # a mass point: no contacts
+            out.append(b)
+        return out
+
+
+def cancel_contact_forces(O, parent_id: int, registry=None) -> None:
     """Take the parent's contact forces (normal + shear, from YADE's phys) off its partners.
 
     Needed when the replacement runs before NewtonIntegrator in the step: the forces of
     this step were already summed, and the parent's contacts would otherwise still push
     its partners (ball, anvil, bed) once after the parent is gone.
     """
-    for i in O.bodies[parent_id].intrs():
-        if not i.isReal:
-            continue
-        other = i.id2 if i.id1 == parent_id else i.id1
-        ob = O.bodies[other]
-        if ob is None or not ob.dynamic:
-            continue
-        f = i.phys.normalForce + getattr(i.phys, "shearForce", Vector3(0, 0, 0))
-        f_on_other = f if other == i.id2 else -f
-        O.forces.addF(other, -f_on_other)
-        O.forces.addT(other, -(i.geom.contactPoint - ob.state.pos).cross(f_on_other))
+    own = _own_ids(registry, parent_id)
+    for cid in sorted(own):
+        for i in O.bodies[cid].intrs():
+            if not i.isReal:
+                continue
+            other = i.id2 if i.id1 == cid else i.id1
+            ob = O.bodies[other]
+            if other in own or ob is None or not ob.dynamic:
+                continue
+            f = i.phys.normalForce + getattr(i.phys, "shearForce", Vector3(0, 0, 0))
+            f_on_other = f if other == i.id2 else -f
+            O.forces.addF(other, -f_on_other)
+            O.forces.addT(other, -(i.geom.contactPoint - ob.state.pos).cross(f_on_other))
 
 
 def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_cell_index,
                  representation: str = "polyhedron", gap_rel: float = 1e-6, crush_fraction: float = 0.5,
                  min_size_m: float = 0.0, sphere_below_m: float = 0.0, sphere_mat=None,
-                 before_newton: bool = False) -> Replacement:
+                 before_newton: bool = False, cell_volumes_m3=None, small_representation: str = "sphere",
+                 clump_max_spheres: int = 5) -> Replacement:
     """Erase body ``parent_id`` and append its fragments (see the module docstring).
 
     ``cells``: list of (k, 3) world vertex arrays tiling the parent; ``fines_cell_index``:
-    index of the fines lump in ``cells`` (or None). Cells whose equivalent diameter is below
-    ``min_size_m`` go to the fines too. Returns a :class:`Replacement`.
+    index of the fines lump in ``cells`` (or None); ``cell_volumes_m3``: their volumes, if
+    known (else from their hulls). Cells whose equivalent diameter is below ``min_size_m``
+    go to the fines too. Returns a :class:`Replacement`.
     """
     if representation not in REPRESENTATIONS:
         raise ValueError(f"representation must be one of {REPRESENTATIONS}, got {representation!r}")
+    if small_representation not in SMALL_REPRESENTATIONS:
+        raise ValueError(f"small_representation must be one of {SMALL_REPRESENTATIONS}, got {small_representation!r}")
     pb = O.bodies[parent_id]
     pst = pb.state
     M = float(pst.mass)
@@ -177,13 +256,18 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
     w_p = vec(pst.angVel)
     info = registry[parent_id]
     rho = info.density_kg_per_m3
-    cell_vols = [clip.volume_m3(c) for c in cells]
+    mask = O.bodies[registry.contact_ids(parent_id)[0]].mask
+    cell_vols = ([float(v) for v in cell_volumes_m3] if cell_volumes_m3 is not None
+                 else [clip.volume_m3(c) for c in cells])
     v_parent = math.fsum(cell_vols)
-    contacts = external_contacts(O, parent_id)
+    obstacles = [ob for ob in (_Obstacle(O, other, n, c_p) for other, n in external_contacts(O, parent_id,
+                                                                                              registry=registry))
+                 if ob.kind is not None]
     from .breakage_energy import body_kinetic_energy_j
     res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb))
+    member_mat = None
 
-    new_bodies = []    # (body, mass, representation)
+    new_bodies = []    # (body or _PendingClump, mass, representation, shape volume)
     fines = []
     for k, cell in enumerate(cells):
         m_k = M * cell_vols[k] / v_parent
@@ -194,27 +278,35 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         if _d_eq(cell_vols[k]) < min_size_m:
             fines.append(m_k)
             continue
-        verts = clip.scale_about(cell, clip.centroid(cell), 1.0 - gap_rel)
+        cell = np.asarray(cell, dtype=float)
+        mid = cell.mean(axis=0)                       # inside the convex cell: scaling about it keeps inside
+        verts = mid + (1.0 - gap_rel) * (cell - mid)
+        reach = float(np.sqrt(((verts - mid) ** 2).sum(axis=1)).max())
+        hull = ConvexHull(verts)
         clipped = False
-        for other, n in contacts:
+        for ob in obstacles:
+            if ob.far_from(mid, reach):
+                continue
+            verts, was = ob.clip(verts, hull)
             if verts is None:
                 break
-            verts, was = _clip_against(verts, O, other, n, c_p)
-            clipped = clipped or was
-        if verts is None or clip.volume_m3(verts) < crush_fraction * cell_vols[k]:
+            if was:
+                clipped = True
+                hull = ConvexHull(verts)
+        vol_kept = float(hull.volume) if verts is not None else 0.0
+        if verts is None or vol_kept < crush_fraction * cell_vols[k]:
             res.crushed_mass_kg += m_k
             fines.append(m_k)
             continue
         res.n_clipped += int(clipped)
         rep = representation
         if rep == "polyhedron_above":
-            rep = "polyhedron" if _d_eq(cell_vols[k]) >= sphere_below_m else "sphere"
-        cen = clip.centroid(verts)
+            rep = "polyhedron" if _d_eq(cell_vols[k]) >= sphere_below_m else small_representation
         if rep == "polyhedron":
-            body = _make_polyhedron(O, verts, params, pb.material)
+            body = _make_polyhedron(O, verts, params, pb.material, vol_kept)
             vol_shape = float(body.shape.GetVolume())
             body.state.inertia = body.shape.GetInertia() * (m_k / vol_shape)
-        else:
+        elif rep == "sphere":
             cen, r = clip.chebyshev_ball(verts)
             r *= 1.0 - gap_rel
             if not r > 0:
@@ -227,27 +319,47 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             vol_shape = 4.0 / 3.0 * math.pi * r ** 3
             i_s = 0.4 * m_k * r * r
             body.state.inertia = Vector3(i_s, i_s, i_s)
+        else:   # clump
+            if member_mat is None:
+                member_mat = _sphere_material(O, pb.material, params, CONTACT_MASS_SHARE)
+            lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density, hull=hull)
+            point_mat = FrictMat(density=lay["point_density_kg_per_m3"], young=member_mat.young,
+                                 poisson=member_mat.poisson, frictionAngle=member_mat.frictionAngle)
+            O.materials.append(point_mat)
+            body = _PendingClump(lay, member_mat, point_mat, local_vertices=verts)
+            vol_shape = vol_kept
+            new_bodies.append((body, m_k, rep, vol_shape))
+            res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
+            continue
         body.state.mass = m_k
         res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
-        pos = vec(body.state.pos)
-        v = v_p + np.cross(w_p, pos - c_p)
-        body.state.vel = Vector3(*map(float, v))
-        body.state.angVel = Vector3(*map(float, w_p))
-        body.mask = pb.mask
-        new_bodies.append((body, m_k, rep))
+        body.mask = mask
+        new_bodies.append((body, m_k, rep, vol_shape))
 
     if before_newton:
-        cancel_contact_forces(O, parent_id)
-    O.bodies.erase(parent_id)
+        cancel_contact_forces(O, parent_id, registry)
+    O.bodies.erase(parent_id, info.representation == "clump")   # a clump goes with its members
     registry.remove(parent_id)
-    for body, m_k, rep in new_bodies:
-        bid = O.bodies.append(body)
+    for body, m_k, rep, vol_shape in new_bodies:
+        extra = {"shape_volume_m3": vol_shape}
+        if rep == "clump":
+            bid, ids = O.bodies.appendClumped(body.bodies(mask))
+            n_members = len(body.layout["radii"])
+            extra.update(members=list(ids[:n_members]), mass_points=list(ids[n_members:]))
+            b = O.bodies[bid]
+            b.state.mass = m_k        # YADE's sum of the members' masses, to the last bit
+            rot = np.array([[b.state.ori.toRotationMatrix()[r][c] for c in range(3)] for r in range(3)])
+            extra["local_vertices"] = ((body.local_vertices - vec(b.state.pos)) @ rot).tolist()   # R^T (v - pos)
+        else:
+            bid = O.bodies.append(body)
+            b = O.bodies[bid]
+        pos = vec(b.state.pos)
+        b.state.vel = Vector3(*map(float, v_p + np.cross(w_p, pos - c_p)))
+        set_angular_velocity(b.state, w_p)
         registry.add(RockInfo(body_id=bid, lithology=info.lithology, volume_m3=m_k / rho, density_kg_per_m3=rho,
-                              parent_id=parent_id, generation=info.generation + 1, representation=rep,
-                              extra={"shape_volume_m3": float(body.shape.GetVolume()) if rep == "polyhedron"
-                                     else 4.0 / 3.0 * math.pi * body.shape.radius ** 3}))
+                              parent_id=parent_id, generation=info.generation + 1, representation=rep, extra=extra))
         res.fragment_ids.append(bid)
         res.fragment_masses_kg.append(m_k)
-        res.fragments_kinetic_j += body_kinetic_energy_j(body)
+        res.fragments_kinetic_j += body_kinetic_energy_j(b)
     res.fines_mass_kg = M - math.fsum(res.fragment_masses_kg)
     return res

@@ -145,6 +145,11 @@ def _movable(b) -> bool:
     return b.dynamic and b.state.blockedDOFs != "xyzXYZ"
 
 
+def motion_body(bodies, b):
+    """The body whose state moves ``b``: its clump for a clump member, else ``b`` itself."""
+    return bodies[b.clumpId] if b.isClumpMember else b
+
+
 class RockContactLaw:
     """Per-step engine (``PyRunner(command="rock_contacts()", iterPeriod=1)``, after InteractionLoop).
 
@@ -173,7 +178,7 @@ class RockContactLaw:
         bodies = O.bodies
         delta_new, work_new, seen = {}, {}, set()
         for rid in self.registry.ids():
-            for i in O.interactions.withBody(rid):
+            for i in (i for cid in self.registry.contact_ids(rid) for i in O.interactions.withBody(cid)):
                 key = (i.id1, i.id2)
                 if key in seen:
                     continue
@@ -189,6 +194,8 @@ class RockContactLaw:
                         self._stiff.add(key)
                 n = geom.normal
                 c = geom.contactPoint
+                p1, p2 = b1.state.pos, b2.state.pos   # torques act about the contact bodies' centres
+                b1, b2 = motion_body(bodies, b1), motion_body(bodies, b2)   # clump members move with their clump
                 s1, s2 = b1.state, b2.state
                 v1 = s1.vel + s1.angVel.cross(c - s1.pos)
                 v2 = s2.vel + s2.angVel.cross(c - s2.pos)
@@ -224,8 +231,8 @@ class RockContactLaw:
                 f = n * (-cn * vn)                    # dashpot force on body 2
                 O.forces.addF(i.id2, f)
                 O.forces.addF(i.id1, -f)
-                O.forces.addT(i.id2, (c - s2.pos).cross(f))
-                O.forces.addT(i.id1, (c - s1.pos).cross(-f))
+                O.forces.addT(i.id2, (c - p2).cross(f))
+                O.forces.addT(i.id1, (c - p1).cross(-f))
                 self.dissipated_j += cn * vn * vn * dt
         self._delta, self._work = delta_new, work_new
         self._stiff &= seen    # a contact that ended gets YADE's phys again when it re-forms
@@ -244,7 +251,7 @@ class RockContactLaw:
         """Elastic energy stored in the current rock contacts (J), each contact counted once."""
         e, seen = 0.0, set()
         for rid in self.registry.ids():
-            for i in self.O.interactions.withBody(rid):
+            for i in (i for cid in self.registry.contact_ids(rid) for i in self.O.interactions.withBody(cid)):
                 key = (i.id1, i.id2)
                 if key in seen or isinstance(i.phys, ViscElPhys):
                     continue

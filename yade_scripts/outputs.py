@@ -107,6 +107,16 @@ class EnergyRecorder:
         bodies, g = self.O.bodies, self.g
         return sum(bodies[i].state.mass * g * bodies[i].state.pos[2] for i in self.bed_ids)
 
+    def _ke_as_yade_counts(self, ke_rock: float) -> float:
+        """The rock kinetic energy as ``utils.kineticEnergy`` counts it: clumps by their members."""
+        bodies, reg = self.O.bodies, self.registry
+        clumps = [i for i in reg.ids() if reg[i].representation == "clump"]
+        if not clumps:
+            return ke_rock
+        members = [m for i in clumps for m in reg[i].extra["members"] + reg[i].extra["mass_points"]]
+        return (ke_rock - sum(kinetic_energy_j(bodies[i]) for i in clumps)
+                + sum(kinetic_energy_j(bodies[m]) for m in members))
+
     def record(self) -> dict:
         O = self.O
         ke_r, pe_r = self._group(self.registry.ids())
@@ -114,7 +124,8 @@ class EnergyRecorder:
         if self.bed_ids:
             # the bed is every moving body that is neither rock nor impactor: its kinetic
             # energy is YADE's total (C++) minus theirs, which avoids a Python loop over it
-            ke_b, pe_b = max(utils.kineticEnergy() - ke_r - ke_i, 0.0), self._bed_pe()
+            # (YADE's total counts a clump's members, not the clump)
+            ke_b, pe_b = max(utils.kineticEnergy() - self._ke_as_yade_counts(ke_r) - ke_i, 0.0), self._bed_pe()
         else:
             ke_b, pe_b = 0.0, 0.0
         vmax = max((O.bodies[i].state.vel.norm() for i in self.registry.ids()), default=0.0)
@@ -179,7 +190,8 @@ class VtkSeries:
                 volume_m3="_rockfrag_registry[b.id].volume_m3", d_eq_m="_rockfrag_registry[b.id].d_eq_m",
                 speed_m_per_s="b.state.vel.norm()", velocity="b.state.vel"))
             poly_file = f"scene-polyhedra-{n:08d}.vtk"
-        sph_ids = self.sphere_ids + [i for i in self.registry.ids() if isinstance(O.bodies[i].shape, Sphere)]
+        sph_ids = self.sphere_ids + [c for i in self.registry.ids() for c in self.registry.contact_ids(i)
+                                     if isinstance(O.bodies[c].shape, Sphere)]   # clumps: their contact spheres
         if sph_ids:
             self.exporter.exportSpheres(ids=sph_ids, numLabel=n, what=dict(
                 id="b.id", velocity="b.state.vel"))

@@ -24,7 +24,7 @@ class RockInfo:
     density_kg_per_m3: float
     parent_id: int = -1
     generation: int = 0
-    representation: str = "polyhedron"  # or "sphere"
+    representation: str = "polyhedron"  # "sphere" or "clump" (extra["members"]: ids of its contact spheres)
     e_damage_j_per_kg: float = 0.0      # E'cum of paper Eq. 7 (damage carried between events)
     extra: dict = field(default_factory=dict)
 
@@ -63,6 +63,11 @@ class RockRegistry:
 
     def ids(self) -> list[int]:
         return sorted(self._bodies)
+
+    def contact_ids(self, body_id: int) -> list[int]:
+        """Ids of the bodies that carry the contacts of rock body ``body_id``: the body
+        itself, or the member spheres of a clump (a clump body has no interactions)."""
+        return self._bodies[body_id].extra.get("members") or [body_id]
 
     def infos(self) -> list[RockInfo]:
         return [self._bodies[i] for i in self.ids()]

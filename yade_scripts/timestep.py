@@ -46,7 +46,7 @@ def timestep_terms(O, params: dict, registry) -> dict:
     fid = params["fidelity"]
     pwave, d_min = math.inf, math.inf
     for b in O.bodies:
-        if b is None or not b.dynamic:
+        if b is None or not b.dynamic or b.isClumpMember:   # a clump's size is its fragment's (registry)
             continue
         d, c = body_size_and_wave_speed(b, params, registry)
         if c > 0:

@@ -1,0 +1,86 @@
+"""When a rockfall run may stop: the impact and the breakage are over (runs inside YADE).
+
+Criterion ``"impact_over"`` (params["end"]["criterion"]), checked by the rockfall monitor
+every recording period after the first contact. The run ends at the first of
+``params["end"]["checks"]`` consecutive checks at which no fragment replacement is pending
+and every rock body is *done*:
+
+* **at rest**: it touches something and its fastest material point, |v| + |w| r_b
+  (r_b = d_eq / 2), is below ``rest_speed_m_per_s``; or
+* **cannot break any more** (breakage on): its next impact could not break it. The
+  specific energy an impact stores is bounded by k e, with e = (kinetic energy, translation
+  and rotation) / m + g max(z - z_top, 0) the body's mechanical energy per unit mass above
+  the bed's top (a body in flight keeps it until it lands) and k = ``energy_factor`` times
+  the largest ratio seen so far in the run of an event's E to v^2 / 2 of its body when the
+  event began (the breakage callback's ``energy_ratio``: the first impact on a loose bed
+  stores about 1e-3 of v^2 / 2, a rigid anvil about all of it). The body cannot break if
+  Pb(E'cum + max(k e, peak work per unit mass of its open event)) = 0, with the callback's
+  own Pb (the model's Eqs. 6-8 with the body's stored damage); no body counts as such
+  before the run's first event has been evaluated; or
+* **separating** (breakage off): it touches nothing (in flight).
+
+With breakage on, a body in flight is never "done" by separating alone: it falls back
+with its energy. The run also ends at ``max_time_s`` (the old default end) or at rest of
+all rock kinetic energy (``stop_ke_fraction``), whichever comes first; ``end_reason`` and
+the counts of the last check go into the run's summary (completed.json, run.json).
+"""
+from __future__ import annotations
+
+CRITERIA = ("max_time", "impact_over")
+
+
+class ImpactOver:
+    """The ``impact_over`` test (module doc). ``check()`` returns True when the run may end."""
+
+    def __init__(self, params: dict, registry, O, breakage=None, z_top_m: float = 0.0):
+        end = params.get("end", {})
+        self.O = O
+        self.registry = registry
+        self.breakage = breakage
+        self.g = float(params.get("gravity_m_per_s2", 9.81))
+        self.z_top_m = float(z_top_m)
+        self.rest_speed_m_per_s = float(end["rest_speed_m_per_s"])
+        self.energy_factor = float(end.get("energy_factor", 10.0))
+        self.checks_needed = int(end.get("checks", 2))
+        self.streak = 0
+        self.last = {}
+
+    def _specific_energy(self, b, info) -> float:
+        s = b.state
+        w = s.ori.conjugate() * s.angVel
+        ke = 0.5 * s.mass * s.vel.squaredNorm() + 0.5 * sum(s.inertia[k] * w[k] ** 2 for k in range(3))
+        return ke / s.mass + self.g * max(s.pos[2] - self.z_top_m, 0.0)
+
+    def _in_contact(self, bid) -> bool:
+        O = self.O
+        return any(i.isReal for cid in self.registry.contact_ids(bid) for i in O.bodies[cid].intrs())
+
+    def check(self) -> bool:
+        O = self.O
+        if self.breakage is not None and self.breakage.replacement_pending():
+            self.streak = 0
+            return False
+        counts = {"at_rest": 0, "cannot_break": 0, "separating": 0, "active": 0}
+        for bid in self.registry.ids():
+            b = O.bodies[bid]
+            info = self.registry[bid]
+            s = b.state
+            touching = self._in_contact(bid)
+            speed = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
+            if touching and speed < self.rest_speed_m_per_s:
+                counts["at_rest"] += 1
+            elif self.breakage is not None:
+                ratio = self.breakage.energy_ratio      # 0 until an event has been evaluated: wait for one
+                k = min(self.energy_factor * ratio, 1.0)
+                if ratio <= 0.0 or self.breakage.could_break(bid, k * self._specific_energy(b, info)):
+                    counts["active"] += 1
+                else:
+                    counts["cannot_break"] += 1
+            elif not touching:
+                counts["separating"] += 1
+            else:
+                counts["active"] += 1
+        self.last = counts
+        self.streak = self.streak + 1 if counts["active"] == 0 else 0
+        return self.streak >= self.checks_needed
+
