@@ -36,7 +36,7 @@ from breakage_plugin import as_material
 from breakage_plugin.criterion import (breakage_probability, damage_after_event, min_specific_energy,
                                        t10 as t10_of)
 
-from .breakage_energy import (body_kinetic_energy_j, elastic_energy_j, interactions_of, kinetic_energy_j,
+from .breakage_energy import (body_kinetic_energy_j, elastic_energy_j, interactions_of, scene_kinetic_energy_j,
                               vec, world_vertices)
 from .breakage_events import ContactSample, EventTracker, stiffness_share
 from .breakage_ledger import BreakageLedger
@@ -319,8 +319,7 @@ class BreakageCallback:
         from breakage_plugin.sampling import sample_fragment_volumes
 
         O = self.O
-        ke0 = kinetic_energy_j(O)
-        el0 = elastic_energy_j(O)
+        ke0, el0 = self._energies()
         for row in rows:
             t_wall0 = time.time()
             pid = row["parent_id"]
@@ -412,10 +411,15 @@ class BreakageCallback:
             r.iterPeriod = self._saved_period
             self._saved_period = None
 
+    def _energies(self):
+        """(kinetic energy of the scene, elastic energy in the contacts of rock bodies) (J): what a
+        replacement can change (bed-bed contacts are not touched; summing their energy in Python
+        cost more than the replacement itself in a 9,000-sphere bed)."""
+        ids = [c for i in self.registry.ids() for c in self.registry.contact_ids(i)]
+        return scene_kinetic_energy_j(), elastic_energy_j(self.O, interactions_of(self.O, ids))
+
     def _complete_pending(self):
-        O = self.O
-        ke1 = kinetic_energy_j(O)
-        el1 = elastic_energy_j(O)
+        ke1, el1 = self._energies()
         for row in self._pending:
             row["kinetic_after_j"] = ke1
             row["elastic_after_j"] = el1

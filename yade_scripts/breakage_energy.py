@@ -66,6 +66,14 @@ def kinetic_energy_j(O, ids=None) -> float:
     return math.fsum(total)
 
 
+def scene_kinetic_energy_j() -> float:
+    """Kinetic energy (J) of every moving body of the scene, YADE's own C++ sum
+    (``utils.kineticEnergy``: translation and rotation; a clump through its members, which
+    carry its exact mass and inertia), instead of a Python loop over thousands of bed spheres."""
+    from yade import utils
+    return float(utils.kineticEnergy())
+
+
 def _halfspaces(points: np.ndarray) -> np.ndarray:
     return ConvexHull(points).equations   # rows (a, b): a.x + b <= 0 inside
 
