@@ -16,6 +16,13 @@ lithology and ratio set instead of one per block size. The scaled bed starts wit
 overlaps off its equilibrium by that ~1e-5 d (released in the first steps, damped by
 the bed's viscosity).
 
+Shipped beds: ``data/beds/<key>.npz`` (+ ``<key>.json``) hold settled reference beds for
+the default bed ratios and the quick study's, for every lithology (:data:`SHIPPED`, written
+by :func:`ship_beds`). A bed missing from the cache is taken from there when its key is
+shipped (same parameters, material values and settling code, so the same key), so a
+fresh machine does not settle the default beds (5 to 14 minutes each here); any other
+bed, or a changed material or ``BED_ALGORITHM_VERSION``, is settled as before.
+
 Concurrency: the first run needing a bed takes an exclusive ``flock`` on
 ``<cache>/<key>.lock``, settles it in a private temporary directory with YADE
 (``bed_settle.py``) and renames that directory into place; runs arriving meanwhile
@@ -86,9 +93,68 @@ def install_bed(bed: dict, material: dict, run_dir: Path, cache_dir: Path | None
     return meta
 
 
+def shipped_dir(repo_root: Path | None = None) -> Path:
+    """Directory of the shipped settled beds (``data/beds`` of the repository)."""
+    return (Path(repo_root) if repo_root else REPO_ROOT) / "data" / "beds"
+
+
+#: the reference beds shipped in data/beds: (bed_size_ratio, bed_extent_factor, bed_depth_factor)
+#: of the rockfall scene's defaults and of data/sweeps/quick.toml, bed_seed 0, every lithology
+SHIPPED = ((10.0, 3.0, 1.0), (4.0, 4.0, 0.5))
+
+
+def _install_shipped(key: str, work: Path, repo_root: Path | None) -> bool:
+    """Copy the shipped bed of ``key`` into the work directory; False if none is shipped."""
+    src = shipped_dir(repo_root) / f"{key}.npz"
+    if not src.is_file():
+        return False
+    import numpy as np
+
+    with np.load(src) as z:
+        np.savez(work / "bed.npz", xyzr=np.array(z["xyzr"]))
+    meta_src = src.with_suffix(".json")
+    meta = json.loads(meta_src.read_text()) if meta_src.is_file() else {}
+    meta["source"] = f"shipped: data/beds/{src.name}"
+    (work / "bed.npz.json").write_text(json.dumps(meta, indent=2))
+    return True
+
+
+def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_root: Path | None = None,
+              progress=None) -> list[Path]:
+    """Write ``data/beds/<key>.npz`` (compressed) and ``.json`` for each lithology and ratio set,
+    settling the beds that are not cached yet. Returns the files written."""
+    import numpy as np
+
+    from breakage_plugin import load_material
+
+    from .scenes import RockfallSpec
+
+    out = shipped_dir(repo_root)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for lith in lithologies:
+        for ratio, extent, depth in ratios:
+            p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent,
+                             bed_depth_factor=depth).to_params(repo_root)
+            ref = reference_bed(p["bed"])
+            mat = load_material(lith).to_dict()
+            path = ensure_bed(ref, mat, cache_dir, progress=progress, repo_root=repo_root, use_shipped=False)
+            key = bed_key(ref, mat, repo_root)
+            with np.load(path) as z:
+                np.savez_compressed(out / f"{key}.npz", xyzr=np.array(z["xyzr"]))
+            meta = json.loads(Path(str(path) + ".json").read_text())
+            meta.update({"lithology": lith, "material": {k: mat[k] for k in MATERIAL_KEYS},
+                         "ratios": {"bed_size_ratio": ratio, "bed_extent_factor": extent, "bed_depth_factor": depth},
+                         "units": "xyzr: x, y, z, radius in m (reference bed of 0.1 m spheres)"})
+            (out / f"{key}.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
+            written += [out / f"{key}.npz", out / f"{key}.json"]
+    return written
+
+
 def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cmd: str = "yade",
-               progress=None, repo_root: Path | None = None, env: dict | None = None) -> Path:
-    """Path of the cached ``bed.npz`` for these parameters, settling it first if needed."""
+               progress=None, repo_root: Path | None = None, env: dict | None = None,
+               use_shipped: bool = True) -> Path:
+    """Path of the cached ``bed.npz`` for these parameters, from data/beds or settled first if needed."""
     cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
     cache_dir.mkdir(parents=True, exist_ok=True)
     key = bed_key(bed, material, repo_root)
@@ -105,6 +171,11 @@ def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cm
                 shutil.rmtree(old, ignore_errors=True)
             work = cache_dir / f"{key}.tmp-{os.getpid()}"
             work.mkdir()
+            if use_shipped and _install_shipped(key, work, repo_root):
+                if progress:
+                    progress(f"bed {key} from data/beds (shipped; cached in {cache_dir})")
+                os.replace(work, final)
+                return target
             (work / "bed_params.json").write_text(json.dumps({"bed": bed, "material": material}, indent=2))
             (work / "bed_settle.py").write_text(bed_settle_script(repo_root))
             if progress:

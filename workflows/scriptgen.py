@@ -159,6 +159,8 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     L.append("            runtime.check_state(O, registry, params)\n")
     L.append("            vtk.write_every(vtk_dt)\n")
     L.append('            progress(O, f"ke_rock_j={recorder.rows[-1][\'ke_rock_j\']:.4g}")\n')
+    if params["fidelity"].get("overlap_speed", "impact") == "current":
+        L.append("            timestep.set_timestep(O, params, registry)  # overlap bound from the fastest body now\n")
     L.append("            if monitor.update():\n                O.pause()\n")
     L.append("        except BaseException as exc:  # never raise inside YADE's step loop: stop, re-raise below\n")
     L.append("            failure.append(runtime.describe(exc))  # text only: no traceback objects across threads\n")

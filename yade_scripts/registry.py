@@ -42,6 +42,9 @@ class RockRegistry:
 
     def __init__(self):
         self._bodies: dict[int, RockInfo] = {}
+        #: per-scene cache of quantities of the bodies that are not rocks (bed, ball, anvil: they
+        #: never change within a run), e.g. their time-step term (yade_scripts/timestep.py)
+        self.static: dict = {}
 
     def add(self, info: RockInfo) -> RockInfo:
         if info.body_id in self._bodies:

@@ -13,12 +13,20 @@
   about a twelfth of it; ``safety`` (params["fidelity"]["timestep_safety"], default
   0.3) leaves room for the dashpot, which lowers the critical step of a linear
   spring-dashpot by sqrt(1 + zeta^2) - zeta (0.72 at e = 0.33).
-* The second bounds the approach per step at impact: v_impact * dt <=
+* The second bounds the approach per step at impact: v * dt <=
   overlap_fraction * d_min (params["fidelity"]["overlap_per_step_fraction"], default
   0.002), d_min the smallest dynamic body's size. It governs fast impacts (h of 100 m
-  and more on small bed particles).
+  and more on small bed particles). v is the impact speed (params["fidelity"]
+  ["overlap_speed"] = "impact", the default) or, with "current", the fastest body of the
+  scene now (YADE's ``NewtonIntegrator.maxVelocitySq``, the largest speed at which two
+  bodies can approach a resting one), never above the impact speed: once the impact
+  has slowed everything down, the step is the P-wave step alone. With "current" the
+  scene calls :func:`set_timestep` again at every monitor check.
 
 The breakage callback calls it again after a replacement (smaller bodies, smaller step).
+Bodies that are not rocks (bed, ball, anvil) never change within a run: their term is
+computed once and kept in ``registry.static`` (a Python loop over 9,000 bed spheres
+cost about 30 ms).
 """
 from __future__ import annotations
 
@@ -41,20 +49,44 @@ def body_size_and_wave_speed(b, params: dict, registry) -> tuple[float, float]:
     return math.inf, 0.0
 
 
-def timestep_terms(O, params: dict, registry) -> dict:
-    """The two candidate steps and what set them (see the module doc)."""
-    fid = params["fidelity"]
+def _scan(bodies, params, registry, rocks: bool) -> tuple[float, float]:
+    """(min 0.5 d / c, min d) over the dynamic bodies that are rocks (or, rocks=False, are not)."""
     pwave, d_min = math.inf, math.inf
-    for b in O.bodies:
-        if b is None or not b.dynamic or b.isClumpMember:   # a clump's size is its fragment's (registry)
-            continue
+    for b in bodies:
+        if b is None or not b.dynamic or b.isClumpMember or (b.id in registry) != rocks:
+            continue    # a clump's size is its fragment's (registry), not its members'
         d, c = body_size_and_wave_speed(b, params, registry)
         if c > 0:
             pwave = min(pwave, 0.5 * d / c)
             d_min = min(d_min, d)
-    v = float(params.get("impact_velocity_m_per_s", 0.0))
+    return pwave, d_min
+
+
+def _current_speed(O) -> float | None:
+    for e in O.engines:
+        if type(e).__name__ == "NewtonIntegrator":
+            return math.sqrt(e.maxVelocitySq) if e.maxVelocitySq >= 0 else None
+    return None
+
+
+def timestep_terms(O, params: dict, registry) -> dict:
+    """The two candidate steps and what set them (see the module doc)."""
+    fid = params["fidelity"]
+    static = getattr(registry, "static", None)
+    if static is not None and "timestep_others" in static:
+        others = static["timestep_others"]
+    else:
+        others = _scan(O.bodies, params, registry, rocks=False)
+        if static is not None:
+            static["timestep_others"] = others
+    rocks = _scan((O.bodies[i] for i in registry.ids()), params, registry, rocks=True)
+    pwave, d_min = min(others[0], rocks[0]), min(others[1], rocks[1])
+    v = v_impact = float(params.get("impact_velocity_m_per_s", 0.0))
+    if fid.get("overlap_speed", "impact") == "current" and O.iter > 0:
+        now = _current_speed(O)
+        v = min(v_impact, now) if now is not None else v_impact
     overlap = fid["overlap_per_step_fraction"] * d_min / v if v > 0 else math.inf
-    return {"pwave_step_s": pwave, "safety": fid["timestep_safety"], "d_min_m": d_min,
+    return {"pwave_step_s": pwave, "safety": fid["timestep_safety"], "d_min_m": d_min, "overlap_speed_m_per_s": v,
             "overlap_step_s": overlap, "dt_s": min(fid["timestep_safety"] * pwave, overlap)}
 
 
