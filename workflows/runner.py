@@ -234,7 +234,7 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
             marker.unlink()
     info["status"] = status
     info["message"] = message
-    for key in ("steps", "sim_time_s", "dt_s", "versions", "summary", "timestep", "loop"):
+    for key in ("steps", "sim_time_s", "dt_s", "versions", "summary", "timestep", "loop", "cpu_s"):
         if key in done:
             info[key] = done[key]
     if "versions" in done:

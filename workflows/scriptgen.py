@@ -167,9 +167,10 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     L.append("            O.pause()\n\n")
     L.append("    # ---- run\n")
     L.append('    O.engines = O.engines + [PyRunner(command="monitor_step()", iterPeriod=period, label="monitor_runner")]\n')
-    L.append("    t_loop0, step0 = time.time(), O.iter\n")
+    L.append("    t_loop0, cpu_loop0, step0 = time.time(), time.process_time(), O.iter\n")
     L.append("    O.run()\n    O.wait()\n    if failure:\n        runtime.fail_from_step(failure[0])  # a guard (or an error) stopped the run\n")
-    L.append('    loop = {"loop_wall_s": time.time() - t_loop0, "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n')
+    L.append('    loop = {"loop_wall_s": time.time() - t_loop0, "loop_cpu_s": time.process_time() - cpu_loop0,\n'
+             '            "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n')
 
     L.append("    # ---- outputs\n")
     if brk:

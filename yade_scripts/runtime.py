@@ -97,7 +97,7 @@ def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=
     """Write the completion marker ``completed.json`` (last file a successful scene writes)."""
     O = O or yade.O
     d = {"status": "completed", "steps": O.iter, "sim_time_s": O.time, "dt_s": O.dt,
-         "wall_s": time.time() - t_wall0, "threads": O.numThreads, "seed": params["seed"],
+         "wall_s": time.time() - t_wall0, "cpu_s": time.process_time(), "threads": O.numThreads, "seed": params["seed"],
          "versions": versions()}
     d.update(extra or {})
     write_json_atomic("completed.json", d)
