@@ -9,12 +9,14 @@
    steps each, ``--repeats`` times in alternating order; prints the median wall
    time per step and the median ratios for callback periods 1, 10 and 100
    (target <= 1.05).
-2. One replacement into about 50 fragments, as polyhedra and as spheres: the
+2. One replacement into about 60 fragments, as polyhedra, spheres and clumps: the
    same block at 30 m/s onto the spheres (minimum fragment size 0.05 m gives
-   ~50-60 fragments), stepped to its first breakage; prints the wall time of the replacement (sampling, Laguerre
-   cells, clipping, body creation, energy bookkeeping, from ledger.csv's
-   replace_wall_s) in units of the DEM step of the same scene just before the
-   breakage, and the cost per step after it.
+   ~60 fragments), stepped to its first breakage; prints the wall time of the
+   replacement (sampling, Laguerre cells, clipping, body creation, from
+   ledger.csv's replace_wall_s), and of the whole callback work it causes (that,
+   plus the ledger's before/after energies and the time-step update: the
+   replacing call and the next, less two ordinary calls), in units of the DEM
+   step of the same scene just before the breakage, and the cost per step after it.
 
 Wall times on a shared 2-core machine are noisy: the script alternates and quotes medians.
 """
@@ -40,6 +42,7 @@ from yade_scripts.breakage_callback import BreakageCallback
 from yade_scripts.registry import RockRegistry
 
 REPEATS, STEPS, OUT = {repeats}, {steps}, {out!r}
+REPS = {reps!r}
 res = {{}}
 
 def runner():
@@ -75,22 +78,29 @@ for period in (1, 10, 100):
 res["overhead_breakages"] = len(cb.ledger.ledger)
 res["overhead_bodies"] = len(O.bodies)
 
-# ---- 2. one replacement into ~50 fragments, per fragment representation
-for rep in ("polyhedron", "sphere"):
+# ---- 2. one replacement into ~60 fragments, per fragment representation
+for rep in REPS:
     O.reset()
     params = ts.base_params("limestone", {{"period_steps": 1, "min_fragment_size_m": 0.05, "representation": rep}})
     reg = RockRegistry()
     ids = ts.build_block_drop(O, reg, params, block_size_m=0.5, speed_m_per_s=30.0, seed=2, bed_sphere_ratio=0.2)
     cb = BreakageCallback(O, params, reg, rng=np.random.default_rng([1, 1]), out_dir={tmp!r} + "/replace_" + rep)
-    builtins.breakage = cb
+    calls = []                       # wall time of every callback call (the one that replaces, and the next)
+    def timed(cb=cb, calls=calls):
+        t0 = time.time(); cb(); calls.append((O.iter, len(cb.ledger.ledger), time.time() - t0))
+    builtins.breakage = timed
     chunks = []
     while not cb.ledger.ledger and O.iter < 5000:
         t0 = time.time(); O.run(5, True); chunks.append((time.time() - t0) / 5)
     row = cb.ledger.ledger[0]
     step_before = statistics.median(chunks[-8:-1])     # chunks in contact just before the breaking one
     t0 = time.time(); O.run(50, True); step_after = (time.time() - t0) / 50
+    k = next(i for i, c in enumerate(calls) if c[1] > 0)
+    plain = statistics.median([c[2] for c in calls[max(0, k - 40):k]])
+    whole = calls[k][2] + calls[k + 1][2] - 2 * plain   # the replacing call and the next (its energies), less two plain calls
     res["replacement_" + rep] = {{"n_fragments": row["n_fragments"], "replace_wall_s": row["replace_wall_s"],
                           "step_before_s": step_before, "replace_in_steps": row["replace_wall_s"] / step_before,
+                          "whole_replacement_s": whole, "whole_in_steps": whole / step_before,
                           "step_after_s": step_after, "step_after_over_before": step_after / step_before,
                           "fines_mass_fraction": row["fines_mass_kg"] / row["parent_mass_kg"],
                           "max_density_factor": row["max_density_factor"]}}
@@ -103,11 +113,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=500)
+    ap.add_argument("--representations", nargs="+", default=["polyhedron", "sphere", "clump"],
+                    choices=["polyhedron", "sphere", "clump"])
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
         script = Path(tmp) / "bench_breakage.py"
-        script.write_text(YADE_SCRIPT.format(repo=str(REPO), repeats=a.repeats, steps=a.steps, out=str(out), tmp=tmp))
+        script.write_text(YADE_SCRIPT.format(repo=str(REPO), repeats=a.repeats, steps=a.steps, out=str(out), tmp=tmp,
+                                             reps=tuple(a.representations)))
         proc = subprocess.run(["yade", "-x", "-n", "-j1", str(script)], cwd=tmp, capture_output=True, text=True)
         if proc.returncode != 0 or not out.is_file():
             print(proc.stdout[-3000:], proc.stderr[-3000:], file=sys.stderr)
@@ -119,12 +132,14 @@ def main(argv=None):
               f"off {r['step_off_s'] * 1e3:.3f} ms/step, ratio on/off (median) {r['ratio_on_off']:.3f} "
               f"(target <= 1.05); an empty PyRunner('pass') at that period: {r['ratio_pass_runner_off']:.3f}")
     print(f"  (scene: {res['overhead_bodies']} bodies, breakages during the overhead run: {res['overhead_breakages']})")
-    for rep in ("polyhedron", "sphere"):
+    for rep in a.representations:
         r = res["replacement_" + rep]
         print(f"one replacement into {r['n_fragments']} {rep} fragments: {r['replace_wall_s']:.2f} s = "
-              f"{r['replace_in_steps']:.0f} DEM steps of the scene before it ({r['step_before_s'] * 1e3:.2f} ms/step); "
-              f"after it a step costs {r['step_after_over_before']:.1f} x as much; fines {r['fines_mass_fraction']:.0%} "
-              f"of the mass; largest density factor {r['max_density_factor']:.2f}")
+              f"{r['replace_in_steps']:.0f} DEM steps of the scene before it ({r['step_before_s'] * 1e3:.2f} ms/step) "
+              f"for the fragments (sampling, cells, clipping, bodies); with the ledger's energies and the time "
+              f"step: {r['whole_replacement_s']:.2f} s = {r['whole_in_steps']:.0f} steps; after it a step costs "
+              f"{r['step_after_over_before']:.2f} x as much; fines {r['fines_mass_fraction']:.0%} of the mass; "
+              f"largest density factor {r['max_density_factor']:.2f}")
     return 0
 
 

@@ -90,8 +90,25 @@ def run_trial(spec: dict, k: int) -> dict:
     return dict(trial=k, steps=int(O.iter), wall_s=time.time() - t0, finite=finite, ke0_j=ke0,
                 v_impact_m_per_s=v_impact, v_first_touch_m_per_s=v_touch, max_rock_speed_m_per_s=max_speed,
                 events=cb.ledger.events, ledger=cb.ledger.ledger, summary=cb.summary(),
-                registry=[dict(id=i, parent_id=reg[i].parent_id, generation=reg[i].generation,
-                               mass_kg=float(O.bodies[i].state.mass)) for i in reg.ids()])
+                registry=[_body_record(O, reg, i) for i in reg.ids()])
+
+
+def _body_record(O, reg, i) -> dict:
+    """One rock body: ids, masses (registry and YADE), representation, principal inertia (YADE),
+    and for a clump the principal inertia of its cell at its mass and the cell centroid's offset."""
+    info, st = reg[i], O.bodies[i].state
+    rec = dict(id=i, parent_id=info.parent_id, generation=info.generation, mass_kg=float(st.mass),
+               registry_mass_kg=info.mass_kg, representation=info.representation,
+               inertia_kg_m2=sorted(float(st.inertia[k]) for k in range(3)))
+    local = info.extra.get("local_vertices")
+    if local is not None:
+        from yade_scripts.clump_geometry import mass_properties
+        vol, c, g = mass_properties(np.array(local))
+        ine = (np.trace(g) * np.eye(3) - g) * (info.mass_kg / vol)
+        rec.update(cell_inertia_kg_m2=sorted(np.linalg.eigvalsh(ine).tolist()),
+                   cell_centroid_offset_m=float(np.linalg.norm(c)), cell_volume_m3=float(vol),
+                   n_contact_spheres=len(info.extra["members"]))
+    return rec
 
 
 def run_spec(spec: dict) -> list:

@@ -9,8 +9,9 @@ and every rock body is *done*:
   (r_b = d_eq / 2), is below ``rest_speed_m_per_s``; or
 * **cannot break any more** (breakage on): its next impact could not break it. The
   specific energy an impact stores is bounded by k e, with e = (kinetic energy, translation
-  and rotation) / m + g max(z - z_top, 0) the body's mechanical energy per unit mass above
-  the bed's top (a body in flight keeps it until it lands) and k = ``energy_factor`` times
+  and rotation) / m + g max(z - d_eq / 2 - z_top, 0) the body's mechanical energy per unit
+  mass above the bed's top (a body in flight keeps it until it lands; one resting on the
+  top has none to release) and k = ``energy_factor`` times
   the largest ratio seen so far in the run of an event's E to v^2 / 2 of its body when the
   event began (the breakage callback's ``energy_ratio``: the first impact on a loose bed
   stores about 1e-3 of v^2 / 2, a rigid anvil about all of it). The body cannot break if
@@ -49,7 +50,8 @@ class ImpactOver:
         s = b.state
         w = s.ori.conjugate() * s.angVel
         ke = 0.5 * s.mass * s.vel.squaredNorm() + 0.5 * sum(s.inertia[k] * w[k] ** 2 for k in range(3))
-        return ke / s.mass + self.g * max(s.pos[2] - self.z_top_m, 0.0)
+        # potential energy it can still release: the height of its lowest point (centroid - d_eq / 2) above the top
+        return ke / s.mass + self.g * max(s.pos[2] - 0.5 * info.d_eq_m - self.z_top_m, 0.0)
 
     def _in_contact(self, bid) -> bool:
         O = self.O

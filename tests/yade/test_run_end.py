@@ -1,0 +1,43 @@
+"""The run-end criterion in real YADE: "impact_over" stops a small rockfall once no rock
+body can break any more, long before its time limit, and says why in run.json; the time
+step can follow the fastest body ("current") and grows once the impact has slowed the scene."""
+import json
+import shutil
+
+import pytest
+
+from workflows.runner import read_run_json, run_scene
+from workflows.scenes import RockfallSpec
+
+pytestmark = pytest.mark.yade
+if shutil.which("yade") is None:  # pragma: no cover
+    pytest.fail("yade is not installed: run bash .ci/setup", pytrace=False)
+
+TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.05, breakage_enabled=True,
+            fragment_representation="clump")
+
+
+def test_impact_over_stops_early_and_records_why(tmp_path):
+    spec = RockfallSpec("limestone", 0.2, 2.0, 1, end_criterion="impact_over", timestep_overlap_speed="current",
+                        **TINY)
+    res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
+    assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
+    info = read_run_json(res.run_dir)
+    s = info["summary"]
+    assert s["end_criterion"] == "impact_over" and s["end_reason"] == "impact_over", s
+    assert s["end_time_s"] < 0.5 * spec.max_time_s                 # the impact was over well before the limit
+    assert s["impact_over_counts"]["active"] == 0 and sum(s["impact_over_counts"].values()) >= 1
+    assert info["loop"]["loop_steps"] == info["steps"] and info["cpu_s"] > 0
+    params = json.loads((res.run_dir / "params.json").read_text())
+    assert params["end"]["criterion"] == "impact_over" and params["fidelity"]["overlap_speed"] == "current"
+    # with the overlap bound at the current speed the step ends no smaller than it started
+    assert info["dt_s"] >= info["timestep"]["dt_s"] * (1 - 1e-12)
+
+
+def test_max_time_criterion_runs_to_the_limit_or_rest(tmp_path):
+    spec = RockfallSpec("limestone", 0.2, 2.0, 1, **dict(TINY, max_time_s=0.01))
+    res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
+    assert res.status == "completed", res.message
+    s = read_run_json(res.run_dir)["summary"]
+    assert s["end_criterion"] == "max_time" and s["end_reason"] in ("max_time", "rest")
+    assert "impact_over_counts" not in s
