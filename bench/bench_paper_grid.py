@@ -25,6 +25,14 @@ interpolated bilinearly in (log D, log h) between the corners, per lithology (li
 Runs are kept in DIR/<old|new>/<corner>_s<seed>/ and reused when complete with the same
 inputs (``--fresh`` re-runs them); the table says which were run in this invocation. The
 machine is shared: CPU seconds are the cost to compare, wall seconds depend on the load.
+
+An old run at h = 1 m takes 2 D / v_impact = 0.23 s (D = 0.5 m) to 1.8 s (D = 4 m) of
+simulated time, about 141,000 steps, an hour or more of CPU each here. ``--old-cap-s-per-m
+C`` ends the old runs at C x D seconds of simulated time instead (when earlier): their
+wall time, CPU time and steps are then projected to the full run by the ratio of its
+steps (the cost per step after the impact is that of the bed), marked "p", and the errors
+are taken against the cut run (the impact and any breakage are long over by then: check
+its end against the new run's).
 """
 from __future__ import annotations
 
@@ -51,7 +59,8 @@ OLD_FIDELITY = {"breakage_enabled": True, "fragment_representation": "polyhedron
                 "bed_far_field": "omitted", "breakage_period_steps": 1, "overlap_per_step_fraction": 0.002,
                 # settings the old fidelity does not use, pinned so that its runs stay the same runs
                 "polyhedron_above_fraction": 0.3, "small_fragment_representation": "sphere", "clump_max_spheres": 5,
-                "end_rest_speed_fraction": 0.02, "end_checks": 2, "end_energy_factor": 10.0}
+                "end_rest_speed_fraction": 0.02, "end_checks": 2, "end_energy_factor": 10.0,
+                "collider_verlet_dist": -0.5}
 LITHOLOGIES = ("hs_sandstone", "ls_sandstone")     # stiffest and softest of data/materials.toml
 SIZES_M = (0.5, 4.0)
 HEIGHTS_M = (1.0, 200.0)
@@ -67,18 +76,35 @@ def corner_name(lith, D, h, seed) -> str:
     return f"{lith}_D{D:g}_h{h:g}_s{seed}"
 
 
-def run_one(fid_name: str, fidelity: dict, lith, D, h, seed, out: Path, timeout_s, fresh: bool) -> dict:
+def run_one(fid_name: str, fidelity: dict, lith, D, h, seed, out: Path, timeout_s, fresh: bool,
+            old_cap_s_per_m: float | None = None) -> dict:
     spec = RockfallSpec(lith, D, h, seed, **fidelity)
+    full_max_time = spec.to_params()["max_time_s"]
+    if fid_name == "old" and old_cap_s_per_m:      # simulated time cut (module doc): cost projected to the full run
+        spec = spec.replace(max_time_s=min(full_max_time, old_cap_s_per_m * D))
     run_dir = out / fid_name / corner_name(lith, D, h, seed)
     info = read_run_json(run_dir) or {}
-    reused = info.get("status") == "completed" and info.get("spec") == spec.to_dict() and not fresh
+    done = info.get("spec") or {}
+    want = spec.to_dict()
+    # a run made before a setting existed is the same run if that setting is pinned to the old behaviour
+    same = all(done.get(k) == v for k, v in want.items() if k in done) and all(
+        k in done or (fid_name == "old" and k in OLD_FIDELITY) for k in want)
+    reused = info.get("status") == "completed" and same and not fresh
     if not reused:
         res = run_scene(spec, run_dir, force=True, timeout_s=timeout_s)
         info = res.info
     row = {"fidelity": fid_name, "lithology": lith, "D_m": D, "h_m": h, "seed": seed, "run_dir": str(run_dir),
            "status": info.get("status"), "message": info.get("message", ""), "reused": reused,
            "wall_s": info.get("wall_s"), "cpu_s": info.get("cpu_s"), "steps": info.get("steps"),
-           "sim_time_s": info.get("sim_time_s"), "end_reason": (info.get("summary") or {}).get("end_reason")}
+           "sim_time_s": info.get("sim_time_s"), "end_reason": (info.get("summary") or {}).get("end_reason"),
+           "full_max_time_s": full_max_time, "max_time_s": spec.to_params()["max_time_s"]}
+    # a run cut short of the old default end: its cost scaled by the steps the full run would take
+    cut = (row["end_reason"] == "max_time" and row["max_time_s"] < full_max_time)
+    row["projected"] = bool(cut)
+    if cut and info.get("dt_s") and info.get("steps"):
+        f = (full_max_time / info["dt_s"]) / info["steps"]
+        row["wall_s"], row["cpu_s"] = [x * f if x else x for x in (row["wall_s"], row["cpu_s"])]
+        row["steps"] = int(full_max_time / info["dt_s"])
     if row["status"] == "completed":
         m = measure(run_dir)
         b = json.loads((run_dir / "breakage.json").read_text()) if (run_dir / "breakage.json").is_file() else {}
@@ -128,6 +154,9 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout-s", type=float, default=14400.0, help="wall-time limit of one run")
     ap.add_argument("--only", choices=("old", "new"), help="run one fidelity only (the table shows what exists)")
     ap.add_argument("--fresh", action="store_true", help="re-run completed runs too")
+    ap.add_argument("--old-cap-s-per-m", type=float, default=None,
+                    help="end the old runs at this many seconds of simulated time per metre of D (if before "
+                         "2 D / v_impact) and project their cost to the full run from their steps")
     a = ap.parse_args(argv)
     out = Path(a.out).resolve()
     fids = {"old": OLD_FIDELITY, "new": new_fidelity()}
@@ -135,7 +164,7 @@ def main(argv=None) -> int:
              for s in a.seeds for name in ("new", "old") if a.only in (None, name)]
     t0 = time.time()
     with ThreadPoolExecutor(max_workers=a.workers) as pool:
-        rows = list(pool.map(lambda t: run_one(*t, out, a.timeout_s, a.fresh), tasks))
+        rows = list(pool.map(lambda t: run_one(*t, out, a.timeout_s, a.fresh, a.old_cap_s_per_m), tasks))
     if a.only:      # the other fidelity's completed runs, for the table
         other = "new" if a.only == "old" else "old"
         for lith in LITHOLOGIES:
@@ -144,7 +173,8 @@ def main(argv=None) -> int:
                     for s in a.seeds:
                         d = out / other / corner_name(lith, D, h, s)
                         if (read_run_json(d) or {}).get("status") == "completed":
-                            rows.append(run_one(other, fids[other], lith, D, h, s, out, a.timeout_s, False))
+                            rows.append(run_one(other, fids[other], lith, D, h, s, out, a.timeout_s, False,
+                                                a.old_cap_s_per_m))
     (out / "bench_paper_grid.json").write_text(json.dumps({"rows": rows, "old_fidelity": OLD_FIDELITY,
                                                             "new_fidelity": fids["new"]}, indent=1, default=str))
     print(f"new fidelity (data/sweeps/paper.toml over the scene defaults): {fids['new']}")
@@ -167,13 +197,15 @@ def main(argv=None) -> int:
                             return "not run".ljust(34)
                         if r["status"] != "completed":
                             return f"{r['status']}: {r['message'][:26]}".ljust(34)
-                        mark = "" if not r["reused"] else "*"
+                        mark = ("p" if r.get("projected") else "") + ("*" if r["reused"] else "")
                         return (f"{_f(r['wall_s'], '8.0f')}{mark:1} {_f(r['cpu_s'], '7.0f')} {_f(r['steps'], '7d')} "
                                 f"{(r['end_reason'] or '')[:11]:11}")
                     print(f"{corner_name(lith, D, h, s):30} | {cell(o)} | {cell(n)} | {_f(ratio, '11.1f')} | "
                           f"{_f(e1, '+10.1%')} | {_f(diff['Br'], '+6.3f')} | {_f(diff['fines_fraction'], '+7.3f')} | "
                           f"{_f(diff['largest_fraction'], '+9.3f')}")
-    print("(* reused: completed in an earlier invocation with the same inputs; wall s depends on the machine's load)")
+    print("(* reused: completed in an earlier invocation with the same inputs; p: cut at --old-cap-s-per-m x D of "
+          "simulated time, wall, CPU and steps projected to the full 2 D / v_impact; errors against the cut run; "
+          "wall s depends on the machine's load)")
     for name in ("new", "old"):
         cpu = [r["cpu_s"] for r in rows if r["fidelity"] == name and r["status"] == "completed" and r.get("cpu_s")]
         if cpu:

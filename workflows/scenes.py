@@ -30,7 +30,8 @@ END_CRITERIA = ("max_time", "impact_over")   # yade_scripts/run_end.py
 OVERLAP_SPEEDS = ("impact", "current")        # yade_scripts/timestep.py
 
 #: fidelity knobs shared by both scenes
-COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "timestep_overlap_speed", "min_fragment_size_m",
+COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "timestep_overlap_speed", "collider_verlet_dist",
+                   "min_fragment_size_m",
                    "breakage_period_steps", "fragment_representation", "polyhedron_above_fraction",
                    "small_fragment_representation", "clump_max_spheres", "fragment_volume_tol")
 
@@ -61,6 +62,7 @@ class _SceneSpec:
     timestep_safety: float = 0.3            # fraction of the P-wave step (yade_scripts/timestep.py)
     overlap_per_step_fraction: float = 0.002  # v * dt <= this * smallest body size
     timestep_overlap_speed: str = "impact"  # v of that bound: "impact" speed, or the "current" fastest body
+    collider_verlet_dist: float = -0.5      # InsertionSortCollider.verletDist (< 0: x the smallest radius); cost only
     min_fragment_size_m: float | None = None  # None: 0.1 x the initial rock size
     breakage_period_steps: int = 1          # breakage callback period (steps): 1 resolves the ~20-step impact contacts (docs/breakage-callback.md)
     fragment_representation: str = "polyhedron"   # or "sphere", "clump", "polyhedron_above" (docs/breakage-callback.md)
@@ -92,6 +94,9 @@ class _SceneSpec:
         _check_number("timestep_safety", self.timestep_safety, lo=0, hi=1.0, lo_open=True)
         _check_number("overlap_per_step_fraction", self.overlap_per_step_fraction, lo=0, hi=0.1, lo_open=True)
         _check_choice("timestep_overlap_speed", self.timestep_overlap_speed, OVERLAP_SPEEDS)
+        _check_number("collider_verlet_dist", self.collider_verlet_dist, lo=-1.0, hi=1.0)
+        if self.collider_verlet_dist == 0:
+            raise ValueError("collider_verlet_dist must not be 0 (YADE would run the collider every step)")
         if self.min_fragment_size_m is not None:
             _check_number("min_fragment_size_m", self.min_fragment_size_m, lo=0, lo_open=True)
         _check_number("breakage_period_steps", self.breakage_period_steps, lo=1, integer=True)
@@ -146,6 +151,7 @@ class _SceneSpec:
             "fidelity": {"timestep_safety": float(self.timestep_safety),
                          "overlap_per_step_fraction": float(self.overlap_per_step_fraction),
                          "overlap_speed": self.timestep_overlap_speed,
+                         "collider_verlet_dist": float(self.collider_verlet_dist),
                          "min_fragment_size_m": float(min_frag),
                          "callback_period_steps": int(self.breakage_period_steps),
                          "fragment_representation": self.fragment_representation},

@@ -128,7 +128,9 @@ def scene_script(params: dict, repo_root: Path | str | None = None) -> str:
     L.append("    rock_contacts = contact.RockContactLaw(params, registry)  # sphere-rock stiffness + normal dashpot (restitution)\n")
     ind = "        "
     L.append("    O.engines = [\n        ForceResetter(),\n")
-    L.append(f"        InsertionSortCollider({_list(fn['bound'], ind)}),\n")
+    verlet = params["fidelity"].get("collider_verlet_dist", -0.5)
+    vd = "" if verlet == -0.5 else f", verletDist={verlet!r}"   # YADE's default: -0.5 (x the smallest radius)
+    L.append(f"        InsertionSortCollider({_list(fn['bound'], ind)}{vd}),\n")
     L.append("        InteractionLoop(\n")
     for key in ("ig2", "ip2", "law2"):
         L.append(f"            {_list(fn[key], ind + '    ')},\n")
