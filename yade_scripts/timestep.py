@@ -17,11 +17,11 @@
   overlap_fraction * d_min (params["fidelity"]["overlap_per_step_fraction"], default
   0.002), d_min the smallest dynamic body's size. It governs fast impacts (h of 100 m
   and more on small bed particles). v is the impact speed (params["fidelity"]
-  ["overlap_speed"] = "impact", the default) or, with "current", the fastest body of the
-  scene now (YADE's ``NewtonIntegrator.maxVelocitySq``, the largest speed at which two
-  bodies can approach a resting one), never above the impact speed: once the impact
-  has slowed everything down, the step is the P-wave step alone. With "current" the
-  scene calls :func:`set_timestep` again at every monitor check.
+  ["overlap_speed"] = "impact", the default) or, with "current", the speed of the fastest
+  body of the scene now (the speed at which it can approach a resting one), never above
+  the impact speed: once the impact has slowed everything down, the step is the P-wave
+  step alone. With "current" the scene calls :func:`set_timestep` again at every monitor
+  check.
 
 The breakage callback calls it again after a replacement (smaller bodies, smaller step).
 Bodies that are not rocks (bed, ball, anvil) never change within a run: their term is
@@ -62,11 +62,15 @@ def _scan(bodies, params, registry, rocks: bool) -> tuple[float, float]:
     return pwave, d_min
 
 
-def _current_speed(O) -> float | None:
-    for e in O.engines:
-        if type(e).__name__ == "NewtonIntegrator":
-            return math.sqrt(e.maxVelocitySq) if e.maxVelocitySq >= 0 else None
-    return None
+def _current_speed(O) -> float:
+    """Largest speed (m/s) of a moving body now (a clump counts once, its members not).
+
+    A Python loop (about 12 ms for 9,000 bodies, once per monitor check): YADE's
+    ``NewtonIntegrator.maxVelocitySq`` is not the largest squared speed (it read 0.5 for a
+    sphere moving at 10 m/s in YADE 2023.02a).
+    """
+    return math.sqrt(max((b.state.vel.squaredNorm() for b in O.bodies
+                          if b is not None and b.dynamic and not b.isClumpMember), default=0.0))
 
 
 def timestep_terms(O, params: dict, registry) -> dict:
@@ -83,8 +87,7 @@ def timestep_terms(O, params: dict, registry) -> dict:
     pwave, d_min = min(others[0], rocks[0]), min(others[1], rocks[1])
     v = v_impact = float(params.get("impact_velocity_m_per_s", 0.0))
     if fid.get("overlap_speed", "impact") == "current" and O.iter > 0:
-        now = _current_speed(O)
-        v = min(v_impact, now) if now is not None else v_impact
+        v = min(v_impact, _current_speed(O))
     overlap = fid["overlap_per_step_fraction"] * d_min / v if v > 0 else math.inf
     return {"pwave_step_s": pwave, "safety": fid["timestep_safety"], "d_min_m": d_min, "overlap_speed_m_per_s": v,
             "overlap_step_s": overlap, "dt_s": min(fid["timestep_safety"] * pwave, overlap)}
