@@ -48,9 +48,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from workflows.accuracy import measure  # noqa: E402
-from workflows.runner import read_run_json, run_scene  # noqa: E402
-from workflows.scenes import RockfallSpec  # noqa: E402
+from workflows.studies.accuracy import measure  # noqa: E402
+from workflows.run.rundir import read_run_json  # noqa: E402
+from workflows.run.runner import run_scene  # noqa: E402
+from workflows.scene.specs import RockfallSpec  # noqa: E402
 
 #: the fidelity of the paper preset before the speed work (then the scene's defaults)
 OLD_FIDELITY = {"breakage_enabled": True, "fragment_representation": "polyhedron", "end_criterion": "max_time",

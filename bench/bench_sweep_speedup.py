@@ -4,7 +4,7 @@ Runs the same small sweep (real YADE) with ``LocalExecutor(1)`` and
 ``LocalExecutor(2)`` into fresh directories, alternating the order over
 ``--repeats`` rounds, and prints the wall times and the ratio
 t(1 worker) / t(2 workers) of each round and their median. Target: >= 1.7
-on a 2-core machine (issue 6).
+on a 2-core machine.
 
 Default sweep: ``--points`` seeds of the quick study's cheapest rockfall point
 (its first lithology, block size and height, its fidelity, but breakage off so
@@ -34,9 +34,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from workflows.executors import LocalExecutor
-from workflows.sweep import sweep_from_dict
-from workflows.sweep_run import run_sweep
+from workflows.sweep.executors import LocalExecutor
+from workflows.sweep.sweepfile import sweep_from_dict
+from workflows.sweep.driver import run_sweep
 
 
 def small_sweep(points: int, scene: str, record_period_steps: int | None = None, breakage: bool = False):
@@ -48,7 +48,7 @@ def small_sweep(points: int, scene: str, record_period_steps: int | None = None,
             "replicates": {"seeds": [1]},
         })
     # rockfall: the quick study's fidelity, one block size, `points` seeds at one height
-    from workflows.study import load_preset
+    from workflows.studies.study import load_preset
 
     q = load_preset("quick")
     return sweep_from_dict({

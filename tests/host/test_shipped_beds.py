@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from breakage_plugin import known_materials, load_material
-from workflows.bedcache import SHIPPED, bed_key, ensure_bed, reference_bed, shipped_dir
-from workflows.scenes import RockfallSpec
+from workflows.run.bedcache import SHIPPED, bed_key, ensure_bed, reference_bed, shipped_dir
+from workflows.scene.specs import RockfallSpec
 
 
 def _ref(lith, ratio, extent, depth):

@@ -61,7 +61,7 @@ import numpy as np
 from yade import O, Vector3, Quaternion, polyhedra_utils, utils
 from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
                           NewtonIntegrator, PolyhedraMat)
-from yade_scripts.breakage_replace import set_angular_velocity
+from yade_scripts.breakage.replace import set_angular_velocity
 O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Polyhedra_Aabb()]), InteractionLoop([], [], []),
              NewtonIntegrator(gravity=(0, 0, 0))]
 m = PolyhedraMat(density=2700); O.materials.append(m)
