@@ -14,10 +14,20 @@ def test_sub_command_forms_build_the_specs():
     a = parse(["run", "rockfall", "--lithology", "limestone", "--block-size", "1.0", "--height", "10", "--seed", "1",
                "--out", "D", "--set", "bed_far_field='fixed'", "--set", "timestep_safety=0.2"])
     assert a.out == "D" and not a.force
-    assert spec_from_args(a) == RockfallSpec("limestone", 1.0, 10.0, 1, bed_far_field="fixed", timestep_safety=0.2)
+    assert spec_from_args(a) == RockfallSpec("limestone", 1.0, 10.0, 1, bed_far_field="fixed", timestep_safety=0.2,
+                                             breakage_enabled=True)
     b = parse(["run", "drop-weight", "--lithology", "limestone", "--particle-size", "0.02", "--velocity", "2.5",
                "--seed", "1", "--out", "D", "--force"])
-    assert b.force and spec_from_args(b) == DropWeightSpec("limestone", 0.02, 2.5, 1)
+    assert b.force and spec_from_args(b) == DropWeightSpec("limestone", 0.02, 2.5, 1, breakage_enabled=True)
+
+
+def test_breakage_is_on_unless_no_breakage():
+    for kind, args in (("rockfall", ["--block-size", "1.0", "--height", "10"]),
+                       ("drop-weight", ["--particle-size", "0.02", "--velocity", "2.5"])):
+        on = spec_from_args(parse(["run", kind, "--lithology", "limestone", *args, "--out", "D"]))
+        off = spec_from_args(parse(["run", kind, "--lithology", "limestone", *args, "--no-breakage", "--out", "D"]))
+        assert on.breakage_enabled is True and off.breakage_enabled is False
+        assert on.replace(breakage_enabled=False) == off
 
 
 def test_scene_file_form(tmp_path):

@@ -4,6 +4,8 @@
     rockfrag run rockfall --lithology limestone --block-size 1.0 --height 10 --seed 1 --out DIR
     rockfrag run --scene FILE.toml --out DIR
 
+Breakage is on in the ``drop-weight`` and ``rockfall`` sub-commands (``--no-breakage`` for
+the elastic checks); a ``--scene`` file says itself (``breakage_enabled``, default off).
 Any other spec field can be set with ``--set name=value`` (repeatable; the value is read
 as TOML, e.g. ``--set bed_far_field='"fixed"'`` or ``--set timestep_safety=0.2``).
 Exit code 0 for a completed (or skipped) run, 1 for a failed one, 2 for bad input.
@@ -27,6 +29,11 @@ def _common(p: argparse.ArgumentParser, top: bool) -> None:
     p.add_argument("--quiet", action="store_true", default=d(False), help="no progress lines")
 
 
+def _breakage_switch(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-breakage", action="store_false", dest="breakage", default=True,
+                   help="no breakage (elastic run); breakage is on by default")
+
+
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("run", help="run one scene (drop-weight or rockfall) into a run directory",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -38,12 +45,14 @@ def add_parser(subparsers) -> None:
     dw.add_argument("--particle-size", type=float, required=True, metavar="M", help="equivalent diameter (m)")
     dw.add_argument("--velocity", type=float, required=True, metavar="M_PER_S", help="impact velocity (m/s)")
     dw.add_argument("--seed", type=int, default=0)
+    _breakage_switch(dw)
     _common(dw, top=False)
     rf = sub.add_parser("rockfall", help="a block of size D from height h onto a granular bed")
     rf.add_argument("--lithology", required=True)
     rf.add_argument("--block-size", type=float, required=True, metavar="M", help="equivalent diameter D (m)")
     rf.add_argument("--height", type=float, required=True, metavar="M", help="fall height h (m)")
     rf.add_argument("--seed", type=int, default=0)
+    _breakage_switch(rf)
     _common(rf, top=False)
     p.set_defaults(func=main)
 
@@ -73,10 +82,10 @@ def spec_from_args(args):
         return scene_from_dict({**spec.to_dict(), **over}) if over else spec
     if args.scene_kind == "drop-weight":
         d = {"scene": "drop-weight", "lithology": args.lithology, "particle_size_m": args.particle_size,
-             "velocity_m_per_s": args.velocity, "seed": args.seed}
+             "velocity_m_per_s": args.velocity, "seed": args.seed, "breakage_enabled": args.breakage}
     elif args.scene_kind == "rockfall":
         d = {"scene": "rockfall", "lithology": args.lithology, "block_size_m": args.block_size,
-             "height_m": args.height, "seed": args.seed}
+             "height_m": args.height, "seed": args.seed, "breakage_enabled": args.breakage}
     else:
         raise ValueError("give a scene: rockfrag run drop-weight|rockfall ... or rockfrag run --scene FILE")
     d.update(over)
