@@ -89,7 +89,8 @@ BUILDERS = {
     "rockfall.add_block": [("rock", "Polyhedra", "PolyhedraMat", False)],
 }
 FRAGMENTS = {"polyhedron": ("fragment", "Polyhedra", "PolyhedraMat", False),
-             "sphere": ("fragment", "Sphere", "FrictMat", False)}
+             "sphere": ("fragment", "Sphere", "FrictMat", False),
+             "clump": ("fragment", "Sphere", "FrictMat", False)}     # a clump's contacts are its member spheres
 #: pairs a scene deliberately gives no functor, with the guard that stops the run instead
 EXCLUDED_PAIRS = {
     "rockfall": {frozenset({"rock", "bed_wall"}), frozenset({"fragment", "bed_wall"})},  # guard bed_bottom / bed_extent
@@ -176,6 +177,11 @@ CASES = {
     "rockfall_breakage": RockfallSpec("limestone", 1.0, 10.0, 1, breakage_enabled=True),
     "rockfall_breakage_spheres": RockfallSpec("limestone", 1.0, 10.0, 1, breakage_enabled=True,
                                               fragment_representation="sphere"),
+    "rockfall_breakage_polyhedra": RockfallSpec("limestone", 1.0, 10.0, 1, breakage_enabled=True,
+                                                fragment_representation="polyhedron"),
+    "rockfall_breakage_polyhedron_above": RockfallSpec("limestone", 1.0, 10.0, 1, breakage_enabled=True,
+                                                       fragment_representation="polyhedron_above",
+                                                       small_fragment_representation="clump"),
 }
 #: known defects of the generator (workflows/scene/scriptgen.py, not this test's to fix): strict
 #: xfail, so the test turns red once the generator is fixed and this entry must go.
@@ -197,7 +203,10 @@ def expected_bodies(params: dict) -> list[tuple]:
                 continue
             kinds.append(k)
     if params["breakage"]["enabled"]:
-        kinds.append(FRAGMENTS[params["breakage"]["representation"]])
+        rep = params["breakage"]["representation"]
+        for r in (("polyhedron", params["breakage"]["small_representation"]) if rep == "polyhedron_above" else (rep,)):
+            if FRAGMENTS[r] not in kinds:
+                kinds.append(FRAGMENTS[r])
     return builders, kinds
 
 

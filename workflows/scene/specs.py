@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from breakage_plugin import known_materials, load_material
@@ -258,10 +258,16 @@ class RockfallSpec(_SceneSpec):
     stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
     # -- run end (yade_scripts/run_end.py): "max_time" runs to rest or max_time_s; "impact_over"
     # also stops once every rock body is at rest or can no longer break (or, breakage off, flies free)
-    end_criterion: str = "max_time"
+    end_criterion: str = "impact_over"
     end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
     end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
-    end_energy_factor: float = 10.0        # margin on the run's largest event-energy / (v^2/2) ratio
+    end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
+    # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
+    # defaults they replace (docs/sweeps.md, bench/bench_paper_grid.py); the drop-weight keeps those
+    timestep_safety: float = field(default=0.6, kw_only=True)
+    timestep_overlap_speed: str = field(default="current", kw_only=True)
+    collider_verlet_dist: float = field(default=-0.1, kw_only=True)
+    fragment_representation: str = field(default="clump", kw_only=True)
 
     kind = "rockfall"
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",

@@ -112,7 +112,9 @@ def quick_study() -> Study:
 def full_study() -> Study:
     """The full ladder at the scene's default bed (D/10, 3 D x 1 D): bed particles
     D/5, D/10, D/15, extent 2/3/5 D, depth 0.5/1/2 D, far field, minimum fragment 0.3/0.2/0.1 D,
-    callback period 20/5/1 steps, safety 0.6/0.3/0.15, sphere or polyhedral fragments.
+    callback period 20/5/1 steps, safety 0.6/0.3/0.15, sphere, clump or polyhedral fragments,
+    the time step's overlap bound at the current or the impact speed, the run's end when the
+    impact is over or at the window's end.
 
     Three seeds at the reference (the noise floor), one at every other value, and the impact
     window 0.5 D / v_impact (where the block breaks: Br is decided there), as in the quick
@@ -128,7 +130,9 @@ def full_study() -> Study:
              Knob("bed_far_field", ("omitted", "fixed"), "omitted", "fixed"),
              Knob("min_fragment_fraction", (0.3, 0.2, 0.1), 0.2, 0.1),
              Knob("breakage_period_steps", (20, 5, 1), 1, 1),
-             Knob("fragment_representation", ("sphere", "polyhedron"), "polyhedron", "polyhedron"))
+             Knob("fragment_representation", ("sphere", "clump", "polyhedron"), "polyhedron", "polyhedron"),
+             Knob("timestep_overlap_speed", ("current", "impact"), "impact", "impact"),
+             Knob("end_criterion", ("impact_over", "max_time"), "max_time", "max_time"))
     return Study("full", SCENES, knobs, dict(REFERENCE_FULL), (1, 2, 3), (1,), 0.5, 1800.0)
 
 
@@ -139,6 +143,9 @@ def setting_fields(setting: dict, scene: RefScene, window_fraction) -> dict:
     D = scene.block_size_m
     f = {k: s[k] for k in ("timestep_safety", "bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
                            "breakage_period_steps", "fragment_representation")}
+    # the speed levers (docs/sweeps.md), at the values the ladders were first run with unless a knob varies them
+    for k, old in (("end_criterion", "max_time"), ("timestep_overlap_speed", "impact"), ("collider_verlet_dist", -0.5)):
+        f[k] = s.get(k, old)
     f["min_fragment_size_m"] = float(s["min_fragment_fraction"]) * D
     f["bed_far_field"] = s["bed_far_field"]
     if s["bed_far_field"] == "fixed":
