@@ -78,7 +78,9 @@ def corner_name(lith, D, h, seed) -> str:
 
 
 def run_one(fid_name: str, fidelity: dict, lith, D, h, seed, out: Path, timeout_s, fresh: bool,
-            old_cap_s_per_m: float | None = None) -> dict:
+            old_cap_s_per_m: float | None = None, run: bool = True) -> dict | None:
+    """Run one corner (or reuse its completed run) and return its row; ``run=False``: only read
+    a completed run with the same inputs (None if there is none)."""
     spec = RockfallSpec(lith, D, h, seed, **fidelity)
     full_max_time = spec.to_params()["max_time_s"]
     if fid_name == "old" and old_cap_s_per_m:      # simulated time cut (module doc): cost projected to the full run
@@ -92,6 +94,8 @@ def run_one(fid_name: str, fidelity: dict, lith, D, h, seed, out: Path, timeout_
         k in done or (fid_name == "old" and k in OLD_FIDELITY) for k in want)
     reused = info.get("status") == "completed" and same and not fresh
     if not reused:
+        if not run:
+            return None
         res = run_scene(spec, run_dir, force=True, timeout_s=timeout_s)
         info = res.info
     row = {"fidelity": fid_name, "lithology": lith, "D_m": D, "h_m": h, "seed": seed, "run_dir": str(run_dir),
@@ -155,6 +159,7 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout-s", type=float, default=14400.0, help="wall-time limit of one run")
     ap.add_argument("--only", choices=("old", "new"), help="run one fidelity only (the table shows what exists)")
     ap.add_argument("--fresh", action="store_true", help="re-run completed runs too")
+    ap.add_argument("--report-only", action="store_true", help="run nothing: the table of the runs present")
     ap.add_argument("--old-cap-s-per-m", type=float, default=None,
                     help="end the old runs at this many seconds of simulated time per metre of D (if before "
                          "2 D / v_impact) and project their cost to the full run from their steps")
@@ -162,20 +167,19 @@ def main(argv=None) -> int:
     out = Path(a.out).resolve()
     fids = {"old": OLD_FIDELITY, "new": new_fidelity()}
     tasks = [(name, fids[name], lith, D, h, s) for lith in LITHOLOGIES for D in SIZES_M for h in HEIGHTS_M
-             for s in a.seeds for name in ("new", "old") if a.only in (None, name)]
+             for s in a.seeds for name in ("new", "old") if a.only in (None, name) and not a.report_only]
     t0 = time.time()
     with ThreadPoolExecutor(max_workers=a.workers) as pool:
         rows = list(pool.map(lambda t: run_one(*t, out, a.timeout_s, a.fresh, a.old_cap_s_per_m), tasks))
-    if a.only:      # the other fidelity's completed runs, for the table
-        other = "new" if a.only == "old" else "old"
-        for lith in LITHOLOGIES:
+    for other in [f for f in ("new", "old") if a.report_only or (a.only and f != a.only)]:
+        for lith in LITHOLOGIES:       # completed runs of what was not run now, for the table (never run here)
             for D in SIZES_M:
                 for h in HEIGHTS_M:
                     for s in a.seeds:
-                        d = out / other / corner_name(lith, D, h, s)
-                        if (read_run_json(d) or {}).get("status") == "completed":
-                            rows.append(run_one(other, fids[other], lith, D, h, s, out, a.timeout_s, False,
-                                                a.old_cap_s_per_m))
+                        row = run_one(other, fids[other], lith, D, h, s, out, a.timeout_s, False,
+                                      a.old_cap_s_per_m, run=False)
+                        if row is not None:
+                            rows.append(row)
     (out / "bench_paper_grid.json").write_text(json.dumps({"rows": rows, "old_fidelity": OLD_FIDELITY,
                                                             "new_fidelity": fids["new"]}, indent=1, default=str))
     print(f"new fidelity (data/sweeps/paper.toml over the scene defaults): {fids['new']}")
