@@ -18,9 +18,11 @@ bed, stepping, outputs; CPU from inside YADE), steps, why it ended; the new defa
 error against the old (same seed, so same block and draws until they diverge): E1 (largest
 specific stressing energy of the intact block, J/kg, relative), Br, fines fraction of the
 block's mass and largest fragment's mass fraction (absolute differences). Then the
-projected wall time of the whole preset (288 runs on 2 cores): the CPU time per run
-interpolated bilinearly in (log D, log h) between the corners, per lithology (limestone,
-20 GPa, taken as ls_sandstone), summed over the grid and its seeds, divided by 2 workers.
+projected wall time of the whole preset (288 runs on 2 cores): the new fidelity also runs
+at D = 0.5 m and h = 4 and 25 m (:data:`PROJECTION_HEIGHTS_M`), and the CPU time per run
+is interpolated in log h between the heights measured, per lithology (the scene is
+self-similar in D; limestone, 20 GPa, taken as ls_sandstone), summed over the grid and its
+seeds and divided by 2 workers (:func:`project_grid_s`).
 
 Runs are kept in DIR/<old|new>/<corner>_s<seed>/ and reused when complete with the same
 inputs (``--fresh`` re-runs them); the table says which were run in this invocation. The
@@ -65,6 +67,8 @@ OLD_FIDELITY = {"breakage_enabled": True, "fragment_representation": "polyhedron
 LITHOLOGIES = ("hs_sandstone", "ls_sandstone")     # stiffest and softest of data/materials.toml
 SIZES_M = (0.5, 4.0)
 HEIGHTS_M = (1.0, 200.0)
+#: heights inside the grid run at D = 0.5 m with the new fidelity only, for the projection
+PROJECTION_HEIGHTS_M = (4.0, 25.0)
 
 
 def new_fidelity() -> dict:
@@ -123,7 +127,13 @@ def _f(x, spec=".3g"):
 
 
 def project_grid_s(rows: list[dict], workers: int = 2) -> float | None:
-    """Wall time (s) of the whole paper preset from the corners' CPU time per run (module doc)."""
+    """Wall time (s) of the whole paper preset from the new fidelity's CPU time per run (module doc).
+
+    The scene is self-similar in D (bed, block, time step and contact durations all scale
+    with D; E1 is the same at D = 0.5 and 4 m): the cost depends on h and the lithology.
+    Per lithology (limestone, 20 GPa, as ls_sandstone), log CPU is interpolated piecewise
+    linearly in log h between the heights measured (medians over D and seeds).
+    """
     import numpy as np
 
     with open(REPO / "data" / "paper_grid.toml", "rb") as fh:
@@ -136,18 +146,13 @@ def project_grid_s(rows: list[dict], workers: int = 2) -> float | None:
         c = {}
         for r in rows:
             if r["fidelity"] == "new" and r["lithology"] == ref and r["status"] == "completed" and r["cpu_s"]:
-                c.setdefault((r["D_m"], r["h_m"]), []).append(r["cpu_s"])
-        if len(c) < 4:
+                c.setdefault(r["h_m"], []).append(r["cpu_s"])
+        if len(c) < 2:
             return None
-        lc = {k: math.log(float(np.median(v))) for k, v in c.items()}
-        x0, x1 = math.log(SIZES_M[0]), math.log(SIZES_M[1])
-        y0, y1 = math.log(HEIGHTS_M[0]), math.log(HEIGHTS_M[1])
-        for D in grid["block_size_m"]:
-            for h in grid["height_m"]:
-                tx, ty = (math.log(D) - x0) / (x1 - x0), (math.log(h) - y0) / (y1 - y0)
-                v = ((1 - tx) * (1 - ty) * lc[(SIZES_M[0], HEIGHTS_M[0])] + tx * (1 - ty) * lc[(SIZES_M[1], HEIGHTS_M[0])]
-                     + (1 - tx) * ty * lc[(SIZES_M[0], HEIGHTS_M[1])] + tx * ty * lc[(SIZES_M[1], HEIGHTS_M[1])])
-                total += n_seeds * math.exp(v)
+        hs = sorted(c)
+        lh, lc = np.log(hs), np.log([float(np.median(c[h])) for h in hs])
+        for h in grid["height_m"]:
+            total += n_seeds * len(grid["block_size_m"]) * float(np.exp(np.interp(math.log(h), lh, lc)))
     return total / workers
 
 
@@ -168,13 +173,16 @@ def main(argv=None) -> int:
     fids = {"old": OLD_FIDELITY, "new": new_fidelity()}
     tasks = [(name, fids[name], lith, D, h, s) for lith in LITHOLOGIES for D in SIZES_M for h in HEIGHTS_M
              for s in a.seeds for name in ("new", "old") if a.only in (None, name) and not a.report_only]
+    if a.only in (None, "new") and not a.report_only:
+        tasks += [("new", fids["new"], lith, SIZES_M[0], h, s) for lith in LITHOLOGIES for h in PROJECTION_HEIGHTS_M
+                  for s in a.seeds]
     t0 = time.time()
     with ThreadPoolExecutor(max_workers=a.workers) as pool:
         rows = list(pool.map(lambda t: run_one(*t, out, a.timeout_s, a.fresh, a.old_cap_s_per_m), tasks))
     for other in [f for f in ("new", "old") if a.report_only or (a.only and f != a.only)]:
         for lith in LITHOLOGIES:       # completed runs of what was not run now, for the table (never run here)
             for D in SIZES_M:
-                for h in HEIGHTS_M:
+                for h in HEIGHTS_M + (PROJECTION_HEIGHTS_M if other == "new" and D == SIZES_M[0] else ()):
                     for s in a.seeds:
                         row = run_one(other, fids[other], lith, D, h, s, out, a.timeout_s, False,
                                       a.old_cap_s_per_m, run=False)
@@ -189,7 +197,7 @@ def main(argv=None) -> int:
     by = {(r["fidelity"], r["lithology"], r["D_m"], r["h_m"], r["seed"]): r for r in rows}
     for lith in LITHOLOGIES:
         for D in SIZES_M:
-            for h in HEIGHTS_M:
+            for h in sorted(HEIGHTS_M + (PROJECTION_HEIGHTS_M if D == SIZES_M[0] else ())):
                 for s in a.seeds:
                     o, n = by.get(("old", lith, D, h, s), {}), by.get(("new", lith, D, h, s), {})
                     ok = o.get("status") == "completed" and n.get("status") == "completed"
