@@ -20,8 +20,8 @@ Method (see docs/fragment-geometry.md):
     gets smaller than half the smallest target or current volume and the
     volume misfit shrinks, so every cell stays non-empty (starting from the
     plain Voronoi diagram, where every seed owns a neighbourhood of itself).
- Each diagram is computed at once from a lifted 4-D hull
-    (``power_diagram``; per-cell Qhull calls of ``laguerre`` only if that fails).
+ From 50 cells on each diagram is computed at once from a lifted 4-D hull
+    (``power_diagram``); below that, or if it fails, one Qhull call per cell (``laguerre``).
  4. Empty cells (only possible with near-coincident seeds) are merged: their
     target goes to the cell of the nearest seed, and the pair is reported in
     ``merged``. The non-empty cells always tile the parent exactly.
@@ -145,17 +145,26 @@ def _hints(diagram):
     return out
 
 
+#: from this many cells on, a diagram is computed from one lifted 4-D hull; below, one Qhull
+#: call per cell is faster (measured in YADE's python3.11, scipy 1.10, CPU time of whole
+#: fragmentations: lifted / per-cell 1.2 at 17-34 cells, 0.8 at 36-73, 0.56 at 72-144)
+LIFTED_FROM_CELLS = 50
+
+
 def _diagram(parent, x, w, mirrors, min_volume=None, **per_cell):
     """(cells of generators x with weights w, the mirror set for the next call).
 
-    All cells from one lifted 4-D hull (:mod:`breakage_plugin.power_diagram`), starting from
-    ``mirrors`` (None: its initial guess); if that fails on a degenerate configuration, one
-    Qhull call per cell (:func:`breakage_plugin.laguerre._power_cells`, with ``per_cell`` hints).
+    With :data:`LIFTED_FROM_CELLS` generators or more, all cells from one lifted 4-D hull
+    (:mod:`breakage_plugin.power_diagram`), starting from ``mirrors`` (None: its initial
+    guess); with fewer, or if that fails on a degenerate configuration, one Qhull call per
+    cell (:func:`breakage_plugin.laguerre._power_cells`, with ``per_cell`` hints).
     """
-    try:
-        return power_cells(parent, x, w, mirrors, min_volume)
-    except PowerDiagramError:
-        return _power_cells(parent, x, w, want_areas=True, min_volume=min_volume, **per_cell), None
+    if x.shape[0] >= LIFTED_FROM_CELLS:
+        try:
+            return power_cells(parent, x, w, mirrors, min_volume)
+        except PowerDiagramError:
+            pass
+    return _power_cells(parent, x, w, want_areas=True, min_volume=min_volume, **per_cell), None
 
 
 def _newton_step(jac, resid):

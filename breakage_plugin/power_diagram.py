@@ -37,7 +37,8 @@ from .laguerre import _Diagram
 _VIOLATION_TOL = 1e-9       # normalized units: a cell vertex beyond a parent facet by more asks for a mirror
 _FAR = 20.0                 # corner points at this many parent diameters keep every cell bounded
 _MAX_ROUNDS = 8
-_NEAR = 0.02                # a cell vertex this close to a facet (parent diameters) keeps its mirror for the next call
+_NEAR = 0.0                 # a cell vertex this close to a facet (parent diameters) keeps its mirror for the next call
+#                             (measured: 0.02 and 0.005 made the next hulls larger and a fragmentation 1.3-1.5 x slower)
 _PAIRS = np.array([(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)])
 
 

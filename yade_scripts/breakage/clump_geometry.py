@@ -62,6 +62,17 @@ def mass_properties(verts, hull=None) -> tuple[float, np.ndarray, np.ndarray]:
     return V, o + c_rel, 0.5 * (G + G.T)
 
 
+_SCAN = {}
+
+
+def _scan_fractions(n: int) -> np.ndarray:
+    """Positions -0.95 ... 0.95 of the candidate centres along an axis (cached: linspace is slow to call)."""
+    f = _SCAN.get(n)
+    if f is None:
+        f = _SCAN[n] = np.linspace(-0.95, 0.95, n)
+    return f
+
+
 def contact_spheres(verts, centroid, g_unit, hull, max_spheres: int = 7, min_radius_fraction: float = 0.3,
                     n_scan: int = 21):
     """(centres (k, 3), radii (k,)) of the contact spheres of a convex cell, k <= ``max_spheres``.
@@ -79,7 +90,7 @@ def contact_spheres(verts, centroid, g_unit, hull, max_spheres: int = 7, min_rad
     axes = vec[:, np.argsort(lam)[::-1]].T                       # longest first
     rel = v - centroid
     reach_pos, reach_neg = (rel @ axes.T).max(axis=0), -(rel @ axes.T).min(axis=0)
-    frac = np.linspace(-0.95, 0.95, n_scan)
+    frac = _scan_fractions(n_scan)
     t = np.where(frac[None, :] >= 0, frac[None, :] * reach_pos[:, None], frac[None, :] * reach_neg[:, None])
     pts = centroid + t[:, :, None] * axes[:, None, :]            # (3, n_scan, 3)
     r = -(pts.reshape(-1, 3) @ hs[:, :3].T + hs[:, 3]).max(axis=1).reshape(3, n_scan)
@@ -108,7 +119,7 @@ def sphere_second_moment(centres, masses, radii, about) -> np.ndarray:
     d = np.asarray(centres, dtype=float) - np.asarray(about, dtype=float)
     m = np.asarray(masses, dtype=float)
     r = np.asarray(radii, dtype=float)
-    return np.einsum("k,ki,kj->ij", m, d, d) + np.eye(3) * float((0.2 * m * r * r).sum())
+    return (d * m[:, None]).T @ d + np.eye(3) * float((0.2 * m * r * r).sum())
 
 
 def mass_points(mass_kg: float, centroid, g_cell_kg_m2, member_centres, member_masses, member_radii,
