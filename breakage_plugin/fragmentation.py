@@ -20,8 +20,6 @@ Method (see docs/fragment-geometry.md):
     gets smaller than half the smallest target or current volume and the
     volume misfit shrinks, so every cell stays non-empty (starting from the
     plain Voronoi diagram, where every seed owns a neighbourhood of itself).
- From 50 cells on each diagram is computed at once from a lifted 4-D hull
-    (``power_diagram``); below that, or if it fails, one Qhull call per cell (``laguerre``).
  4. Empty cells (only possible with near-coincident seeds) are merged: their
     target goes to the cell of the nearest seed, and the pair is reported in
     ``merged``. The non-empty cells always tile the parent exactly.
@@ -36,7 +34,6 @@ from scipy import sparse
 from scipy.sparse.linalg import spsolve
 
 from .laguerre import _Parent, _power_cells, _unique_rows
-from .power_diagram import PowerDiagramError, power_cells
 from .validation import check_finite, check_int_at_least, check_positive, check_rng
 
 _N_DIAGRAMS = [0]  # diagrams computed (diagnostic for the benchmark)
@@ -145,28 +142,6 @@ def _hints(diagram):
     return out
 
 
-#: from this many cells on, a diagram is computed from one lifted 4-D hull; below, one Qhull
-#: call per cell is faster (measured in YADE's python3.11, scipy 1.10, CPU time of whole
-#: fragmentations: lifted / per-cell 1.2 at 17-34 cells, 0.8 at 36-73, 0.56 at 72-144)
-LIFTED_FROM_CELLS = 50
-
-
-def _diagram(parent, x, w, mirrors, min_volume=None, **per_cell):
-    """(cells of generators x with weights w, the mirror set for the next call).
-
-    With :data:`LIFTED_FROM_CELLS` generators or more, all cells from one lifted 4-D hull
-    (:mod:`breakage_plugin.power_diagram`), starting from ``mirrors`` (None: its initial
-    guess); with fewer, or if that fails on a degenerate configuration, one Qhull call per
-    cell (:func:`breakage_plugin.laguerre._power_cells`, with ``per_cell`` hints).
-    """
-    if x.shape[0] >= LIFTED_FROM_CELLS:
-        try:
-            return power_cells(parent, x, w, mirrors, min_volume)
-        except PowerDiagramError:
-            pass
-    return _power_cells(parent, x, w, want_areas=True, min_volume=min_volume, **per_cell), None
-
-
 def _newton_step(jac, resid):
     """Solve jac dw = resid; jac is a Laplacian (constants in its kernel), so fix dw = 0 at the largest cell.
 
@@ -239,12 +214,12 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
     w = np.zeros(n)
     merged = []
 
-    diagram, mirrors = _diagram(parent, x, w, None)
+    diagram = _power_cells(parent, x, w, want_areas=True)
     _N_DIAGRAMS[0] += 1
     empty = ~(diagram.volumes > 0.0)
     if empty.any():
         x, w, targ, tidx, merged = _merge_empty(x, w, targ, tidx, empty)
-        diagram, mirrors = _diagram(parent, x, w, None)
+        diagram = _power_cells(parent, x, w, want_areas=True)
 
     it = 0
     tau_prev = 1.0
@@ -264,8 +239,15 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
         accepted = False
         hints = _hints(diagram)
         for _ in range(30):
-            trial, trial_mirrors = _diagram(parent, x, w + tau * dw, mirrors, min_volume=floor, hints=hints,
-                                            neighbour_hints=diagram.neighbours)
+            trial = _power_cells(
+                parent,
+                x,
+                w + tau * dw,
+                want_areas=True,
+                hints=hints,
+                neighbour_hints=diagram.neighbours,
+                min_volume=floor,
+            )
             _N_DIAGRAMS[0] += 1
             if trial is not None and np.abs(targ - trial.volumes).sum() <= (1.0 - 0.5 * tau) * norm0:
                 accepted = True
@@ -275,7 +257,7 @@ def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, 
             break
         w = w + tau * dw
         tau_prev = tau
-        diagram, mirrors = trial, trial_mirrors
+        diagram = trial
 
     vol = diagram.volumes
     rel = np.abs(vol - targ) / targ
