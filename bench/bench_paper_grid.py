@@ -62,7 +62,7 @@ OLD_FIDELITY = {"breakage_enabled": True, "fragment_representation": "polyhedron
                 "bed_far_field": "omitted", "breakage_period_steps": 1, "overlap_per_step_fraction": 0.002,
                 # settings the old fidelity does not use, pinned so that its runs stay the same runs
                 "polyhedron_above_fraction": 0.3, "small_fragment_representation": "sphere", "clump_max_spheres": 5,
-                "end_rest_speed_fraction": 0.02, "end_checks": 2, "end_energy_factor": 10.0,
+                "end_rest_speed_fraction": 0.02, "end_checks": 2, "end_energy_factor": 10.0, "end_peak_fraction": 0.5,
                 "collider_verlet_dist": -0.5}
 LITHOLOGIES = ("hs_sandstone", "ls_sandstone")     # stiffest and softest of data/materials.toml
 SIZES_M = (0.5, 4.0)

@@ -16,8 +16,11 @@ and every rock body is *done*:
   event began (the breakage callback's ``energy_ratio``: the first impact on a loose bed
   stores about 1e-3 of v^2 / 2, a rigid anvil about all of it). The body cannot break if
   Pb(E'cum + max(k e, peak work per unit mass of its open event)) = 0, with the callback's
-  own Pb (the model's Eqs. 6-8 with the body's stored damage); no body counts as such
-  before the run's first event has been evaluated; or
+  own Pb (the model's Eqs. 6-8 with the body's stored damage), and its loading has passed
+  its peak: its last event's E was at most ``peak_fraction`` (0.5) of its largest (a body
+  without events passes; early in an impact the events still grow: a 0.5 m ls_sandstone
+  block at 22 m/s had events of 0.071, 0.011, 0.216, 0.137 J/kg in its first millisecond).
+  No body counts as such before the run's first event has been evaluated; or
 * **separating** (breakage off): it touches nothing (in flight).
 
 With breakage on, a body in flight is never "done" by separating alone: it falls back
@@ -41,7 +44,8 @@ class ImpactOver:
         self.g = float(params.get("gravity_m_per_s2", 9.81))
         self.z_top_m = float(z_top_m)
         self.rest_speed_m_per_s = float(end["rest_speed_m_per_s"])
-        self.energy_factor = float(end.get("energy_factor", 10.0))
+        self.energy_factor = float(end.get("energy_factor", 3.0))
+        self.peak_fraction = float(end.get("peak_fraction", 0.5))
         self.checks_needed = int(end.get("checks", 2))
         self.streak = 0
         self.last = {}
@@ -74,7 +78,8 @@ class ImpactOver:
             elif self.breakage is not None:
                 ratio = self.breakage.energy_ratio      # 0 until an event has been evaluated: wait for one
                 k = min(self.energy_factor * ratio, 1.0)
-                if ratio <= 0.0 or self.breakage.could_break(bid, k * self._specific_energy(b, info)):
+                if (ratio <= 0.0 or not self.breakage.loading_peaked(bid, self.peak_fraction)
+                        or self.breakage.could_break(bid, k * self._specific_energy(b, info))):
                     counts["active"] += 1
                 else:
                     counts["cannot_break"] += 1

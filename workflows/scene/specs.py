@@ -262,6 +262,7 @@ class RockfallSpec(_SceneSpec):
     end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
     end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
     end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
+    end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
     # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
     # defaults they replace (docs/sweeps.md, bench/bench_paper_grid.py); the drop-weight keeps those
     timestep_safety: float = field(default=0.6, kw_only=True)
@@ -290,6 +291,7 @@ class RockfallSpec(_SceneSpec):
         _check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
         _check_number("end_checks", self.end_checks, lo=1, hi=1000, integer=True)
         _check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
+        _check_number("end_peak_fraction", self.end_peak_fraction, lo=0, hi=1.0, lo_open=True)
         return self
 
     def rock_size_m(self) -> float:
@@ -326,7 +328,8 @@ class RockfallSpec(_SceneSpec):
             "max_time_s": float(self.max_time_s) if self.max_time_s is not None else self.default_max_time_s(),
             "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
                     "rest_speed_m_per_s": float(self.end_rest_speed_fraction) * max(self.impact_velocity_m_per_s(), 1e-3),
-                    "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor)},
+                    "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor),
+                    "peak_fraction": float(self.end_peak_fraction)},
         })
         p["fidelity"].update({"bed_size_ratio": float(self.bed_size_ratio),
                               "bed_extent_factor": float(self.bed_extent_factor),

@@ -127,6 +127,8 @@ class BreakageCallback:
         #: (how much of its kinetic energy per unit mass an impact stored; run end, yade_scripts/run_end.py)
         self.energy_ratio = 0.0
         self._open_speed: dict = {}
+        self._event_last: dict = {}       # body id -> E of its last evaluated event (J/kg)
+        self._event_max: dict = {}        # body id -> largest E of its events (J/kg)
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         silence_polyhedra_warnings()
 
@@ -254,6 +256,12 @@ class BreakageCallback:
         """True between a replacement and the step after it (its energies not yet measured)."""
         return self._pending is not None
 
+    def loading_peaked(self, bid: int, fraction: float) -> bool:
+        """True if body ``bid`` has had no event, or its last event's E was at most ``fraction`` of
+        its largest: its loading has passed its peak (run end, yade_scripts/run_end.py)."""
+        peak = self._event_max.get(bid)
+        return peak is None or self._event_last[bid] <= fraction * peak
+
     def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
         """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (or the peak
         work per unit mass of its open event, if larger) could break it: Pb(E'cum + E) > 0, the
@@ -277,8 +285,11 @@ class BreakageCallback:
         e_tot = dmg + e
         emin = self._emin(ev.body_id, d)
         v_open = self._open_speed.pop(ev.body_id, 0.0)
-        if e >= EVENT_LOG_FRACTION * emin and v_open > 0.0:
-            self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
+        if e >= EVENT_LOG_FRACTION * emin:
+            if v_open > 0.0:
+                self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
+            self._event_last[ev.body_id] = e
+            self._event_max[ev.body_id] = max(e, self._event_max.get(ev.body_id, 0.0))
         if e_tot <= emin and e < EVENT_LOG_FRACTION * emin:
             return None   # Pb = 0 and the damage does not change (only E above Emin accumulates): nothing to do
         pb = breakage_probability(e_tot, d, self.material, self.emin_scaling)
