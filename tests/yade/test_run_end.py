@@ -36,7 +36,7 @@ def test_impact_over_stops_early_and_records_why(tmp_path):
 
 
 def test_max_time_criterion_runs_to_the_limit_or_rest(tmp_path):
-    spec = RockfallSpec("limestone", 0.2, 2.0, 1, **dict(TINY, max_time_s=0.01))
+    spec = RockfallSpec("limestone", 0.2, 2.0, 1, end_criterion="max_time", **dict(TINY, max_time_s=0.01))
     res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
     assert res.status == "completed", res.message
     s = read_run_json(res.run_dir)["summary"]

@@ -111,6 +111,24 @@ def external_contacts(O, parent_id: int, fragment_like=(), registry=None):
     return out
 
 
+def bodies_in_box(O, lo, hi, skip=()) -> list:
+    """Ids of the bodies whose bounding box meets the box [lo, hi] (m), those in ``skip`` left out.
+
+    A clump's cell reaches beyond its contact spheres, so a body can lie inside the cell of
+    a clump without touching it; when that clump breaks, its fragments must be clipped
+    against such bodies too (a fragment placed across a bed sphere was shot out at 256 m/s).
+    A Python loop over the scene's bodies (a few ms per thousand).
+    """
+    out = []
+    for b in O.bodies:
+        if b is None or b.id in skip or b.bound is None or b.isClump:
+            continue
+        bmin, bmax = b.bound.min, b.bound.max
+        if all(bmin[k] <= hi[k] and bmax[k] >= lo[k] for k in range(3)):
+            out.append(b.id)
+    return out
+
+
 class _Obstacle:
     """A body the parent touched, prepared once per replacement for clipping its fragments."""
 
@@ -260,9 +278,13 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
     cell_vols = ([float(v) for v in cell_volumes_m3] if cell_volumes_m3 is not None
                  else [clip.volume_m3(c) for c in cells])
     v_parent = math.fsum(cell_vols)
-    obstacles = [ob for ob in (_Obstacle(O, other, n, c_p) for other, n in external_contacts(O, parent_id,
-                                                                                              registry=registry))
-                 if ob.kind is not None]
+    touching = external_contacts(O, parent_id, registry=registry)
+    if info.representation == "clump":     # its cell reaches beyond its contact spheres: what else is there
+        seen = {o for o, _ in touching}
+        touching += [(o, None) for o in bodies_in_box(O, np.min([c.min(axis=0) for c in cells], axis=0),
+                                                      np.max([c.max(axis=0) for c in cells], axis=0),
+                                                      _own_ids(registry, parent_id)) if o not in seen]
+    obstacles = [ob for ob in (_Obstacle(O, other, n, c_p) for other, n in touching) if ob.kind is not None]
     from .energy import body_kinetic_energy_j
     res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb))
     member_mat = None
