@@ -265,7 +265,6 @@ class RockfallSpec(_SceneSpec):
     end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
     # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
     # defaults they replace (docs/sweeps.md, bench/bench_paper_grid.py); the drop-weight keeps those
-    timestep_safety: float = field(default=0.6, kw_only=True)
     timestep_overlap_speed: str = field(default="current", kw_only=True)
     collider_verlet_dist: float = field(default=-0.1, kw_only=True)
     fragment_representation: str = field(default="clump", kw_only=True)
