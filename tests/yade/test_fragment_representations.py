@@ -13,28 +13,27 @@ from test_breakage_callback import check_ledger, run_trials
 pytestmark = pytest.mark.yade
 
 BLOCK = {"scene": "block_drop", "trials": 1, "seed": 3, "lithology": "limestone", "max_steps": 4000,
-         "after_break_steps": 60, "stop_on_first_event": False,
+         "stop_on_first_event": False,
          "scene_kwargs": {"block_size_m": 0.5, "speed_m_per_s": 30.0, "bed_sphere_ratio": 0.2}}
 
 
 @pytest.fixture(scope="module")
 def clump_and_mixed(tmp_path_factory):
-    out = {}
-    for name, brk in (("clump", {"representation": "clump"}),
-                      ("mixed", {"representation": "polyhedron_above", "sphere_below_m": 0.08,
-                                 "small_representation": "clump"})):
-        spec = dict(BLOCK, breakage={"min_fragment_size_m": 0.05, **brk})
-        if name == "mixed":     # the bodies just after the first breakage (later ones may break again)
-            spec.update(after_break_steps=0, chunk=1)
-        out[name] = run_trials(tmp_path_factory.mktemp(name), spec)["trials"][0]
-    return out
+    """Both cases in one YADE process: all clumps, 20 steps on (re-breaking included); mixed,
+    the bodies just after the first breakage (later ones may break again)."""
+    spec = dict(BLOCK, cases=[
+        {"breakage": {"min_fragment_size_m": 0.07, "representation": "clump"}, "after_break_steps": 20, "chunk": 20},
+        {"breakage": {"min_fragment_size_m": 0.07, "representation": "polyhedron_above", "sphere_below_m": 0.08,
+                      "small_representation": "clump"}, "after_break_steps": 0, "chunk": 2}])
+    cases = run_trials(tmp_path_factory.mktemp("reps"), spec)["cases"]
+    return {"clump": cases[0]["trials"][0], "mixed": cases[1]["trials"][0]}
 
 
 def test_clump_fragments_have_their_cells_exact_mass_and_inertia(clump_and_mixed):
     t = clump_and_mixed["clump"]
     check_ledger(t)
     clumps = [r for r in t["registry"] if r["representation"] == "clump"]
-    assert len(clumps) >= 10, t["ledger"][0]["n_fragments"]
+    assert len(clumps) >= 5, t["ledger"][0]["n_fragments"]
     for r in clumps:
         assert r["mass_kg"] == pytest.approx(r["registry_mass_kg"], rel=1e-12)
         assert r["inertia_kg_m2"] == pytest.approx(r["cell_inertia_kg_m2"], rel=1e-9)

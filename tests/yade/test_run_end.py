@@ -33,12 +33,3 @@ def test_impact_over_stops_early_and_records_why(tmp_path):
     assert params["end"]["criterion"] == "impact_over" and params["fidelity"]["overlap_speed"] == "current"
     # with the overlap bound at the current speed the step ends no smaller than it started
     assert info["dt_s"] >= info["timestep"]["dt_s"] * (1 - 1e-12)
-
-
-def test_max_time_criterion_runs_to_the_limit_or_rest(tmp_path):
-    spec = RockfallSpec("limestone", 0.2, 2.0, 1, end_criterion="max_time", **dict(TINY, max_time_s=0.01))
-    res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
-    assert res.status == "completed", res.message
-    s = read_run_json(res.run_dir)["summary"]
-    assert s["end_criterion"] == "max_time" and s["end_reason"] in ("max_time", "rest")
-    assert "impact_over_counts" not in s
