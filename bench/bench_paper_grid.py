@@ -19,7 +19,7 @@ error against the old (same seed, so same block and draws until they diverge): E
 specific stressing energy of the intact block, J/kg, relative), Br, fines fraction of the
 block's mass and largest fragment's mass fraction (absolute differences). Then the
 projected wall time of the whole preset (288 runs on 2 cores): the new fidelity also runs
-at D = 0.5 m and h = 4 and 25 m (:data:`PROJECTION_HEIGHTS_M`), and the CPU time per run
+at D = 0.5 m and h = 4, 25 and 100 m (:data:`PROJECTION_HEIGHTS_M`), and the CPU time per run
 is interpolated in log h between the heights measured, per lithology (the scene is
 self-similar in D; limestone, 20 GPa, taken as ls_sandstone), summed over the grid and its
 seeds and divided by 2 workers (:func:`project_grid_s`).
@@ -68,7 +68,7 @@ LITHOLOGIES = ("hs_sandstone", "ls_sandstone")     # stiffest and softest of dat
 SIZES_M = (0.5, 4.0)
 HEIGHTS_M = (1.0, 200.0)
 #: heights inside the grid run at D = 0.5 m with the new fidelity only, for the projection
-PROJECTION_HEIGHTS_M = (4.0, 25.0)
+PROJECTION_HEIGHTS_M = (4.0, 25.0, 100.0)
 
 
 def new_fidelity() -> dict:
