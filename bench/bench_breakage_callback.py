@@ -18,6 +18,14 @@
    replacing call and the next, less two ordinary calls), in units of the DEM
    step of the same scene just before the breakage, and the cost per step after it.
 
+3. The replacements of a generated rockfall scene (0.5 m hs_sandstone block from 200 m,
+   the scene's defaults, 2 ms of simulated time) in steps of that scene.
+
+Steps are taken with ``O.step()``: ``O.run(n, True)`` waits about 40 ms per call in YADE
+2023.02a whatever n, which made the 0.2 ms step of the scene of part 2 read as 8 ms in the
+5-step chunks measured before (the "270 steps" for one replacement were 270 such chunks'
+worth: about 9,000 real steps of that 74-body scene).
+
 Wall times on a shared 2-core machine are noisy: the script alternates and quotes medians.
 """
 from __future__ import annotations
@@ -47,6 +55,12 @@ REPEATS, STEPS, OUT = {repeats}, {steps}, {out!r}
 REPS = {reps!r}
 res = {{}}
 
+def steps(n):
+    """n steps by O.step(): O.run(n, True) waits about 40 ms per call in YADE 2023.02a whatever n
+    (docs/sweeps.md), which made a 0.36 ms step of the scene below read as 8 ms in 5-step chunks."""
+    for _ in range(n):
+        O.step()
+
 def runner():
     return next(e for e in O.engines if isinstance(e, PyRunner) and e.label == "breakage_runner")
 
@@ -70,7 +84,7 @@ for period in (1, 10, 100):
         for state in order:
             r.dead = state != "on"
             control.dead = state != "ctl"
-            t0 = time.time(); O.run(STEPS, True); w = (time.time() - t0) / STEPS
+            t0 = time.time(); steps(STEPS); w = (time.time() - t0) / STEPS
             {{"on": on, "off": off, "ctl": ctl}}[state].append(w)
     r.dead, control.dead = False, True
     res[f"period_{{period}}"] = {{"step_on_s": statistics.median(on), "step_off_s": statistics.median(off),
@@ -93,10 +107,10 @@ for rep in REPS:
     builtins.breakage = timed
     chunks = []
     while not cb.ledger.ledger and O.iter < 5000:
-        t0 = time.time(); O.run(5, True); chunks.append((time.time() - t0) / 5)
+        t0 = time.time(); steps(5); chunks.append((time.time() - t0) / 5)
     row = cb.ledger.ledger[0]
     step_before = statistics.median(chunks[-8:-1])     # chunks in contact just before the breaking one
-    t0 = time.time(); O.run(50, True); step_after = (time.time() - t0) / 50
+    t0 = time.time(); steps(50); step_after = (time.time() - t0) / 50
     k = next(i for i, c in enumerate(calls) if c[1] > 0)
     plain = statistics.median([c[2] for c in calls[max(0, k - 40):k]])
     whole = calls[k][2] + calls[k + 1][2] - 2 * plain   # the replacing call and the next (its energies), less two plain calls
@@ -117,6 +131,8 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=500)
     ap.add_argument("--representations", nargs="+", default=["polyhedron", "sphere", "clump"],
                     choices=["polyhedron", "sphere", "clump"])
+    ap.add_argument("--no-rockfall", dest="rockfall", action="store_false",
+                    help="skip part 3 (the replacements of a generated rockfall scene, about a minute)")
     a = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
@@ -142,7 +158,38 @@ def main(argv=None):
               f"step: {r['whole_replacement_s']:.2f} s = {r['whole_in_steps']:.0f} steps; after it a step costs "
               f"{r['step_after_over_before']:.2f} x as much; fines {r['fines_mass_fraction']:.0%} of the mass; "
               f"largest density factor {r['max_density_factor']:.2f}")
+    if a.rockfall:
+        rockfall_replacement(a)
     return 0
+
+
+def rockfall_replacement(a):
+    """3. The replacements of a generated rockfall scene (breakage on, the scene's defaults: the
+    default D/10 bed of about 9,000 spheres), in steps of that scene: a 0.5 m hs_sandstone block
+    from 200 m, 2 ms of simulated time (its first breakage, into some 100 fragments, and the
+    first re-breakages); the mean step is the loop's wall time without the replacements."""
+    import pandas as pd
+
+    from workflows.run.rundir import read_run_json
+    from workflows.run.runner import run_scene
+    from workflows.scene.specs import RockfallSpec
+
+    spec = RockfallSpec("hs_sandstone", 0.5, 200.0, 1, breakage_enabled=True, max_time_s=0.002, vtk_frames=0)
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_scene(spec, Path(tmp) / "run", timeout_s=3600)
+        if res.status != "completed":
+            print(f"rockfall run failed: {res.message}", file=sys.stderr)
+            return
+        info = read_run_json(res.run_dir)
+        led = pd.read_csv(res.run_dir / "ledger.csv")
+    loop = info["loop"]
+    step = (loop["loop_wall_s"] - led["replace_wall_s"].sum()) / loop["loop_steps"]
+    first = led.iloc[0]
+    print(f"rockfall scene ({loop['n_bodies']} bodies, {loop['loop_steps']} steps, {step * 1e3:.2f} ms a step without "
+          f"the replacements): the block's replacement into {int(first['n_fragments'])} fragments {first['replace_wall_s']:.2f} s "
+          f"= {first['replace_wall_s'] / step:.0f} steps; all {len(led)} replacements (median "
+          f"{led['n_fragments'].median():.0f} fragments) {led['replace_wall_s'].sum():.2f} s = "
+          f"{led['replace_wall_s'].sum() / step:.0f} steps, median {led['replace_wall_s'].median() / step:.1f} steps each")
 
 
 if __name__ == "__main__":
