@@ -150,7 +150,7 @@ def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=
     rock mass balance (``mass_balance``) of :mod:`yade_scripts.output_record`."""
     O = O or yade.O
     d = {"status": "completed", "steps": O.iter, "sim_time_s": O.time, "dt_s": O.dt,
-         "wall_s": time.time() - t_wall0, "threads": O.numThreads, "seed": params["seed"],
+         "wall_s": time.time() - t_wall0, "cpu_s": time.process_time(), "threads": O.numThreads, "seed": params["seed"],
          "versions": versions(), "malloc_cache_off": malloc_cache_off()}
     d.update(extra or {})
     d["outputs"] = output_record.outputs_record(".")

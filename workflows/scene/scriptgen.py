@@ -21,14 +21,15 @@ def functors(params: dict) -> dict:
     Body types: rock polyhedra always; the steel anvil (a polyhedron) and ball (a sphere)
     in the drop-weight test; bed spheres and walls in the rockfall. Polyhedron-polyhedron
     contacts exist in the drop-weight (rock on anvil) and, in the rockfall, only once
-    fragments exist (breakage enabled). Sphere fragments (representation "sphere") add
-    sphere-sphere and sphere-polyhedron contacts.
+    fragments exist (breakage enabled). Sphere and clump fragments (representations "sphere",
+    "clump", "polyhedron_above") add sphere-sphere and sphere-polyhedron contacts.
     """
     scene = params["scene"]
-    spheres_rep = params["breakage"]["enabled"] and params["breakage"]["representation"] == "sphere"
+    rep = params["breakage"]["representation"]
+    spheres_rep = params["breakage"]["enabled"] and rep in ("sphere", "clump", "polyhedron_above")
     bound, ig2, ip2, law2 = ["Bo1_Polyhedra_Aabb"], [], [], []
-    # sphere fragments replace the only polyhedron of a rockfall (the block) at its first breakage
-    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and not spheres_rep)
+    # sphere (or clump) fragments replace the only polyhedron of a rockfall (the block) at its first breakage
+    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and rep in ("polyhedron", "polyhedron_above"))
     sphere_poly = (scene == "drop-weight" and params["impactor"] == "ball") or scene == "rockfall" or spheres_rep
     if scene == "rockfall" or sphere_poly:
         bound.insert(0, "Bo1_Sphere_Aabb")
@@ -133,7 +134,9 @@ def scene_script(params: dict, repo_root: Path | str | None = None, monitors=())
     L.append("    rock_contacts = contact.RockContactLaw(params, registry)  # sphere-rock stiffness + normal dashpot (restitution)\n")
     ind = "        "
     L.append("    O.engines = [\n        ForceResetter(),\n")
-    L.append(f"        InsertionSortCollider({_list(fn['bound'], ind)}),\n")
+    verlet = params["fidelity"].get("collider_verlet_dist", -0.5)
+    vd = "" if verlet == -0.5 else f", verletDist={verlet!r}"   # YADE's default: -0.5 (x the smallest radius)
+    L.append(f"        InsertionSortCollider({_list(fn['bound'], ind)}{vd}),\n")
     L.append("        InteractionLoop(\n")
     for key in ("ig2", "ip2", "law2"):
         L.append(f"            {_list(fn[key], ind + '    ')},\n")
@@ -153,7 +156,7 @@ def scene_script(params: dict, repo_root: Path | str | None = None, monitors=())
     if scene == "drop-weight":
         L.append(f"    monitor = drop_weight.DropWeightMonitor(params, impactor_id={impactor})\n")
     else:
-        L.append("    monitor = rockfall.RockfallMonitor(params, registry, rock_id, xyzr)\n")
+        L.append(f"    monitor = rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''})\n")
     L.append('    progress = runtime.Progress(t_end_s=params["max_time_s"])\n')
     L.append('    period, vtk_dt = params["output"]["record_period_steps"], params["output"]["vtk_period_s"]\n')
     L.append("    recorder.record()\n    vtk.write()\n\n")
@@ -164,15 +167,18 @@ def scene_script(params: dict, repo_root: Path | str | None = None, monitors=())
     L.append("            runtime.check_state(O, registry, params)\n")
     L.append("            vtk.write_every(vtk_dt)\n")
     L.append('            progress(O, f"ke_rock_j={recorder.rows[-1][\'ke_rock_j\']:.4g}")\n')
+    if params["fidelity"].get("overlap_speed", "impact") == "current":
+        L.append("            timestep.set_timestep(O, params, registry)  # overlap bound from the fastest body now\n")
     L.append("            if monitor.update():\n                O.pause()\n")
     L.append("        except BaseException as exc:  # never raise inside YADE's step loop: stop, re-raise below\n")
     L.append("            failure.append(runtime.describe(exc))  # text only: no traceback objects across threads\n")
     L.append("            O.pause()\n\n")
     L.append("    # ---- run\n")
     L.append('    O.engines = O.engines + [PyRunner(command="monitor_step()", iterPeriod=period, label="monitor_runner")]\n')
-    L.append("    t_loop0, step0 = time.time(), O.iter\n")
+    L.append("    t_loop0, cpu_loop0, step0 = time.time(), time.process_time(), O.iter\n")
     L.append("    O.run()\n    O.wait()\n    if failure:\n        runtime.fail_from_step(failure[0])  # a guard (or an error) stopped the run\n")
-    L.append('    loop = {"loop_wall_s": time.time() - t_loop0, "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n')
+    L.append('    loop = {"loop_wall_s": time.time() - t_loop0, "loop_cpu_s": time.process_time() - cpu_loop0,\n'
+             '            "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n')
 
     L.append("    # ---- outputs\n")
     if brk:
