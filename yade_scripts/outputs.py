@@ -17,8 +17,9 @@ import json
 import math
 import os
 
+import numpy as np
 import yade
-from yade import utils
+from yade import Vector3, utils
 from yade.wrapper import Polyhedra, Sphere
 
 from . import vtk_xml
@@ -110,6 +111,16 @@ class EnergyRecorder:
         bodies, g = self.O.bodies, self.g
         return sum(bodies[i].state.mass * g * bodies[i].state.pos[2] for i in self.bed_ids)
 
+    def _ke_as_yade_counts(self, ke_rock: float) -> float:
+        """The rock kinetic energy as ``utils.kineticEnergy`` counts it: clumps by their members."""
+        bodies, reg = self.O.bodies, self.registry
+        clumps = [i for i in reg.ids() if reg[i].representation == "clump"]
+        if not clumps:
+            return ke_rock
+        members = [m for i in clumps for m in reg[i].extra["members"] + reg[i].extra["mass_points"]]
+        return (ke_rock - sum(kinetic_energy_j(bodies[i]) for i in clumps)
+                + sum(kinetic_energy_j(bodies[m]) for m in members))
+
     def record(self) -> dict:
         O = self.O
         ke_r, pe_r = self._group(self.registry.ids())
@@ -117,7 +128,8 @@ class EnergyRecorder:
         if self.bed_ids:
             # the bed is every moving body that is neither rock nor impactor: its kinetic
             # energy is YADE's total (C++) minus theirs, which avoids a Python loop over it
-            ke_b, pe_b = max(utils.kineticEnergy() - ke_r - ke_i, 0.0), self._bed_pe()
+            # (YADE's total counts a clump's members, not the clump)
+            ke_b, pe_b = max(utils.kineticEnergy() - self._ke_as_yade_counts(ke_r) - ke_i, 0.0), self._bed_pe()
         else:
             ke_b, pe_b = 0.0, 0.0
         vmax = max((O.bodies[i].state.vel.norm() for i in self.registry.ids()), default=0.0)
@@ -196,8 +208,8 @@ class VtkSeries:
     """VTK snapshots of the scene under ``vtk/`` plus .pvd collections with physical time.
 
     Files are VTK XML PolyData (:mod:`yade_scripts.vtk_xml`, full double precision):
-    ``scene-polyhedra-N.vtp`` (rock polyhedra: their triangulated surfaces, the vertices
-    of each body written separately) and ``scene-spheres-N.vtp`` (sphere fragments and
+    ``scene-polyhedra-N.vtp`` (rock polyhedra and clump fragments' clipped cells: their
+    triangulated surfaces, the vertices of each body written separately) and ``scene-spheres-N.vtp`` (sphere fragments and
     ``sphere_ids``, e.g. ball or bed: one vertex cell per sphere, point data ``radius``).
     Every body carries :data:`VTK_FIELDS` (id, parent_id, generation, mass_kg, volume_m3,
     d_eq_m, speed_m_per_s, velocity): polyhedra as cell data, one value per triangle;
@@ -214,6 +226,7 @@ class VtkSeries:
         os.makedirs(directory, exist_ok=True)
         self.fields = _BodyFields(registry)
         self.frames: list[tuple[float, str, str]] = []
+        self._clump_surfaces: dict[int, tuple] = {}
 
     def _write_file(self, name: str, data: bytes) -> str:
         tmp = os.path.join(self.dir, f".{name}.tmp{os.getpid()}")
@@ -222,15 +235,38 @@ class VtkSeries:
         os.replace(tmp, os.path.join(self.dir, name))
         return name
 
+    def _is_clump(self, body_id: int) -> bool:
+        return self.registry[body_id].representation == "clump"
+
+    def _clump_surface(self, b):
+        """Vertices (body frame) and outward triangles of a clump fragment's clipped cell,
+        from the registry's ``local_vertices`` (they never change: computed once per body)."""
+        got = self._clump_surfaces.get(b.id)
+        if got is None:
+            from scipy.spatial import ConvexHull
+            v = np.asarray(self.registry[b.id].extra["local_vertices"], dtype=float)
+            hull = ConvexHull(v)
+            tris = hull.simplices.copy()
+            centre = v[hull.vertices].mean(axis=0)
+            for t in tris:     # outward: the normal points away from the cell's centre
+                a, bb, c = v[t]
+                if np.dot(np.cross(bb - a, c - a), a - centre) < 0:
+                    t[1], t[2] = t[2], t[1]
+            got = self._clump_surfaces[b.id] = ([Vector3(*map(float, x)) for x in v], tris.ravel().tolist())
+        return got
+
     def _polyhedra(self, bodies) -> bytes:
         points, polys, per_cell = [], [], []
         for b in bodies:
             pos, ori = b.state.pos, b.state.ori
             base = len(points)
-            for v in b.shape.v:
+            if isinstance(b.shape, Polyhedra):
+                verts, f = b.shape.v, b.shape.GetSurfaceTriangulation()
+            else:
+                verts, f = self._clump_surface(b)
+            for v in verts:
                 p = pos + ori * v
                 points.append((p[0], p[1], p[2]))
-            f = b.shape.GetSurfaceTriangulation()
             tris = [[base + f[3 * i], base + f[3 * i + 1], base + f[3 * i + 2]] for i in range(len(f) // 3)]
             polys += tris
             per_cell.append(len(tris))
@@ -247,10 +283,13 @@ class VtkSeries:
     def write(self) -> None:
         O = self.O
         n = len(self.frames) + 1
-        rocks = [O.bodies[i] for i in self.registry.ids() if isinstance(O.bodies[i].shape, Polyhedra)]
+        rocks = [O.bodies[i] for i in self.registry.ids()
+                 if isinstance(O.bodies[i].shape, Polyhedra) or self._is_clump(i)]
         poly_file = sph_file = ""
         if rocks:
             poly_file = self._write_file(f"scene-polyhedra-{n:08d}.vtp", self._polyhedra(rocks))
+        # sphere fragments and the scene's spheres; a clump fragment is drawn as its cell
+        # (above), its contact spheres are not bodies of the fragment distribution
         spheres = [O.bodies[i] for i in self.sphere_ids] + [O.bodies[i] for i in self.registry.ids()
                                                             if isinstance(O.bodies[i].shape, Sphere)]
         if spheres:

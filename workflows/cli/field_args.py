@@ -56,4 +56,4 @@ def min_fragment_fraction_from_args(args) -> float:
 
     if args.min_fragment_fraction is None:
         return DEFAULT_MIN_FRAGMENT_FRACTION
-    return number("--min-fragment-fraction", args.min_fragment_fraction, 1e-6, 0.999999)
+    return number("--min-fragment-fraction", args.min_fragment_fraction, 0.01, 0.999999)

@@ -4,13 +4,19 @@
     rockfrag run rockfall --lithology limestone --block-size 1.0 --height 10 --seed 1 --out DIR
     rockfrag run --scene FILE.toml --out DIR
 
+Breakage is on in the ``drop-weight`` and ``rockfall`` sub-commands (``--no-breakage`` for
+the elastic checks); a ``--scene`` file says itself (``breakage_enabled``, default off).
 Any other spec field can be set with ``--set name=value`` (repeatable; the value is read
 as TOML, e.g. ``--set bed_far_field='"fixed"'`` or ``--set timestep_safety=0.2``).
+A run is killed after ``--timeout S`` seconds of wall time; without it, after three times the
+upper wall time projected from the scene's bodies and steps (at least 10 min;
+workflows/scene/bounds.py, docs/scenes.md "Bounds"); ``--timeout none`` sets no limit.
 Exit code 0 for a completed (or skipped) run, 1 for a failed one, 2 for bad input.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tomllib
 
@@ -19,7 +25,9 @@ def _common(p: argparse.ArgumentParser, top: bool) -> None:
     d = (lambda v: v) if top else (lambda v: argparse.SUPPRESS)
     p.add_argument("--out", metavar="DIR", default=d(None), help="run directory (created if needed)")
     p.add_argument("--force", action="store_true", default=d(False), help="re-run even if DIR holds a completed run")
-    p.add_argument("--timeout", type=float, metavar="S", default=d(None), help="kill YADE after S seconds of wall time")
+    p.add_argument("--timeout", metavar="S", default=d(None),
+                   help="kill YADE after S seconds of wall time (default: 3x the projected cost, at least 600 s; "
+                        "'none': no limit)")
     p.add_argument("--threads", type=int, default=d(1), help="YADE threads (-j), default 1")
     p.add_argument("--bed-cache", metavar="DIR", default=d(None), help="settled-bed cache (default ~/.cache/rockfrag/beds)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=d([]), dest="overrides",
@@ -27,6 +35,11 @@ def _common(p: argparse.ArgumentParser, top: bool) -> None:
     p.add_argument("--quiet", action="store_true", default=d(False), help="no progress lines")
     p.add_argument("--no-figures", action="store_true", default=d(False),
                    help="no pictures (figures/initial.png, final.png) of the completed run")
+
+
+def _breakage_switch(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-breakage", action="store_false", dest="breakage", default=True,
+                   help="no breakage (elastic run); breakage is on by default")
 
 
 def add_parser(subparsers) -> None:
@@ -39,15 +52,22 @@ def add_parser(subparsers) -> None:
     dw.add_argument("--lithology", required=True)
     dw.add_argument("--particle-size", type=float, required=True, metavar="M", help="equivalent diameter (m)")
     dw.add_argument("--velocity", type=float, required=True, metavar="M_PER_S", help="impact velocity (m/s)")
-    dw.add_argument("--seed", type=int, default=0)
+    dw.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    _breakage_switch(dw)
     _common(dw, top=False)
     rf = sub.add_parser("rockfall", help="a block of size D from height h onto a granular bed")
     rf.add_argument("--lithology", required=True)
     rf.add_argument("--block-size", type=float, required=True, metavar="M", help="equivalent diameter D (m)")
     rf.add_argument("--height", type=float, required=True, metavar="M", help="fall height h (m)")
-    rf.add_argument("--seed", type=int, default=0)
+    rf.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    _breakage_switch(rf)
     _common(rf, top=False)
     p.set_defaults(func=main)
+
+
+#: spec field -> the sub-command option that sets it (a --set of it is refused: one value per field)
+OPTION_OF = {"lithology": "--lithology", "seed": "--seed", "block_size_m": "--block-size", "height_m": "--height",
+             "particle_size_m": "--particle-size", "velocity_m_per_s": "--velocity"}
 
 
 def _overrides(items) -> dict:
@@ -56,15 +76,20 @@ def _overrides(items) -> dict:
         if "=" not in item:
             raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
         name, value = item.split("=", 1)
+        name = name.strip()
+        if name in out:
+            raise ValueError(f"--set {name} is given twice ({name}={out[name]!r} and {item!r}): give it once")
+        if name == "scene":
+            raise ValueError("--set scene=...: the scene is the sub-command (or the scene file), not a field")
         try:
-            out[name.strip()] = tomllib.loads(f"v = {value}")["v"]
+            out[name] = tomllib.loads(f"v = {value}")["v"]
         except tomllib.TOMLDecodeError:
-            out[name.strip()] = value  # a bare word: keep it as a string
+            out[name] = value  # a bare word: keep it as a string
     return out
 
 
 def spec_from_args(args):
-    """The validated spec the arguments describe."""
+    """The validated spec the arguments describe (an error names the option that gave the bad value)."""
     from ..scene.specs import load_scene_file, scene_from_dict
 
     over = _overrides(args.overrides)
@@ -72,31 +97,80 @@ def spec_from_args(args):
         if args.scene_kind:
             raise ValueError("give either --scene FILE or a scene sub-command, not both")
         spec = load_scene_file(args.scene_file)
-        return scene_from_dict({**spec.to_dict(), **over}) if over else spec
+        return _named(scene_from_dict, {**spec.to_dict(), **over}, over, {}) if over else spec
     if args.scene_kind == "drop-weight":
         d = {"scene": "drop-weight", "lithology": args.lithology, "particle_size_m": args.particle_size,
-             "velocity_m_per_s": args.velocity, "seed": args.seed}
+             "velocity_m_per_s": args.velocity, "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
     elif args.scene_kind == "rockfall":
         d = {"scene": "rockfall", "lithology": args.lithology, "block_size_m": args.block_size,
-             "height_m": args.height, "seed": args.seed}
+             "height_m": args.height, "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
     else:
         raise ValueError("give a scene: rockfrag run drop-weight|rockfall ... or rockfrag run --scene FILE")
+    given = {k for k in d if k != "seed" or args.seed is not None}
+    for name in over:
+        if name in given:
+            raise ValueError(f"--set {name} conflicts with {OPTION_OF[name]} (which sets {name}): give one of them")
     d.update(over)
-    return scene_from_dict(d)
+    return _named(scene_from_dict, d, over, {k: OPTION_OF[k] for k in given if k in OPTION_OF})
+
+
+def _named(build, d: dict, over: dict, options: dict):
+    """``build(d)``, its ValueError prefixed with the option that gave the parameter it names."""
+    try:
+        return build(d)
+    except ValueError as exc:
+        keypath = getattr(exc, "keypath", ())
+        first = keypath[-1] if keypath else str(exc).split(" ", 1)[0]
+        if first in options:
+            raise ValueError(f"{options[first]} {d[first]!r}: {exc}") from None
+        if first in over:
+            raise ValueError(f"--set {first}={d[first]!r}: {exc}") from None
+        raise
+
+
+def time_limit_s(text, spec) -> float | None:
+    """``--timeout``: seconds (> 0), ``none`` (no limit), or absent: the default from the spec's projected cost."""
+    from ..scene.bounds import default_time_limit_s
+
+    if text is None:
+        return default_time_limit_s(spec)
+    if str(text).strip().lower() == "none":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"--timeout must be a number of seconds or 'none', got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"--timeout must be a finite number of seconds > 0 (or 'none'), got {text!r}")
+    return v
 
 
 def main(args) -> int:
+    from ..core.outpaths import usable_dir
     from ..run.runner import run_scene
+    from ..scene.bounds import projected_cost
 
     spec = spec_from_args(args)
     if not args.out:
         raise ValueError("--out DIR is required")
+    if not isinstance(args.threads, int) or args.threads < 1:
+        raise ValueError(f"--threads must be an integer >= 1, got {args.threads!r}")
+    timeout_s = time_limit_s(args.timeout, spec)
+    if args.bed_cache is not None:
+        usable_dir(args.bed_cache, "--bed-cache")
 
     def progress(line: str) -> None:
         print(f"[{spec.kind}] {line}", file=sys.stderr, flush=True)
 
-    res = run_scene(spec, args.out, force=args.force, timeout_s=args.timeout, threads=args.threads,
-                    bed_cache_dir=args.bed_cache, progress=None if args.quiet else progress)
+    if not args.quiet:
+        limit = f"{timeout_s:.0f} s" if timeout_s is not None else "none"
+        progress(f"projected: {projected_cost(spec).describe()}; time limit {limit} (--timeout)")
+    try:
+        res = run_scene(spec, args.out, force=args.force, timeout_s=timeout_s, threads=args.threads,
+                        bed_cache_dir=args.bed_cache, progress=None if args.quiet else progress)
+    except ValueError as exc:   # the runner names its argument out_dir: here it is --out
+        msg = str(exc)
+        raise ValueError("--out" + msg[len("out_dir"):] if msg.startswith("out_dir") else msg) from None
     print(f"{res.status}: {res.run_dir} ({res.message}; exit code {res.exit_code}, {res.wall_s:.1f} s"
           + (f", {res.steps} steps, {res.sim_time_s:.4g} s simulated" if res.steps else "") + ")")
     if res.ok and not args.no_figures and (res.status == "completed" or not (res.run_dir / "figures" / "final.png").exists()):

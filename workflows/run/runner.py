@@ -16,12 +16,13 @@ from pathlib import Path
 
 from .. import __version__
 from ..core.atomic_io import write_json_atomic, write_text_atomic
+from ..core.outpaths import usable_dir
 from ..core.paths import REPO_ROOT
 from ..scene.scriptgen import scene_script
-from .bedcache import install_bed
+from .bedcache import default_cache_dir, install_bed
 from .launcher import CRASH_SIGNALS, launch, yade_command, yade_env
 from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, RUN_OUTPUTS, SCENE_OUTPUTS, SCENE_PY,
-                     is_completed, read_run_json, write_run_json)
+                     check_outputs, check_recorded_outputs, is_completed, read_run_json, write_run_json)
 from .rundir import clear as _clear
 
 
@@ -107,8 +108,16 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
         if old.get("spec") != spec.to_dict():
             raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run with different inputs; "
                              "use force (--force) to overwrite it or choose another directory")
+        bad = check_outputs(run_dir)
+        if bad:
+            raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run whose outputs do not match its "
+                             f"completion record: {run_dir / bad}; use force (--force) to run it again")
         return RunResult("skipped", run_dir, old.get("exit_code"), 0.0, "already completed (use force to re-run)",
                          old.get("steps"), old.get("sim_time_s"), old)
+    usable_dir(run_dir, "out_dir")
+    if spec.kind == "rockfall":   # the settled-bed cache: one line before anything is written
+        usable_dir(bed_cache_dir if bed_cache_dir is not None else default_cache_dir(),
+                   "bed cache" if bed_cache_dir is not None else "bed cache (ROCKFRAG_BED_CACHE or ~/.cache/rockfrag/beds)")
     run_dir.mkdir(parents=True, exist_ok=True)
     _clear(run_dir, RUN_OUTPUTS + tuple(p.name for p in run_dir.glob("log.crash-*.txt")))
 
@@ -166,6 +175,9 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
             done = json.loads(marker.read_text())
         except json.JSONDecodeError:
             done = {}
+    bad = check_recorded_outputs(run_dir, done) if rc == 0 and done.get("status") == "completed" else None
+    if bad and not message:
+        message = f"invalid output: {bad}"
     if rc == 0 and done.get("status") == "completed" and not message:
         status = "completed"
         message = "completed"
@@ -185,7 +197,7 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
             marker.unlink()
     info["status"] = status
     info["message"] = message
-    for key in ("steps", "sim_time_s", "dt_s", "versions", "summary", "timestep", "loop"):
+    for key in ("steps", "sim_time_s", "dt_s", "versions", "summary", "timestep", "loop", "cpu_s"):
         if key in done:
             info[key] = done[key]
     if "versions" in done:

@@ -16,7 +16,7 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from breakage_plugin import SIZE_LAWS, as_size_law, known_materials, load_material
@@ -24,17 +24,24 @@ from breakage_plugin import SIZE_LAWS, as_size_law, known_materials, load_materi
 from .. import __version__
 from ..core.paths import REPO_ROOT
 from ..core.physics import G_M_PER_S2
+from ..core.toml_locate import locate
+from . import bounds
 SCENE_KINDS = ("drop-weight", "rockfall")
-REPRESENTATIONS = ("polyhedron", "sphere")
+REPRESENTATIONS = ("polyhedron", "sphere", "clump", "polyhedron_above")   # yade_scripts/breakage/replace.py
+SMALL_REPRESENTATIONS = ("sphere", "clump")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
 #: the default size law of the breakage criterion (docs/breakage-model.md says why)
 DEFAULT_SIZE_LAW = "tavares"
 EVENT_RULES = ("impact", "first_drop")              # yade_scripts/breakage/events.py
 DRAW_MODES = ("independent", "paired")              # yade_scripts/draws.py
+END_CRITERIA = ("max_time", "impact_over")   # yade_scripts/run_end.py
+OVERLAP_SPEEDS = ("impact", "current")        # yade_scripts/timestep.py
 
 #: fidelity knobs shared by both scenes
-COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "min_fragment_size_m",
-                   "breakage_period_steps", "fragment_representation")
+COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "timestep_overlap_speed", "collider_verlet_dist",
+                   "min_fragment_size_m",
+                   "breakage_period_steps", "fragment_representation", "polyhedron_above_fraction",
+                   "small_fragment_representation", "clump_max_spheres", "fragment_volume_tol")
 
 
 def _check_number(name, value, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
@@ -61,10 +68,16 @@ class _SceneSpec:
 
     # -- fidelity knobs
     timestep_safety: float = 0.3            # fraction of the P-wave step (yade_scripts/timestep.py)
-    overlap_per_step_fraction: float = 0.002  # v_impact * dt <= this * smallest body size
+    overlap_per_step_fraction: float = 0.002  # v * dt <= this * smallest body size
+    timestep_overlap_speed: str = "impact"  # v of that bound: "impact" speed, or the "current" fastest body
+    collider_verlet_dist: float = -0.5      # InsertionSortCollider.verletDist (< 0: x the smallest radius); cost only
     min_fragment_size_m: float | None = None  # None: 0.1 x the initial rock size
     breakage_period_steps: int = 1          # breakage callback period (steps): 1 resolves the ~20-step impact contacts (docs/breakage-callback.md)
-    fragment_representation: str = "polyhedron"
+    fragment_representation: str = "polyhedron"   # or "sphere", "clump", "polyhedron_above" (docs/breakage-callback.md)
+    polyhedron_above_fraction: float = 0.3  # "polyhedron_above": cells of d_eq >= this x the rock size stay polyhedra
+    small_fragment_representation: str = "sphere"   # "polyhedron_above": the smaller cells as "sphere" or "clump"
+    clump_max_spheres: int = 5              # contact spheres of a clump fragment (plus six mass points)
+    fragment_volume_tol: float = 1e-3       # relative tolerance of the cells' volumes on the sampled ones
     # -- physics / breakage switches
     breakage_enabled: bool = False
     size_law: str = DEFAULT_SIZE_LAW           # Emin(d) and the size factor of S (breakage_plugin/size_law.py)
@@ -94,10 +107,22 @@ class _SceneSpec:
         _check_number("seed", self.seed, lo=0, integer=True)
         _check_number("timestep_safety", self.timestep_safety, lo=0, hi=1.0, lo_open=True)
         _check_number("overlap_per_step_fraction", self.overlap_per_step_fraction, lo=0, hi=0.1, lo_open=True)
+        _check_choice("timestep_overlap_speed", self.timestep_overlap_speed, OVERLAP_SPEEDS)
+        _check_number("collider_verlet_dist", self.collider_verlet_dist, lo=-1.0, hi=1.0)
+        if self.collider_verlet_dist == 0:
+            raise ValueError("collider_verlet_dist must not be 0 (YADE would run the collider every step)")
         if self.min_fragment_size_m is not None:
             _check_number("min_fragment_size_m", self.min_fragment_size_m, lo=0, lo_open=True)
+            b = bounds.BOUNDS["min_fragment_fraction"]
+            bounds.check("min_fragment_size_m", self.min_fragment_size_m / self.rock_size_m(),
+                         what=f"min_fragment_size_m / rock size ({self.min_fragment_size_m!r} / {self.rock_size_m()!r})",
+                         bound=b)
         _check_number("breakage_period_steps", self.breakage_period_steps, lo=1, integer=True)
         _check_choice("fragment_representation", self.fragment_representation, REPRESENTATIONS)
+        _check_number("polyhedron_above_fraction", self.polyhedron_above_fraction, lo=0, hi=1.0)
+        _check_choice("small_fragment_representation", self.small_fragment_representation, SMALL_REPRESENTATIONS)
+        _check_number("clump_max_spheres", self.clump_max_spheres, lo=1, hi=7, integer=True)
+        _check_number("fragment_volume_tol", self.fragment_volume_tol, lo=0, hi=0.5, lo_open=True)
         if not isinstance(self.breakage_enabled, bool):
             raise ValueError(f"breakage_enabled must be true or false, got {self.breakage_enabled!r}")
         _check_choice("size_law", self.size_law, SIZE_LAWS)
@@ -109,11 +134,11 @@ class _SceneSpec:
         if not isinstance(self.breakage_record_only, bool):
             raise ValueError(f"breakage_record_only must be true or false, got {self.breakage_record_only!r}")
         _check_choice("draws", self.draws, DRAW_MODES)
-        _check_number("gravity_m_per_s2", self.gravity_m_per_s2, lo=0)
+        bounds.check("gravity_m_per_s2", self.gravity_m_per_s2)
         _check_number("shape_n_vertices", self.shape_n_vertices, lo=8, hi=500, integer=True)
         _check_number("shape_roughness", self.shape_roughness, lo=0, hi=0.9)
         if self.max_time_s is not None:
-            _check_number("max_time_s", self.max_time_s, lo=0, lo_open=True)
+            bounds.check("max_time_s", self.max_time_s)
         if self.record_period_steps is not None:
             _check_number("record_period_steps", self.record_period_steps, lo=1, integer=True)
         _check_number("vtk_frames", self.vtk_frames, lo=0, hi=10000, integer=True)
@@ -169,13 +194,19 @@ class _SceneSpec:
             "shape": {"n_vertices": int(self.shape_n_vertices), "roughness": float(self.shape_roughness)},
             "fidelity": {"timestep_safety": float(self.timestep_safety),
                          "overlap_per_step_fraction": float(self.overlap_per_step_fraction),
+                         "overlap_speed": self.timestep_overlap_speed,
+                         "collider_verlet_dist": float(self.collider_verlet_dist),
                          "min_fragment_size_m": float(min_frag),
                          "callback_period_steps": int(self.breakage_period_steps),
                          "fragment_representation": self.fragment_representation},
             "breakage": {"enabled": bool(self.breakage_enabled), "period_steps": int(self.breakage_period_steps),
                          "min_fragment_size_m": float(min_frag), "size_law": self.resolved_size_law(),
                          "event_rule": self.event_rule, "record_only": bool(self.breakage_record_only),
-                         "representation": self.fragment_representation},
+                         "representation": self.fragment_representation,
+                         "sphere_below_m": float(self.polyhedron_above_fraction) * self.rock_size_m(),
+                         "small_representation": self.small_fragment_representation,
+                         "clump_max_spheres": int(self.clump_max_spheres),
+                         "volume_tol": float(self.fragment_volume_tol)},
             "draws": {"mode": self.draws, "key": self.draw_key()},
             "guards": {"speed_factor": float(self.guard_speed_factor)},
             "paths": {"repo": str(repo_root) if repo_root else str(REPO_ROOT)},
@@ -206,15 +237,12 @@ class DropWeightSpec(_SceneSpec):
     kind = "drop-weight"
     DRAW_KEY_FIELDS = ("lithology", "particle_size_m", "velocity_m_per_s", "ball_diameter_m", "impactor",
                        "particle_shape")
-    VELOCITY_RANGE_M_PER_S = (0.1, 10.0)
-    SIZE_RANGE_M = (0.001, 0.1)
 
     def validate(self):
+        bounds.check("particle_size_m", self.particle_size_m)   # first: the common checks divide by it
         super().validate()
-        _check_number("particle_size_m", self.particle_size_m, lo=self.SIZE_RANGE_M[0], hi=self.SIZE_RANGE_M[1])
-        _check_number("velocity_m_per_s", self.velocity_m_per_s, lo=self.VELOCITY_RANGE_M_PER_S[0],
-                      hi=self.VELOCITY_RANGE_M_PER_S[1])
-        _check_number("ball_diameter_m", self.ball_diameter_m, lo=0, hi=1.0, lo_open=True)
+        bounds.check("velocity_m_per_s", self.velocity_m_per_s)
+        bounds.check("ball_diameter_m", self.ball_diameter_m)
         _check_choice("impactor", self.impactor, ("ball", "none"))
         _check_choice("particle_shape", self.particle_shape, ("irregular", "cube"))
         _check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
@@ -273,25 +301,48 @@ class RockfallSpec(_SceneSpec):
     bed_seed: int = 0                      # the bed is shared by all block seeds
     placement_gap_fraction: float = 0.01   # gap above the bed, fraction of a bed particle
     stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
+    # -- run end (yade_scripts/run_end.py): "max_time" runs to rest or max_time_s; "impact_over"
+    # also stops once every rock body is at rest or can no longer break (or, breakage off, flies free)
+    end_criterion: str = "impact_over"
+    end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
+    end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
+    end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
+    end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
+    # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
+    # defaults they replace (docs/sweeps.md, bench/bench_paper_grid.py); the drop-weight keeps those
+    timestep_overlap_speed: str = field(default="current", kw_only=True)
+    collider_verlet_dist: float = field(default=-0.1, kw_only=True)
+    fragment_representation: str = field(default="clump", kw_only=True)
 
     kind = "rockfall"
     DRAW_KEY_FIELDS = ("lithology", "block_size_m", "height_m")
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
-                                         "bed_far_field", "bed_free_zone_factor")
+                                         "bed_far_field", "bed_free_zone_factor", "end_criterion")
 
     def validate(self):
+        bounds.check("block_size_m", self.block_size_m)   # first: the common checks divide by it
         super().validate()
-        _check_number("block_size_m", self.block_size_m, lo=0, hi=20.0, lo_open=True)
-        _check_number("height_m", self.height_m, lo=0, hi=2000.0)
-        _check_number("bed_size_ratio", self.bed_size_ratio, lo=2.0, hi=50.0)
-        _check_number("bed_extent_factor", self.bed_extent_factor, lo=1.0, hi=50.0)
-        _check_number("bed_depth_factor", self.bed_depth_factor, lo=0.2, hi=20.0)
+        bounds.check("height_m", self.height_m)
+        bounds.check("bed_size_ratio", self.bed_size_ratio)
+        bounds.check("bed_extent_factor", self.bed_extent_factor)
+        bounds.check("bed_depth_factor", self.bed_depth_factor)
+        n_bed = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor, self.bed_depth_factor)
+        if n_bed > bounds.MAX_BED_SPHERES:
+            raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
+                             f"{self.bed_extent_factor:g}, {self.bed_depth_factor:g}) give about {n_bed:,.0f} bed "
+                             f"spheres, more than {bounds.MAX_BED_SPHERES:,} (the paper's 20 D bed holds about "
+                             "900,000; settling 1e6 takes about two days here)")
         _check_choice("bed_far_field", self.bed_far_field, ("omitted", "fixed"))
         _check_number("bed_free_zone_factor", self.bed_free_zone_factor, lo=1.0, hi=self.bed_extent_factor)
         _check_number("bed_polydispersity", self.bed_polydispersity, lo=0, hi=0.5)
         _check_number("bed_seed", self.bed_seed, lo=0, integer=True)
         _check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
         _check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
+        _check_choice("end_criterion", self.end_criterion, END_CRITERIA)
+        _check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
+        _check_number("end_checks", self.end_checks, lo=1, hi=1000, integer=True)
+        _check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
+        _check_number("end_peak_fraction", self.end_peak_fraction, lo=0, hi=1.0, lo_open=True)
         return self
 
     def rock_size_m(self) -> float:
@@ -326,12 +377,17 @@ class RockfallSpec(_SceneSpec):
             "placement_gap_fraction": float(self.placement_gap_fraction),
             "stop_ke_fraction": float(self.stop_ke_fraction),
             "max_time_s": float(self.max_time_s) if self.max_time_s is not None else self.default_max_time_s(),
+            "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
+                    "rest_speed_m_per_s": float(self.end_rest_speed_fraction) * max(self.impact_velocity_m_per_s(), 1e-3),
+                    "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor),
+                    "peak_fraction": float(self.end_peak_fraction)},
         })
         p["fidelity"].update({"bed_size_ratio": float(self.bed_size_ratio),
                               "bed_extent_factor": float(self.bed_extent_factor),
                               "bed_depth_factor": float(self.bed_depth_factor),
                               "bed_far_field": self.bed_far_field,
-                              "bed_free_zone_factor": float(self.bed_free_zone_factor)})
+                              "bed_free_zone_factor": float(self.bed_free_zone_factor),
+                              "end_criterion": self.end_criterion})
         rec = self.record_period_steps or 50
         p["output"] = {"record_period_steps": int(rec),
                        "vtk_period_s": p["max_time_s"] / self.vtk_frames if self.vtk_frames else None}
@@ -347,44 +403,85 @@ _UNITS = {"particle_size_m": "m (equivalent-sphere diameter)", "block_size_m": "
 SPEC_CLASSES = {"drop-weight": DropWeightSpec, "rockfall": RockfallSpec}
 
 
+class SceneKeyError(ValueError):
+    """A bad scene parameter, with the key path (table, key) it was given at (for the file's line)."""
+
+    def __init__(self, message: str, keypath: tuple = ()):
+        super().__init__(message)
+        self.keypath = tuple(keypath)
+
+
+def _flatten(d: dict) -> tuple[dict, dict]:
+    """(flat dict, key -> key path) of a scene table whose sub-tables group keys; a key given twice
+    (top level and a sub-table, or two sub-tables) is refused, never overridden."""
+    flat, where = {}, {}
+    for k, v in d.items():
+        inner, prefix = (v.items(), (k,)) if isinstance(v, dict) else (((k, v),), ())
+        for kk, vv in inner:
+            path = prefix + (kk,)
+            if isinstance(vv, dict):
+                raise SceneKeyError(f"[{'.'.join(path)}]: scene tables group keys one level deep, not more", path)
+            if kk in flat:
+                def said(p):
+                    return "at the top level" if len(p) == 1 else f"in [{p[0]}]"
+                raise SceneKeyError(f"{kk} is given twice ({said(where[kk])} and {said(path)}): give it once", path)
+            flat[kk], where[kk] = vv, path
+    return flat, where
+
+
 def scene_from_dict(d: dict):
     """A validated spec from a flat dict with ``scene`` = "drop-weight" or "rockfall".
 
-    Sub-tables (e.g. ``[fidelity]`` in a TOML file) are merged into the flat keys. Unknown
+    Sub-tables (e.g. ``[fidelity]`` in a TOML file) group keys: they are merged into the flat
+    keys, and a key given twice is refused (:class:`SceneKeyError`, with the key path). Unknown
     keys are refused, naming them.
     """
     if not isinstance(d, dict):
         raise ValueError(f"scene must be a table/dict, got {type(d).__name__}")
-    flat = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            flat.update(v)
-        else:
-            flat[k] = v
+    flat, where = _flatten(d)
     kind = flat.pop("scene", None)
     if kind not in SPEC_CLASSES:
-        raise ValueError(f"scene must be one of {', '.join(SPEC_CLASSES)}, got {kind!r}")
+        raise SceneKeyError(f"scene must be one of {', '.join(SPEC_CLASSES)}, got {kind!r}", where.get("scene", ()))
     cls = SPEC_CLASSES[kind]
     names = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(flat) - names)
     if unknown:
-        raise ValueError(f"unknown {kind} scene parameter(s): {', '.join(unknown)}")
+        raise SceneKeyError(f"unknown {kind} scene parameter(s): {', '.join(unknown)}", where[unknown[0]])
     required = [f.name for f in dataclasses.fields(cls)
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
     missing = [n for n in required if n not in flat]
     if missing:
         raise ValueError(f"{kind} scene lacks required parameter(s): {', '.join(missing)}")
-    return cls(**flat).validate()
+    try:
+        return cls(**flat).validate()
+    except ValueError as exc:   # the parameter the message starts with: where it was given
+        first = str(exc).split(" ", 1)[0]
+        raise SceneKeyError(str(exc), where.get(first, ())) from None
 
 
 def load_scene_file(path) -> object:
-    """A validated spec from a TOML scene file (keys as in :func:`scene_from_dict`)."""
+    """A validated spec from a TOML scene file (keys as in :func:`scene_from_dict`); errors name
+    the file and the line of the key at fault."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"scene file {str(path)!r} is a directory, not a TOML file")
     if not path.is_file():
         raise ValueError(f"scene file {str(path)!r} does not exist")
     try:
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"scene file {str(path)!r} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start}): a binary file?") from None
+    except OSError as exc:
+        raise ValueError(f"scene file {str(path)!r} cannot be read: {exc.strerror}") from None
+    try:
+        d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"scene file {str(path)!r} is not valid TOML: {exc}") from None
-    return scene_from_dict(d)
+    try:
+        return scene_from_dict(d)
+    except SceneKeyError as exc:
+        line = locate(text, exc.keypath) if exc.keypath else None
+        raise ValueError(f"scene file {str(path)}{f':{line}' if line else ''}: {exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"scene file {str(path)}: {exc}") from None

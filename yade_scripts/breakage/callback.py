@@ -27,7 +27,6 @@ completed; the time step is re-evaluated. See docs/breakage-callback.md.
 from __future__ import annotations
 
 import math
-import os
 import time
 
 import numpy as np
@@ -39,11 +38,11 @@ from breakage_plugin import as_material
 from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, excess_t10, min_specific_energy, size_law_of,
                                        stressing_outcome)
 
-from .energy import (body_kinetic_energy_j, elastic_energy_j, interactions_of, kinetic_energy_j,
-                              vec, world_vertices)
+from .energy import (elastic_energy_j, interactions_of,
+                     scene_kinetic_energy_j, vec, world_vertices)
 from .events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
 from .ledger import BreakageLedger
-from .replace import REPRESENTATIONS, replace_body
+from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
 
 #: default minimum simulated fragment size, as a fraction of the largest initial rock body (d_eq)
 DEFAULT_MIN_SIZE_FRACTION = 0.1
@@ -77,8 +76,10 @@ class BreakageCallback:
     the law's parameters, see ``breakage_plugin/size_law.py``; ``emin_scaling`` is read when
     it is absent), ``event_rule`` ("impact" or "first_drop"), ``record_only`` (track and
     record events, never break), ``representation`` ("polyhedron", "sphere",
-    "polyhedron_above"), optional ``sphere_below_m`` (for "polyhedron_above"), ``end_drop``
-    ("first_drop" end, 0.1), ``end_fraction`` and ``speed_fraction`` ("impact" end, 0.1 each),
+    "clump", "polyhedron_above"), optional ``sphere_below_m`` and ``small_representation``
+    ("sphere" or "clump", for "polyhedron_above"), ``clump_max_spheres`` (5), ``volume_tol``
+    (relative tolerance of the cells' volumes against the sampled fragment volumes, 1e-3),
+    ``end_drop`` ("first_drop" end, 0.1), ``end_fraction`` and ``speed_fraction`` ("impact" end, 0.1 each),
     ``crush_fraction`` (0.5), ``flush_every_calls`` (calls between flushes, 1000; files are also
     written after each breakage: a schedule in wall time would make runs unrepeatable).
     ``params["material"]``: the lithology (Material.to_dict()).
@@ -112,6 +113,12 @@ class BreakageCallback:
         if not (self.min_size_m > 0 and math.isfinite(self.min_size_m)):
             raise ValueError(f"params['breakage']['min_fragment_size_m'] must be > 0, got {ms!r}")
         self.sphere_below_m = float(b.get("sphere_below_m", 0.3 * d0))
+        self.small_representation = b.get("small_representation", "sphere")
+        if self.small_representation not in SMALL_REPRESENTATIONS:
+            raise ValueError(f"params['breakage']['small_representation'] must be one of {SMALL_REPRESENTATIONS}, "
+                             f"got {self.small_representation!r}")
+        self.clump_max_spheres = int(b.get("clump_max_spheres", 5))
+        self.volume_tol = float(b.get("volume_tol", 1e-3))   # cells' volumes within this of the sampled ones
         self.crush_fraction = float(b.get("crush_fraction", 0.5))
         self.flush_every_calls = int(b.get("flush_every_calls", 1000))
         if self.flush_every_calls < 1:
@@ -130,11 +137,18 @@ class BreakageCallback:
         self._emin_cache: dict = {}
         self._last_time = float(O.time)
         self.replace_wall_s = 0.0     # wall time spent replacing bodies (breakage.json, not ledger.csv)
+        self.replace_wall_s_each: list[float] = []    # per replacement, in ledger order (breakage.json)
         self._pending = None          # rows waiting for the "after" energies of the next step
         self._sphere_mat = None
         self.initial_mass_kg = math.fsum(O.bodies[i].state.mass for i in registry.ids())
         self.fines_mass_kg = 0.0
         self.n_calls = 0
+        #: largest ratio, over the events so far, of an event's E to the body's v^2 / 2 when it began
+        #: (how much of its kinetic energy per unit mass an impact stored; run end, yade_scripts/run_end.py)
+        self.energy_ratio = 0.0
+        self._open_speed: dict = {}
+        self._event_last: dict = {}       # body id -> E of its last evaluated event (J/kg)
+        self._event_max: dict = {}        # body id -> largest E of its events (J/kg)
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         for i in registry.ids():
             self._draw_strength(i)
@@ -164,27 +178,31 @@ class BreakageCallback:
 
     def _samples(self, bid: int) -> list:
         O = self.O
-        b = O.bodies[bid]
-        st = b.state
+        st = O.bodies[bid].state          # the rock body's motion (a clump's, for its member spheres)
         out = []
-        for i in b.intrs():
-            if not i.isReal:
-                continue
-            fn = i.phys.normalForce
-            fmag = fn.norm()
-            if not fmag > 0:
-                continue
-            other_id = i.id1 if i.id2 == bid else i.id2
-            ob = O.bodies[other_id]
-            f_on_b = fn if i.id2 == bid else -fn
-            c = i.geom.contactPoint
-            os_ = ob.state
-            v_b = st.vel + st.angVel.cross(c - st.pos)
-            v_o = os_.vel + os_.angVel.cross(c - os_.pos)
-            approach = f_on_b.dot(v_o - v_b) / fmag
-            out.append(ContactSample(other_id=other_id, force_n=float(fmag), approach_m_per_s=float(approach),
-                                     share=self._share(ob), point=(c[0], c[1], c[2])))
+        for cid in self.registry.contact_ids(bid):
+            for i in O.bodies[cid].intrs():
+                if not i.isReal:
+                    continue
+                fn = i.phys.normalForce
+                fmag = fn.norm()
+                if not fmag > 0:
+                    continue
+                other_id = i.id1 if i.id2 == cid else i.id2
+                ob = O.bodies[other_id]
+                f_on_b = fn if i.id2 == cid else -fn
+                c = i.geom.contactPoint
+                os_ = (O.bodies[ob.clumpId] if ob.isClumpMember else ob).state
+                v_b = st.vel + st.angVel.cross(c - st.pos)
+                v_o = os_.vel + os_.angVel.cross(c - os_.pos)
+                approach = f_on_b.dot(v_o - v_b) / fmag
+                out.append(ContactSample(other_id=other_id, force_n=float(fmag), approach_m_per_s=float(approach),
+                                         share=self._share(ob), point=(c[0], c[1], c[2])))
         return out
+
+    def _loaded(self, bid: int, forces) -> bool:
+        """Whether any body carrying the contacts of ``bid`` has a force on it this step."""
+        return any(forces.f(cid).squaredNorm() != 0.0 for cid in self.registry.contact_ids(bid))
 
     # ------------------------------------------------------------------ main entry
     def _place_runner(self):
@@ -238,8 +256,10 @@ class BreakageCallback:
             # no force on the body and no open event: nothing to sample (saves touching its interactions)
             compare = self.registry[bid].generation == 0
             if not self.tracker.is_open(bid) and not (compare and self.compare_tracker.is_open(bid)) \
-                    and forces.f(bid).squaredNorm() == 0.0:
+                    and not self._loaded(bid, forces):
                 continue
+            if not self.tracker.is_open(bid):
+                self._open_speed[bid] = float(O.bodies[bid].state.vel.norm())
             samples = self._samples(bid)
             vel = O.bodies[bid].state.vel
             vel = (vel[0], vel[1], vel[2])
@@ -280,6 +300,28 @@ class BreakageCallback:
             specific_energy_j_per_kg=ev.work_j / m, peak_work_j=ev.peak_work_j,
             loading_work_j=ev.loading_work_j, n_contacts_max=ev.n_contacts_max))
 
+    def replacement_pending(self) -> bool:
+        """True between a replacement and the step after it (its energies not yet measured)."""
+        return self._pending is not None
+
+    def loading_peaked(self, bid: int, fraction: float) -> bool:
+        """True if body ``bid`` has had no event, or its last event's E was at most ``fraction`` of
+        its largest: its loading has passed its peak (run end, yade_scripts/run_end.py)."""
+        peak = self._event_max.get(bid)
+        return peak is None or self._event_last[bid] <= fraction * peak
+
+    def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
+        """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (or the peak
+        work per unit mass of its open event, if larger) would break it: the criterion the events
+        use (``stressing_outcome`` with the body's strength; run end, yade_scripts/run_end.py)."""
+        if self.record_only:
+            return False
+        info = self.registry[bid]
+        m = float(self.O.bodies[bid].state.mass)
+        e = max(float(e_available_j_per_kg), self.tracker.open_peak_j(bid) / m if m > 0 else 0.0)
+        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, info.strength, self.material,
+                                 self.size_law).broke
+
     def _evaluate(self, ev):
         """Apply one finished event to its body (strength criterion); return a partial ledger row if it breaks."""
         O = self.O
@@ -289,6 +331,12 @@ class BreakageCallback:
         e = ev.specific_energy_j_per_kg(m)
         dmg = info.e_damage_j_per_kg
         emin = self._emin(ev.body_id, d)
+        v_open = self._open_speed.pop(ev.body_id, 0.0)
+        if e >= EVENT_LOG_FRACTION * emin:     # the run end's bookkeeping (yade_scripts/run_end.py)
+            if v_open > 0.0:
+                self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
+            self._event_last[ev.body_id] = e
+            self._event_max[ev.body_id] = max(e, self._event_max.get(ev.body_id, 0.0))
         if e < EVENT_LOG_FRACTION * emin:
             return None   # far below Emin: the event does not count (damage unchanged, no breakage), not logged
         out = stressing_outcome(dmg, e, d, info.strength, self.material, self.size_law)
@@ -315,6 +363,10 @@ class BreakageCallback:
     # ------------------------------------------------------------------ replacement
     def _parent_vertices(self, bid):
         b = self.O.bodies[bid]
+        local = self.registry[bid].extra.get("local_vertices")
+        if local is not None:     # a clump: its cell, stored in the clump's frame
+            st = b.state
+            return np.array([vec(st.pos + st.ori * yade.Vector3(*p)) for p in local], dtype=float)
         if isinstance(b.shape, Polyhedra):
             return world_vertices(b)
         if isinstance(b.shape, Sphere):
@@ -326,13 +378,12 @@ class BreakageCallback:
         from breakage_plugin.sampling import sample_fragment_volumes
 
         O = self.O
-        ke0 = kinetic_energy_j(O)
-        el0 = elastic_energy_j(O)
+        ke0, el0 = self._energies()
         for row in rows:
             t_wall0 = time.time()
             pid = row["parent_id"]
             info = self.registry[pid]
-            row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, [pid]))
+            row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, self.registry.contact_ids(pid)))
             row["parent_speed_m_per_s"] = float(O.bodies[pid].state.vel.norm())
             sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
             m_parent = row["parent_mass_kg"]
@@ -345,14 +396,16 @@ class BreakageCallback:
             cev = self.compare_tracker.close(pid, float(O.time))
             if cev is not None:
                 self._record_rule(cev, primary=False, truncated=True)
+            vols = None
             if not targets or len(sample.volumes_m3) == 0:
                 cells, fines_idx, med = [self._parent_vertices(pid)], 0, 0.0
             elif len(targets) == 1:
                 cells, med = [self._parent_vertices(pid)], 0.0
             else:
                 cp = np.array([row["contact_x_m"], row["contact_y_m"], row["contact_z_m"]])
-                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng)
-                cells = frag.cells
+                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng,
+                                           tol=self.volume_tol)
+                cells, vols = frag.cells, frag.volumes_m3
                 med = frag.median_rel_error
                 if sample.fines_volume_m3 > 0:
                     lump = len(targets) - 1
@@ -361,10 +414,12 @@ class BreakageCallback:
             rep = replace_body(O, self.registry, self.params, pid, cells, fines_idx,
                                representation=self.representation, crush_fraction=self.crush_fraction,
                                min_size_m=self.min_size_m, sphere_below_m=self.sphere_below_m,
-                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads)
-            if self.representation != "polyhedron" and self._sphere_mat is None:
+                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads,
+                               cell_volumes_m3=vols, small_representation=self.small_representation,
+                               clump_max_spheres=self.clump_max_spheres)
+            if self._sphere_mat is None:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
-                                         if isinstance(O.bodies[i].shape, Sphere)), None)
+                                         if self.registry[i].representation == "sphere"), None)
             self.fines_mass_kg += rep.fines_mass_kg
             for i in rep.fragment_ids:
                 self._draw_strength(i)
@@ -381,7 +436,9 @@ class BreakageCallback:
                 geometry_median_rel_error=med, representation=self.representation,
                 fragment_ids=list(rep.fragment_ids), kinetic_before_j=ke0, elastic_before_j=el0,
             )
-            self.replace_wall_s += time.time() - t_wall0
+            wall_s = time.time() - t_wall0
+            self.replace_wall_s += wall_s
+            self.replace_wall_s_each.append(wall_s)
             self._record_fines(row, sample, rep.fines_mass_kg)
             self.ledger.ledger.append(row)
         self._update_timestep()
@@ -420,10 +477,15 @@ class BreakageCallback:
             r.iterPeriod = self._saved_period
             self._saved_period = None
 
+    def _energies(self):
+        """(kinetic energy of the scene, elastic energy in the contacts of rock bodies) (J): what a
+        replacement can change (bed-bed contacts are not touched; summing their energy in Python
+        cost more than the replacement itself in a 9,000-sphere bed)."""
+        ids = [c for i in self.registry.ids() for c in self.registry.contact_ids(i)]
+        return scene_kinetic_energy_j(), elastic_energy_j(self.O, interactions_of(self.O, ids))
+
     def _complete_pending(self):
-        O = self.O
-        ke1 = kinetic_energy_j(O)
-        el1 = elastic_energy_j(O)
+        ke1, el1 = self._energies()
         for row in self._pending:
             row["kinetic_after_j"] = ke1
             row["elastic_after_j"] = el1
@@ -464,7 +526,7 @@ class BreakageCallback:
             min_fragment_size_m=self.min_size_m, representation=self.representation,
             size_law=self.size_law.to_dict(), event_rule=self.event_rule, record_only=self.record_only,
             calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
-            replace_wall_s=self.replace_wall_s,
+            replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
         )
 
     def flush(self):
