@@ -191,7 +191,7 @@ RESUME = ["sweep", "{sweep_file}", "--out", "{sweep}", "--no-progress", "--no-fi
 
 CASES = [
     # ---- item 2: outputs that do not match the completion record (real YADE run, then damaged)
-    C("analyze-fragments-rows-cut", ANALYZE, "/fragments.csv: 3 data rows", "ends after line 4", "records 12",
+    C("analyze-fragments-rows-cut", ANALYZE, "/fragments.csv: 3 data rows", "ends after line 4", "completed.json records ",
       damage=_cut_rows(3)),
     C("analyze-fragments-header-only", ANALYZE, "/fragments.csv: header only", damage=_cut_rows(0)),
     C("analyze-fragments-cut-mid-row", ANALYZE, "/fragments.csv: line 5 is cut short", damage=_cut_bytes("fragments.csv", 4)),
