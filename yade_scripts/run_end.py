@@ -15,11 +15,14 @@ and every rock body is *done*:
   the largest ratio seen so far in the run of an event's E to v^2 / 2 of its body when the
   event began (the breakage callback's ``energy_ratio``: the first impact on a loose bed
   stores about 1e-3 of v^2 / 2, a rigid anvil about all of it). The body cannot break if
-  Pb(E'cum + max(k e, peak work per unit mass of its open event)) = 0, with the callback's
-  own Pb (the model's Eqs. 6-8 with the body's stored damage), and its loading has passed
-  its peak: its last event's E was at most ``peak_fraction`` (0.5) of its largest (a body
-  without events passes; early in an impact the events still grow: a 0.5 m ls_sandstone
-  block at 22 m/s had events of 0.071, 0.011, 0.216, 0.137 J/kg in its first millisecond).
+  an event of (under the "impact" event rule) k e plus the peak work per unit mass of its
+  open impact, or (under "first_drop") the larger of the two, would not break it under the
+  callback's own criterion (``stressing_outcome``: above Emin(d), Pb of its stored damage
+  plus the excess reaching its strength), and (under "first_drop") its loading has passed
+  its peak: its last
+  event's E was at most ``peak_fraction`` (0.5) of its largest (a body without events
+  passes; early in an impact the events still grow: a 0.5 m ls_sandstone block at 22 m/s
+  had events of 0.071, 0.011, 0.216, 0.137 J/kg in its first millisecond).
   No body counts as such before the run's first event has been evaluated; or
 * **separating** (breakage off): it touches nothing (in flight).
 

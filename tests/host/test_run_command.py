@@ -28,6 +28,11 @@ def test_breakage_is_on_unless_no_breakage():
         off = spec_from_args(parse(["run", kind, "--lithology", "limestone", *args, "--no-breakage", "--out", "D"]))
         assert on.breakage_enabled is True and off.breakage_enabled is False
         assert on.replace(breakage_enabled=False) == off
+        # --set breakage_enabled is taken on its own; with --no-breakage it is refused in one line
+        base = ["run", kind, "--lithology", "limestone", *args, "--out", "D"]
+        assert spec_from_args(parse(base + ["--set", "breakage_enabled=false"])) == off
+        with pytest.raises(ValueError, match="--set breakage_enabled conflicts with --no-breakage"):
+            spec_from_args(parse(base + ["--no-breakage", "--set", "breakage_enabled=true"]))
 
 
 def test_scene_file_form(tmp_path):

@@ -48,6 +48,7 @@ REAL_SWEEP = textwrap.dedent("""\
     min_fragment_size_m = 0.04
     vtk_frames = 0
     breakage_enabled = true
+    size_law = "vogel_peukert"    # breaks at the first impact (the default law breaks nothing in this small scene)
     """)
 RUN = ["run", "rockfall", "--lithology", "limestone", "--height", "2", "--out", "{t}/o", "--quiet"]
 RUN1 = RUN + ["--block-size", "1"]
@@ -219,7 +220,8 @@ CASES = [
                                  "--seed", "1", "--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=2.0",
                                  "--set", "bed_depth_factor=0.5", "--set", "max_time_s=0.0013",
                                  "--set", "min_fragment_size_m=0.04", "--set", "vtk_frames=0",
-                                 "--set", "breakage_enabled=true", "--out", "{run}", "--quiet"],
+                                 "--set", "breakage_enabled=true", "--set", 'size_law="vogel_peukert"',
+                                 "--out", "{run}", "--quiet"],
       "--out", "do not match its completion record", "/fragments.csv: 3 data rows", damage=_cut_rows(3)),
     # ---- item 3: bounds on sizes, heights, speeds and volumes; the time limit
     C("run-block-size-1e-6", RUN + ["--block-size", "1e-6"], "--block-size 1e-06", "block_size_m must be >= 0.05"),

@@ -20,7 +20,7 @@ TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, max
 
 def test_impact_over_stops_early_and_records_why(tmp_path):
     spec = RockfallSpec("limestone", 0.2, 2.0, 1, end_criterion="impact_over", timestep_overlap_speed="current",
-                        **TINY)
+                        **{**TINY, "max_time_s": 0.1})   # its one impact event lasts about 28 ms
     res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
     assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
     info = read_run_json(res.run_dir)

@@ -67,7 +67,8 @@ def add_parser(subparsers) -> None:
 
 #: spec field -> the sub-command option that sets it (a --set of it is refused: one value per field)
 OPTION_OF = {"lithology": "--lithology", "seed": "--seed", "block_size_m": "--block-size", "height_m": "--height",
-             "particle_size_m": "--particle-size", "velocity_m_per_s": "--velocity"}
+             "particle_size_m": "--particle-size", "velocity_m_per_s": "--velocity",
+             "breakage_enabled": "--no-breakage"}
 
 
 def _overrides(items) -> dict:
@@ -106,7 +107,8 @@ def spec_from_args(args):
              "height_m": args.height, "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
     else:
         raise ValueError("give a scene: rockfrag run drop-weight|rockfall ... or rockfrag run --scene FILE")
-    given = {k for k in d if k != "seed" or args.seed is not None}
+    # options given on the command line (seed and breakage have defaults: given only when named)
+    given = {k for k in d if (k != "seed" or args.seed is not None) and (k != "breakage_enabled" or not args.breakage)}
     for name in over:
         if name in given:
             raise ValueError(f"--set {name} conflicts with {OPTION_OF[name]} (which sets {name}): give one of them")

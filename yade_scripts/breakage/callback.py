@@ -305,20 +305,30 @@ class BreakageCallback:
         return self._pending is not None
 
     def loading_peaked(self, bid: int, fraction: float) -> bool:
-        """True if body ``bid`` has had no event, or its last event's E was at most ``fraction`` of
-        its largest: its loading has passed its peak (run end, yade_scripts/run_end.py)."""
+        """True if the loading of body ``bid`` has passed its peak (run end, yade_scripts/run_end.py).
+
+        Under the "impact" rule an event is the whole impact, and :meth:`could_break` bounds what
+        an open one may still store: always True. Under "first_drop" an impact is cut into events: the body has had
+        no event, or its last event's E was at most ``fraction`` of its largest."""
+        if self.event_rule == "impact":
+            return True     # could_break adds what an open impact may still store to its peak
         peak = self._event_max.get(bid)
         return peak is None or self._event_last[bid] <= fraction * peak
 
     def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
-        """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (or the peak
-        work per unit mass of its open event, if larger) would break it: the criterion the events
+        """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (plus the peak
+        work per unit mass of its open event under "impact"; the larger of the two under
+        "first_drop") would break it: the criterion the events
         use (``stressing_outcome`` with the body's strength; run end, yade_scripts/run_end.py)."""
         if self.record_only:
             return False
         info = self.registry[bid]
         m = float(self.O.bodies[bid].state.mass)
-        e = max(float(e_available_j_per_kg), self.tracker.open_peak_j(bid) / m if m > 0 else 0.0)
+        open_peak = self.tracker.open_peak_j(bid) / m if m > 0 else 0.0
+        if self.event_rule == "impact":     # the open impact's work so far plus what it may still store
+            e = open_peak + float(e_available_j_per_kg)
+        else:
+            e = max(float(e_available_j_per_kg), open_peak)
         return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, info.strength, self.material,
                                  self.size_law).broke
 
