@@ -102,3 +102,14 @@ def test_unfittable_data_is_refused(func, args, match):
         func(*args, n_boot=10) if func is not F.fit_linear else func(*args)
     rec = F.try_fit(func, *args, n_boot=10)
     assert rec["ok"] is False and rec["reason"]
+
+
+def test_r2_has_a_bootstrap_interval_around_it():
+    rng = np.random.default_rng(3)
+    l = np.repeat([1.0, 2.0, 5.0, 10.0, 20.0, 50.0], 4)
+    br = F.saturation(l, 0.8, 0.1) + rng.normal(0, 0.03, l.size)
+    for fit in (F.fit_saturation(l, br, n_boot=200), F.fit_weibull_linearised(np.abs(br) + 0.01, n_boot=200)):
+        d = fit.to_dict()
+        lo, hi = d["r2_ci95"]
+        assert lo < hi <= 1.0 and lo <= d["r2"] + 0.05     # the interval is around the fit's R^2 (bootstrap: not centred)
+    assert F.fit_saturation(l, br, n_boot=0).to_dict()["r2_ci95"] == [None, None]

@@ -168,10 +168,12 @@ def _ls_fit(model, f, x, y, p0, bounds, names, n_boot, seed, extra=None):
         xi, yi = x[idx], y[idx]
         if np.unique(xi).size < k or np.all(yi == 0):
             return None
-        return _curve_fit(f, xi, yi, popt, bounds)[0]
+        pi = _curve_fit(f, xi, yi, popt, bounds)[0]
+        return np.append(pi, _r2(yi, f(xi, *pi)))     # the resample's R^2 too (its interval)
 
-    boot, n_ok = _bootstrap(n, refit, n_boot, seed) if n_boot else (np.zeros((0, k)), 0)
+    boot, n_ok = _bootstrap(n, refit, n_boot, seed) if n_boot else (np.zeros((0, k + 1)), 0)
     ci = _percentile_ci(boot, n_boot) if n_boot else None
+    extra = {**(extra or {}), "r2_ci95": [_f(ci[0][k]), _f(ci[1][k])] if ci is not None else [None, None]}
     params = {}
     for j, name in enumerate(names):
         params[name] = dict(value=popt[j],
@@ -182,7 +184,7 @@ def _ls_fit(model, f, x, y, p0, bounds, names, n_boot, seed, extra=None):
               f"from the curve_fit covariance ({dof} degrees of freedom)")
     if ci is None:
         method += ". Bootstrap interval not available (too few successful refits)"
-    return Fit(model, params, r2, n, method, extra or {})
+    return Fit(model, params, r2, n, method, extra)
 
 
 # --------------------------------------------------------------------------- models
@@ -269,10 +271,10 @@ def fit_weibull_linearised(br, n_boot: int = DEFAULT_N_BOOT, seed: int = 0) -> F
         s = b[idx]
         if np.unique(s).size < 2:
             return None
-        mm, bb, *_ = _weibull_line(s)
-        return np.array([mm, bb])
+        mm, bb, rr, *_ = _weibull_line(s)
+        return np.array([mm, bb, rr.rvalue ** 2])
 
-    boot, n_ok = _bootstrap(b.size, refit, n_boot, seed) if n_boot else (np.zeros((0, 2)), 0)
+    boot, n_ok = _bootstrap(b.size, refit, n_boot, seed) if n_boot else (np.zeros((0, 3)), 0)
     ci = _percentile_ci(boot, n_boot) if n_boot else None
     tq = stats.t.ppf(0.975, b.size - 2) if b.size > 2 else float("nan")
     params = {"m": dict(value=m, ci95=[ci[0][0], ci[1][0]] if ci is not None else [None, None],
@@ -282,7 +284,8 @@ def fit_weibull_linearised(br, n_boot: int = DEFAULT_N_BOOT, seed: int = 0) -> F
               f"numpy default_rng(seed={seed}); {n_ok} refits succeeded. ci95_cov (m only): t-interval from the "
               f"regression slope's standard error")
     return Fit("ln ln(1/Ps) = m ln Br - m ln Br0", params, res.rvalue ** 2, b.size, method,
-               extra={"plotting_position": "Bernard median rank (i - 0.3)/(n + 0.4), ascending Br",
+               extra={"r2_ci95": [_f(ci[0][2]), _f(ci[1][2])] if ci is not None else [None, None],
+                      "plotting_position": "Bernard median rank (i - 0.3)/(n + 0.4), ascending Br",
                       "n_nonpositive": n_zero, "paper": PAPER["weibull_linearised"]})
 
 

@@ -39,6 +39,45 @@ def _against(p, paper_value, name):
     return f"{name} = {_g(v)} against the paper's {paper_value:g}: difference {diff:+.3g}{rel}; {where}."
 
 
+def _r2_text(f) -> str:
+    lo, hi = (f.get("r2_ci95") or [None, None])
+    ci = f" [{_g(lo, '.3f')}, {_g(hi, '.3f')}]" if lo is not None and hi is not None else ""
+    return f"{_g(f.get('r2'), '.4f')}{ci}"
+
+
+def master_curve_evidence(breakage: pd.DataFrame) -> list[str]:
+    """What the runs say about eta = k1 l^k2 (paper Eq. 13), from breakage.csv alone.
+
+    With F0 a single block and Fc, Fu on a fixed relative size range, Bp (Eq. 12) is the
+    same for every run of a lithology, so eta = Br / (1 - exp(-Bp)) is Br times a constant
+    per lithology and follows Br: a Br that rises with l gives a rising eta (k2 >= 0).
+    The lines state the measured spread of Bp and of eta / Br per lithology and the rank
+    correlation (Spearman) of Br and of eta with l.
+    """
+    from scipy import stats
+
+    if not len(breakage) or not {"Bp", "eta", "Br", "l"} <= set(breakage.columns):
+        return []
+    L = ["| lithology | n | Bp min | Bp max | η/Br min | η/Br max | Spearman ρ(Br, l) [p] | Spearman ρ(η, l) [p] |",
+         "|---|---|---|---|---|---|---|---|"]
+    for lith, g in breakage.groupby("lithology"):
+        pos = g[g["Br"] > 0]
+        ratio = pos["eta"] / pos["Br"]
+        rb = stats.spearmanr(g["l"], g["Br"]) if g["l"].nunique() > 1 and g["Br"].nunique() > 1 else None
+        re_ = stats.spearmanr(g["l"], g["eta"]) if g["l"].nunique() > 1 and g["eta"].nunique() > 1 else None
+        fmt = (lambda r: f"{r.statistic:+.2f} [{r.pvalue:.2g}]" if r is not None else "n/a")
+        L.append(f"| {lith} | {len(g)} | {g['Bp'].min():.6g} | {g['Bp'].max():.6g} | "
+                 f"{_g(ratio.min() if len(ratio) else None, '.6g')} | {_g(ratio.max() if len(ratio) else None, '.6g')} | "
+                 f"{fmt(rb)} | {fmt(re_)} |")
+    spread = float((breakage.groupby("lithology")["Bp"].agg(lambda b: b.max() / b.min() - 1 if b.min() > 0 else float("nan"))).max())
+    L += ["", f"Bp varies by at most {100 * spread:.2g} % within a lithology: with a single-block F0 and a fixed "
+          "relative size range it is a constant of the lithology, so η = Br/[1 − exp(−Bp)] is Br times a "
+          "constant and rises wherever Br rises with l. A master curve with k2 < 0 (the paper's −0.15) needs η "
+          "to fall with l, i.e. Br to fall with l at fixed Bp; where ρ(Br, l) > 0 above, η rises with l in "
+          "that lithology (ρ(η, l) has the same sign), which k2 < 0 cannot describe.", ""]
+    return L
+
+
 def _fig(figure_names, stem, caption):
     if f"{stem}.png" not in figure_names:
         return f"*(figure {stem} not made)*\n"
@@ -116,11 +155,11 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
     L += ["## Relative breakage against length ratio", "", _fig(names, "br_vs_l",
           "Br against l = h/D per lithology, with the fitted saturation curves Br = a(1 − exp(−b l))."),
           *_contact_sheet_lines(figure_paths),
-          "| lithology | n | a [95 %] | b [95 %] | R² |", "|---|---|---|---|---|"]
+          "| lithology | n | a [95 %] | b [95 %] | R² [95 %] |", "|---|---|---|---|---|"]
     for lith, f in fits.get("saturation", {}).items():
         if f.get("ok"):
             a, b = f["params"]["a"], f["params"]["b"]
-            L.append(f"| {lith} | {f['n']} | {_g(a['value'])} {_ci(a)} | {_g(b['value'])} {_ci(b)} | {_g(f['r2'], '.4f')} |")
+            L.append(f"| {lith} | {f['n']} | {_g(a['value'])} {_ci(a)} | {_g(b['value'])} {_ci(b)} | {_r2_text(f)} |")
         else:
             L.append(f"| {lith} | – | fit not possible: {f.get('reason')} | | |")
     L += ["", "Paper: the saturation form is reported per lithology, but a and b are not given numerically, "
@@ -135,7 +174,7 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
         k1, k2 = mc["params"]["k1"], mc["params"]["k2"]
         L += [f"| k1 | {_g(k1['value'])} {_ci(k1)} | {p['k1']} |",
               f"| k2 | {_g(k2['value'])} {_ci(k2)} | {p['k2']} |",
-              f"| R² | {_g(mc['r2'], '.4f')} (n = {mc['n']}) | > {p['r2_min']} |", "",
+              f"| R² [95 %] | {_r2_text(mc)} (n = {mc['n']}) | > {p['r2_min']} |", "",
               "- " + _against(k1, p["k1"], "k1"), "- " + _against(k2, p["k2"], "k2"),
               f"- R² = {_g(mc['r2'], '.4f')} is {'above' if (mc['r2'] or 0) > p['r2_min'] else 'below'} "
               f"the paper's {p['r2_min']}."]
@@ -143,13 +182,14 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
             L.append(f"- {mc['note']}.")
     else:
         L += [f"| k1, k2 | fit not possible: {mc.get('reason')} | {p['k1']}, {p['k2']} |"]
+    L += ["", "### What the data say about the master curve", "", *master_curve_evidence(breakage)]
     L += ["", "## Sensitivity of Br to Bp", "", _fig(names, "sensitivity_br_bp",
           "Br = η(l)[1 − exp(−Bp)] for several l: solid this study's master curve, dashed the paper's; points: runs."),
           ""]
     # Weibull
     L += ["## Weibull analysis of Br (paper Eqs. 14-17)", "", _fig(names, "weibull",
           "Linearised Weibull plot ln ln(1/Ps) against ln Br (Bernard median rank), inset m against mean g h."),
-          "| lithology | n | m lin. [95 %] | Br0 lin. [95 %] | R² lin. | m MLE [95 %] | λ MLE [95 %] | KS p |",
+          "| lithology | n | m lin. [95 %] | Br0 lin. [95 %] | R² lin. [95 %] | m MLE [95 %] | λ MLE [95 %] | KS p |",
           "|---|---|---|---|---|---|---|---|"]
     for lith, f in fits.get("weibull_linearised", {}).items():
         g = fits.get("weibull_mle", {}).get(lith, {})
@@ -159,7 +199,7 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
                    f"{_g(g['params']['lambda']['value'])} {_ci(g['params']['lambda'])} | {_g(g.get('ks_pvalue'), '.2f')}"
                    if g.get("ok") else f"not possible: {g.get('reason')} | | ")
             L.append(f"| {lith} | {f['n']} | {_g(m['value'])} {_ci(m)} | {_g(b0['value'])} {_ci(b0)} | "
-                     f"{_g(f['r2'], '.4f')} | {mle} |")
+                     f"{_r2_text(f)} | {mle} |")
         else:
             L.append(f"| {lith} | – | fit not possible: {f.get('reason')} | | | | | |")
     r2s = [f["r2"] for f in fits.get("weibull_linearised", {}).values() if f.get("ok") and f.get("r2") is not None]
