@@ -309,6 +309,8 @@ CASES = [
     C("set-block-size-and-option", RUN1 + ["--set", "block_size_m=2"], "--set block_size_m conflicts with --block-size"),
     C("set-height-and-option", RUN1 + ["--set", "height_m=3"], "--set height_m conflicts with --height"),
     C("set-seed-and-option", RUN1 + ["--seed", "2", "--set", "seed=3"], "--set seed conflicts with --seed"),
+    C("set-breakage-and-no-breakage", RUN1 + ["--no-breakage", "--set", "breakage_enabled=true"],
+      "--set breakage_enabled conflicts with --no-breakage"),
     C("set-scene", RUN1 + ["--set", "scene='drop-weight'"], "--set scene=...: the scene is the sub-command"),
     C("set-unknown-field", RUN1 + ["--set", "bogus=1"], "unknown rockfall scene parameter(s): bogus"),
     C("set-without-equals", RUN1 + ["--set", "timestep_safety"], "--set expects NAME=VALUE"),
