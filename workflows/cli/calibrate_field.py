@@ -6,6 +6,7 @@ import sys
 
 from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
                          number as _number)
+from .run_options import add_executor_options, executor_from_args
 
 
 def add_parser(subparsers):
@@ -35,10 +36,7 @@ def add_parser(subparsers):
                    help="smallest simulated fragment / its block's size (default 0.25, as rockfrag validate)")
     p.add_argument("--no-run", action="store_true", help="use the record runs already in DIR, run nothing")
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one record run (s)")
-    p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address")
-    p.add_argument("--dask-local", default=None, metavar="N", help="Dask LocalCluster of N workers")
-    p.add_argument("--no-progress", action="store_true", help="no progress lines")
+    add_executor_options(p, progress_help="no progress lines")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory (records and results)")
     p.set_defaults(func=main)
     return p
@@ -48,7 +46,6 @@ def main(args) -> int:
     from ..analysis import field_fit as ff
     from ..studies import field_calibration as fc
     from ..studies.field_records import run_records
-    from ..sweep.executors import make_executor
 
     events = events_from_args(args)
     k = _number("--ibsd-seeds", args.ibsd_seeds, 1, 1000, integer=True)
@@ -59,9 +56,7 @@ def main(args) -> int:
     families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
     fidelity = bed_fidelity_from_args(args)
     mff = min_fragment_fraction_from_args(args)
-    workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
-    dask_local = _number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
-    executor = None if args.no_run else make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
+    executor = None if args.no_run else executor_from_args(args)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSDs are SYNTHETIC (seeds 1..{k}, docs/validation.md)")
     records = run_records(events, args.out, ibsd_seeds=range(1, k + 1), ibsd_csv=args.ibsd, executor=executor,

@@ -1,6 +1,8 @@
 """``rockfrag study [--out DIR] [--preset quick|paper]``: the main job (sweep, analysis, report)."""
 from __future__ import annotations
 
+from .run_options import add_executor_options, add_figures_option, executor_from_args, figure_writer_from_args
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
@@ -15,22 +17,17 @@ def add_parser(subparsers):
     p.add_argument("--out", metavar="DIR", default="results/study", help="study directory (default: results/study)")
     p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="which study (default: quick)")
     p.add_argument("--retry-failed", action="store_true", help="also re-run points that failed before")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="local workers (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", default=None, help="run the sweep on a Dask scheduler")
-    p.add_argument("--dask-local", type=int, metavar="N", default=None, help="run the sweep on a Dask LocalCluster")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--no-figures", action="store_true",
-                   help="no pictures in the run directories (figures/initial.png, final.png)")
+    add_executor_options(p)
+    add_figures_option(p)
     p.set_defaults(func=main)
     return p
 
 
 def main(args) -> int:
-    from ..sweep.executors import make_executor
     from ..studies.study import run_study
 
-    executor = make_executor(workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local)
-    figures = None if args.no_figures else _figure_writer()
+    executor = executor_from_args(args)
+    figures = figure_writer_from_args(args)
     try:
         res = run_study(args.out, preset=args.preset, executor=executor, retry_failed=args.retry_failed,
                         progress=not args.no_progress, after_run=figures)
@@ -42,8 +39,3 @@ def main(args) -> int:
     ok = not res.sweep_result.failed and res.analysis_error is None
     return 0 if ok else 1
 
-
-def _figure_writer():
-    from ..present.run_figures import RunFigureWriter
-
-    return RunFigureWriter()

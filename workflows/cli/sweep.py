@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import sys
 
+from .run_options import add_executor_options, add_figures_option, executor_from_args, figure_writer_from_args
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
@@ -18,19 +20,12 @@ def add_parser(subparsers):
     p.add_argument("sweep_file", metavar="SWEEP_FILE", help="the sweep file (TOML)")
     p.add_argument("--out", metavar="DIR", help="sweep directory (run dirs, sweep.json, points.csv)")
     p.add_argument("--retry-failed", action="store_true", help="also re-run points that failed before")
-    p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="run on a Dask distributed scheduler, e.g. tcp://host:8786")
-    p.add_argument("--dask-local", type=int, metavar="N", default=None,
-                   help="run on a Dask LocalCluster of N single-threaded workers")
+    add_executor_options(p)
     p.add_argument("--export-yade-batch", metavar="FILE", default=None,
                    help="write an equivalent yade-batch table to FILE (and a driver script beside it); "
                         "prepares the run directories under --out, runs nothing")
     p.add_argument("--list", action="store_true", help="check the file, list the points and their state, run nothing")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--no-figures", action="store_true",
-                   help="no pictures in the run directories (figures/initial.png, final.png)")
+    add_figures_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -64,15 +59,10 @@ def main(args) -> int:
         return 0
     if not args.out:
         raise ValueError("--out DIR is required (the sweep directory)")
-    from ..sweep.executors import make_executor
     from ..sweep.driver import run_sweep
 
-    executor = make_executor(workers=args.workers, scheduler=args.scheduler, dask_local=args.dask_local)
-    figures = None
-    if not args.no_figures:
-        from ..present.run_figures import RunFigureWriter
-
-        figures = RunFigureWriter()
+    executor = executor_from_args(args)
+    figures = figure_writer_from_args(args)
     try:
         res = run_sweep(sweep, args.out, executor=executor, retry_failed=args.retry_failed,
                         progress=not args.no_progress, after_run=figures)

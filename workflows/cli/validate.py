@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
                          number as _number)
+from .run_options import add_executor_options, executor_from_args
 
 
 def add_parser(subparsers):
@@ -31,17 +32,13 @@ def add_parser(subparsers):
                         "default is 0.1); smaller ones become fines (counted per size class)")
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one block's run (s)")
     p.add_argument("--retry-failed", action="store_true", help="re-run blocks whose run failed before")
-    p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler address")
-    p.add_argument("--dask-local", default=None, metavar="N", help="Dask LocalCluster of N workers")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_executor_options(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.set_defaults(func=main)
     return p
 
 
 def main(args) -> int:
-    from ..sweep.executors import make_executor
     from ..studies.validation import run_validation
 
     events = events_from_args(args)
@@ -50,9 +47,7 @@ def main(args) -> int:
     fidelity = bed_fidelity_from_args(args)
     if args.fragment_representation:
         fidelity["fragment_representation"] = args.fragment_representation
-    workers = _number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
-    dask_local = _number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
-    executor = make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
+    executor = executor_from_args(args)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSD of {', '.join(events)} is SYNTHETIC (docs/validation.md)")
     mff = min_fragment_fraction_from_args(args)

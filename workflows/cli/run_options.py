@@ -1,0 +1,41 @@
+"""Options shared by the commands that run many scenes (sweep, study, validate, calibrate-field).
+
+Where the runs go (``--workers`` local YADE processes, or ``--scheduler`` / ``--dask-local``
+for Dask), whether progress is shown, and whether each completed run gets its pictures
+(``--no-figures``). Values are checked here, in one line naming the option.
+"""
+from __future__ import annotations
+
+from .field_args import number
+
+
+def add_executor_options(p, progress_help: str = "no progress bar") -> None:
+    """--workers, --scheduler, --dask-local, --no-progress."""
+    p.add_argument("--workers", default=None, metavar="N", help="local YADE processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler, e.g. tcp://host:8786")
+    p.add_argument("--dask-local", default=None, metavar="N", help="run on a Dask LocalCluster of N single-threaded workers")
+    p.add_argument("--no-progress", action="store_true", help=progress_help)
+
+
+def executor_from_args(args):
+    """The executor asked for (``workflows/sweep/executors.make_executor``), options checked first."""
+    from ..sweep.executors import make_executor
+
+    workers = number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
+    dask_local = number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
+    return make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
+
+
+def add_figures_option(p) -> None:
+    p.add_argument("--no-figures", action="store_true",
+                   help="no pictures in the run directories (figures/initial.png, final.png)")
+
+
+def figure_writer_from_args(args):
+    """A ``RunFigureWriter`` (the after-run hook that draws each completed run), or None with --no-figures."""
+    if args.no_figures:
+        return None
+    from ..present.run_figures import RunFigureWriter
+
+    return RunFigureWriter()
