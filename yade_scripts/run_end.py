@@ -15,15 +15,19 @@ and every rock body is *done*:
   the largest ratio seen so far in the run of an event's E to v^2 / 2 of its body when the
   event began (the breakage callback's ``energy_ratio``: the first impact on a loose bed
   stores about 1e-3 of v^2 / 2, a rigid anvil about all of it). The body cannot break if
-  an event of (under the "impact" event rule) k e plus the peak work per unit mass of its
-  open impact, or (under "first_drop") the larger of the two, would not break it under the
-  callback's own criterion (``stressing_outcome``: above Emin(d), Pb of its stored damage
-  plus the excess reaching its strength), and (under "first_drop") its loading has passed
-  its peak: its last
-  event's E was at most ``peak_fraction`` (0.5) of its largest (a body without events
-  passes; early in an impact the events still grow: a 0.5 m ls_sandstone block at 22 m/s
-  had events of 0.071, 0.011, 0.216, 0.137 J/kg in its first millisecond).
-  No body counts as such before the run's first event has been evaluated; or
+  an event of k e would not break it under the callback's own criterion
+  (``stressing_outcome``: above Emin(d), Pb of its stored damage plus the excess reaching
+  its strength). Under the default "impact" event rule one event is the whole impact, which
+  in a loose bed can outlast the run: for a body whose impact is open, the test is on its
+  loading work per unit mass so far plus k e, with the impact's own ratio in k too (its
+  loading work so far over the mechanical energy it has lost since the impact began, once
+  that loss is 5 % of v^2 / 2; before, the body stays active). Under "first_drop" the
+  larger of k e and the open event's peak W counts, and its loading must have passed its
+  peak: its last event's E at most ``peak_fraction`` (0.5) of its largest (a body without
+  events passes; early in an impact the events still grow: a 0.5 m ls_sandstone block at
+  22 m/s had events of 0.071, 0.011, 0.216, 0.137 J/kg in its first millisecond).
+  No body counts as such before the run's first event has been evaluated (or, under
+  "impact", its own open impact gives a ratio); or
 * **separating** (breakage off): it touches nothing (in flight).
 
 With breakage on, a body in flight is never "done" by separating alone: it falls back
@@ -79,10 +83,14 @@ class ImpactOver:
             if touching and speed < self.rest_speed_m_per_s:
                 counts["at_rest"] += 1
             elif self.breakage is not None:
+                e_now = self._specific_energy(b, info)
                 ratio = self.breakage.energy_ratio      # 0 until an event has been evaluated: wait for one
+                if self.breakage.event_rule == "impact" and self.breakage.tracker.is_open(bid):
+                    r_open = self.breakage.open_impact_ratio(bid, e_now)   # None: too early in the impact
+                    ratio = -1.0 if r_open is None else max(ratio, r_open)
                 k = min(self.energy_factor * ratio, 1.0)
                 if (ratio <= 0.0 or not self.breakage.loading_peaked(bid, self.peak_fraction)
-                        or self.breakage.could_break(bid, k * self._specific_energy(b, info))):
+                        or self.breakage.could_break(bid, k * e_now)):
                     counts["active"] += 1
                 else:
                     counts["cannot_break"] += 1

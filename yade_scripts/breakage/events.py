@@ -195,6 +195,14 @@ class EventTracker:
     def is_open(self, body_id: int) -> bool:
         return body_id in self._open
 
+    def open_energy_j(self, body_id: int) -> float:
+        """The energy (J) the open event of ``body_id`` would have if it closed now, by the rule:
+        its loading work ("impact") or its peak W ("first_drop"); 0 if none is open."""
+        ev = self._open.get(body_id)
+        if ev is None:
+            return 0.0
+        return ev.loading_j if self.rule == "impact" else ev.peak_j
+
     def open_peak_j(self, body_id: int) -> float:
         """Peak net loading work (J) of the open event of ``body_id`` (0 if none is open)."""
         ev = self._open.get(body_id)
