@@ -114,6 +114,7 @@ def test_impact_rule_takes_the_whole_loading_first_drop_cuts_it():
     tr.update(4, [ContactSample(other_id=1, force_n=10.0, approach_m_per_s=1.0, share=1.0, point=(0, 0, 0))],
               interval_s=1.0, now_s=1.0, dt_s=1.0)
     assert tr.open_ids() == [4]
+    assert tr.open_energy_j(4) == pytest.approx(5.0) and tr.open_energy_j(5) == 0.0   # what it would close with
     ev = tr.close(4, 1.5)
     assert ev.work_j == pytest.approx(5.0) and ev.t_end_s == 1.5 and tr.open_ids() == []
     assert tr.close(4, 2.0) is None
@@ -206,3 +207,14 @@ def test_impact_stays_open_while_the_body_still_moves_into_the_ground():
     assert len(one) == 1 and one[0].work_j == pytest.approx(40.0) and one[0].t_end_s == 9.0
     two = run(False)
     assert len(two) == 2 and [e.work_j for e in two] == pytest.approx([20.0, 20.0])
+
+
+def test_open_energy_is_the_rule_energy_so_far():
+    # after j4 of the two-contact sequence: W = 20 (peak 20), L = 40 ("impact") against peak W ("first_drop")
+    A, B = 2, 3
+    seq = [[(A, 10, 1)], [(A, 20, -1)], [(A, 10, -1), (B, 10, 1)], [(B, 20, -1)]]
+    tr = EventTracker(rule="impact")
+    for j, cs in enumerate(seq, start=1):
+        tr.update(9, [ContactSample(other_id=o, force_n=float(f), approach_m_per_s=float(a), share=1.0, point=(0, 0, j))
+                      for o, f, a in cs], interval_s=1.0, now_s=float(j), dt_s=1.0)
+    assert tr.open_energy_j(9) == pytest.approx(40.0) and tr.open_peak_j(9) == pytest.approx(20.0)
