@@ -25,8 +25,8 @@ def add_parser(subparsers):
     p.add_argument("--bed", choices=("shared", "per-block"), default="shared",
                    help="one bed per event scaled to its largest block (default), or one per block")
     add_bed_options(p)
-    p.add_argument("--fragment-representation", choices=("polyhedron", "sphere"), default=None,
-                   help="fragment bodies (default: the scene's, polyhedron)")
+    p.add_argument("--fragment-representation", choices=("polyhedron", "sphere", "clump"), default=None,
+                   help="fragment bodies (default: the scene's, clump)")
     p.add_argument("--min-fragment-fraction", default=None, metavar="F",
                    help="smallest simulated fragment as a fraction of its block's size (default 0.25; the scene's own "
                         "default is 0.1); smaller ones become fines (counted per size class)")
