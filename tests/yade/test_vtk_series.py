@@ -1,7 +1,8 @@
 """The VTK series of a real run: every body of every file carries id, parent_id, generation,
 mass_kg and d_eq_m (polyhedra as cell data, spheres as point data), and vtk/run.pvd lists
 both series at the physical time. A tiny rockfall whose block breaks into sphere fragments,
-so that one run has a polyhedron (the block), sphere rocks and bed spheres."""
+so that one run has a polyhedron (the block), sphere rocks and bed spheres; and one with clump
+fragments, written as their cells."""
 import math
 import shutil
 
@@ -78,3 +79,32 @@ def test_run_pvd_lists_both_series_at_physical_time(run):
     (no_csv / "fragments.csv").unlink()
     df = read_fragments(no_csv)
     assert sorted(df["id"]) == sorted(pd.read_csv(run / "fragments.csv")["id"])
+
+
+@pytest.fixture(scope="module")
+def clump_run(tmp_path_factory):
+    """The same tiny rockfall with clump fragments (the rockfall's default representation)."""
+    spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.03,
+                        fragment_representation="clump", size_law="vogel_peukert", bed_size_ratio=4.0,
+                        bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.02, vtk_frames=4)
+    res = run_scene(spec, tmp_path_factory.mktemp("clumps") / "run", timeout_s=300)
+    assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
+    return res.run_dir
+
+
+def test_clump_fragments_are_written_as_their_cells(clump_run):
+    """A clump fragment is drawn as its clipped Laguerre cell (a closed, outward surface) with its
+    registry fields; its contact spheres are not in the series: the last snapshot's rocks are
+    exactly the bodies of fragments.csv, with their volumes."""
+    frags = pd.read_csv(clump_run / "fragments.csv")
+    assert len(frags) >= 5 and (frags["generation"] >= 1).all(), "the block did not break into clumps"
+    df = read_fragments(clump_run / "vtk" / "run.pvd")       # the last snapshot: rocks and bed
+    assert (df.loc[df["shape"] == "sphere", "generation"] < 0).all()    # no contact sphere, only the bed
+    df = df[df["generation"] >= 0]
+    assert (df["shape"] == "polyhedron").all() and sorted(df["id"]) == sorted(frags["id"])
+    m = df.merge(frags, on="id", suffixes=("_vtk", "_csv"))
+    np.testing.assert_allclose(m["volume_m3_vtk"], m["volume_m3_csv"], rtol=1e-5)
+    # the cell's own geometry: its volume is the fragment's (clipped cells keep their registry volume)
+    geo = m["volume_geometry_m3"] / m["volume_m3_csv"]
+    assert (geo > 0.5).all() and (geo < 1.0 + 1e-6).all(), geo.describe()
+    assert (np.abs(geo - 1) < 1e-5).mean() > 0.5       # most cells are not clipped (measured: 3e-6 below, all alike)
