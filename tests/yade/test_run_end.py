@@ -1,9 +1,11 @@
 """The run-end criterion in real YADE: "impact_over" stops a small rockfall once no rock
-body can break any more, long before its time limit, and says why in run.json; the time
-step can follow the fastest body ("current") and grows once the impact has slowed the scene."""
+body can break any more, long before its time limit, and says why in run.json, also while
+the block's one impact event is still open; the time step can follow the fastest body
+("current") and grows once the impact has slowed the scene."""
 import json
 import shutil
 
+import pandas as pd
 import pytest
 
 from workflows.run.rundir import read_run_json
@@ -33,3 +35,20 @@ def test_impact_over_stops_early_and_records_why(tmp_path):
     assert params["end"]["criterion"] == "impact_over" and params["fidelity"]["overlap_speed"] == "current"
     # with the overlap bound at the current speed the step ends no smaller than it started
     assert info["dt_s"] >= info["timestep"]["dt_s"] * (1 - 1e-12)
+
+
+def test_an_open_impact_ends_the_run_from_its_own_ratio(tmp_path):
+    """Under one event per impact a block ploughing into the bed keeps its event open; the run
+    ends once the impact's own ratio (loading work over the energy lost since it began) shows it
+    cannot break, long before the time limit; the open event is closed at the end (truncated)."""
+    spec = RockfallSpec("limestone", 0.2, 1.0, 1, **{**TINY, "max_time_s": 0.1})
+    res = run_scene(spec, tmp_path / "run", timeout_s=300, bed_cache_dir=tmp_path / "beds")
+    assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
+    s = read_run_json(res.run_dir)["summary"]
+    assert s["end_reason"] == "impact_over" and s["impact_over_counts"]["cannot_break"] == 1, s
+    assert s["end_time_s"] < 0.2 * spec.max_time_s
+    rules = pd.read_csv(res.run_dir / "event_rules.csv")
+    primary = rules[rules["primary"] == 1]
+    assert len(primary) == 1 and primary["rule"].iloc[0] == "impact" and primary["truncated"].iloc[0] == 1
+    ev = pd.read_csv(res.run_dir / "events.csv")
+    assert len(ev) == 1 and ev["broke"].iloc[0] == 0 and ev["specific_energy_j_per_kg"].iloc[0] < ev["e_min_j_per_kg"].iloc[0]
