@@ -5,10 +5,12 @@ a comment line; cells may have spaces after the comma.
 """
 from __future__ import annotations
 
-from pathlib import Path
+import io
 
 import numpy as np
 import pandas as pd
+
+from .inpaths import read_input_text
 
 
 def show_cell(value) -> str:
@@ -21,16 +23,9 @@ def show_cell(value) -> str:
 def read_csv_table(path, what: str = "file") -> pd.DataFrame:
     """The CSV at ``path`` with stripped column names; ValueError (naming ``what`` and the
     path) when it is absent, unreadable or has no data rows."""
-    p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"{what} {str(path)!r} is a directory, not a CSV file")
-    if not p.is_file():
-        raise ValueError(f"{what} {str(path)!r} does not exist")
+    text = read_input_text(path, what, "CSV")
     try:
-        df = pd.read_csv(p, comment="#", skipinitialspace=True)
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{what} {str(path)!r} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-                         f"{exc.start}): a binary file?") from None
+        df = pd.read_csv(io.StringIO(text), comment="#", skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise ValueError(f"{what} {str(path)!r} is not a readable CSV: {exc}") from exc
     df.columns = [str(c).strip() for c in df.columns]

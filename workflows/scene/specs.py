@@ -23,6 +23,7 @@ from breakage_plugin import SIZE_LAWS, as_size_law, known_materials, load_materi
 
 from .. import __version__
 from ..core.paths import REPO_ROOT
+from ..core.inpaths import read_input_text
 from ..core.physics import G_M_PER_S2
 from ..core.toml_locate import locate
 from . import bounds
@@ -463,17 +464,7 @@ def load_scene_file(path) -> object:
     """A validated spec from a TOML scene file (keys as in :func:`scene_from_dict`); errors name
     the file and the line of the key at fault."""
     path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"scene file {str(path)!r} is a directory, not a TOML file")
-    if not path.is_file():
-        raise ValueError(f"scene file {str(path)!r} does not exist")
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"scene file {str(path)!r} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
-                         f"{exc.start}): a binary file?") from None
-    except OSError as exc:
-        raise ValueError(f"scene file {str(path)!r} cannot be read: {exc.strerror}") from None
+    text = read_input_text(path, "scene file", "TOML")
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
