@@ -247,11 +247,9 @@ class VtkSeries:
             v = np.asarray(self.registry[b.id].extra["local_vertices"], dtype=float)
             hull = ConvexHull(v)
             tris = hull.simplices.copy()
-            centre = v[hull.vertices].mean(axis=0)
-            for t in tris:     # outward: the normal points away from the cell's centre
-                a, bb, c = v[t]
-                if np.dot(np.cross(bb - a, c - a), a - centre) < 0:
-                    t[1], t[2] = t[2], t[1]
+            normal = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+            inward = np.einsum("ij,ij->i", normal, hull.equations[:, :3]) < 0   # Qhull's facet normals point out
+            tris[inward] = tris[inward][:, [0, 2, 1]]
             got = self._clump_surfaces[b.id] = ([Vector3(*map(float, x)) for x in v], tris.ravel().tolist())
         return got
 

@@ -58,18 +58,23 @@ def master_curve_evidence(breakage: pd.DataFrame) -> list[str]:
 
     if not len(breakage) or not {"Bp", "eta", "Br", "l"} <= set(breakage.columns):
         return []
+
+    def fmt(r):
+        return f"{r.statistic:+.2f} [{r.pvalue:.2g}]" if r is not None else "n/a"
+
     L = ["| lithology | n | Bp min | Bp max | η/Br min | η/Br max | Spearman ρ(Br, l) [p] | Spearman ρ(η, l) [p] |",
          "|---|---|---|---|---|---|---|---|"]
+    spreads = []      # relative spread of Bp within each lithology
     for lith, g in breakage.groupby("lithology"):
         pos = g[g["Br"] > 0]
         ratio = pos["eta"] / pos["Br"]
         rb = stats.spearmanr(g["l"], g["Br"]) if g["l"].nunique() > 1 and g["Br"].nunique() > 1 else None
         re_ = stats.spearmanr(g["l"], g["eta"]) if g["l"].nunique() > 1 and g["eta"].nunique() > 1 else None
-        fmt = (lambda r: f"{r.statistic:+.2f} [{r.pvalue:.2g}]" if r is not None else "n/a")
         L.append(f"| {lith} | {len(g)} | {g['Bp'].min():.6g} | {g['Bp'].max():.6g} | "
                  f"{_g(ratio.min() if len(ratio) else None, '.6g')} | {_g(ratio.max() if len(ratio) else None, '.6g')} | "
                  f"{fmt(rb)} | {fmt(re_)} |")
-    spread = float((breakage.groupby("lithology")["Bp"].agg(lambda b: b.max() / b.min() - 1 if b.min() > 0 else float("nan"))).max())
+        spreads.append(g["Bp"].max() / g["Bp"].min() - 1 if g["Bp"].min() > 0 else float("nan"))
+    spread = float(pd.Series(spreads).max())
     L += ["", f"Bp varies by at most {100 * spread:.2g} % within a lithology: with a single-block F0 and a fixed "
           "relative size range it is a constant of the lithology, so η = Br/[1 − exp(−Bp)] is Br times a "
           "constant and rises wherever Br rises with l. A master curve with k2 < 0 (the paper's −0.15) needs η "

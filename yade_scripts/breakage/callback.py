@@ -358,13 +358,12 @@ class BreakageCallback:
         dmg = info.e_damage_j_per_kg
         emin = self._emin(ev.body_id, d)
         v_open = self._open_speed.pop(ev.body_id, 0.0)
-        if e >= EVENT_LOG_FRACTION * emin:     # the run end's bookkeeping (yade_scripts/run_end.py)
-            if v_open > 0.0:
-                self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
-            self._event_last[ev.body_id] = e
-            self._event_max[ev.body_id] = max(e, self._event_max.get(ev.body_id, 0.0))
         if e < EVENT_LOG_FRACTION * emin:
             return None   # far below Emin: the event does not count (damage unchanged, no breakage), not logged
+        if v_open > 0.0:                       # the run end's bookkeeping (yade_scripts/run_end.py)
+            self.energy_ratio = max(self.energy_ratio, e / (0.5 * v_open * v_open))
+        self._event_last[ev.body_id] = e
+        self._event_max[ev.body_id] = max(e, self._event_max.get(ev.body_id, 0.0))
         out = stressing_outcome(dmg, e, d, info.strength, self.material, self.size_law)
         broke = out.broke and not self.record_only
         self.ledger.events.append(dict(
