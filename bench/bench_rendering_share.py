@@ -2,10 +2,11 @@
 
 Each round runs the same small sweep (real YADE, two local workers) twice into fresh
 directories, once with ``after_run=RunFigureWriter()`` (figures/initial.png and
-final.png of every run, drawn on one rendering thread beside the sweep, as ``rockfrag
-sweep`` does) and once without, alternating which goes first. It prints per round:
+final.png of every run, 640 px in a 256-colour palette, drawn on one rendering thread
+beside the sweep, as ``rockfrag sweep`` does) and once without, alternating which goes
+first. It prints per round:
 
-* the wall times and their ratio with / without (the issue's target: <= 1.05);
+* the wall times and their ratio with / without (the target: <= 1.05);
 * the CPU of rendering: this process's CPU time (rendering is the only real work done
   in it; YADE runs in child processes) with pictures minus without, against the YADE
   CPU time (children) of the sweep with pictures: the share of the machine's work that
@@ -13,12 +14,15 @@ sweep`` does) and once without, alternating which goes first. It prints per roun
 * the rendering thread's busy time and the part of it left after the last run (the
   pictures of the last runs, which nothing overlaps).
 
-Default sweep: the quick study's fidelity (bed D/4, 4 D wide, 0.5 D deep, 0.03 s,
-breakage on, fragments >= 0.1 D / 0.2 D), limestone, D in {0.5, 1} m, h in {2, 6} m,
-seed 1: four runs. Runs with the same inputs differ (YADE is not bit-reproducible, see
-docs/scenes.md), so the wall ratio of one round is noisy; the median is quoted.
+Default sweep: the quick study's points for one lithology and one seed (its fidelity: bed
+D/4, 4 D wide, 0.5 D deep, 0.03 s, breakage on, fragments >= 0.2 D; limestone, D in
+{0.5, 1} m, h in {2, 6, 16.5, 60, 200} m, seed 1): ten runs, the quick study's mix of
+cheap runs that do not break and dearer ones that do (``--heights 2 6`` gives the four
+cheapest, which never break). The first round with pictures also pays the process's
+first picture (VTK's start and shaders, about 1 s of CPU, once per sweep), so the median
+over rounds is quoted. The wall ratio depends on the machine's load; the CPU share less.
 
-    .venv/bin/python bench/bench_rendering_share.py [--repeats 3] [--heights 2 6] [--sizes 0.5 1.0]
+    .venv/bin/python bench/bench_rendering_share.py [--repeats 3] [--heights 2 6 16.5 60 200] [--sizes 0.5 1.0]
 """
 from __future__ import annotations
 
@@ -75,7 +79,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sizes", type=float, nargs="+", default=[0.5, 1.0])
-    ap.add_argument("--heights", type=float, nargs="+", default=[2.0, 6.0])
+    ap.add_argument("--heights", type=float, nargs="+", default=[2.0, 6.0, 16.5, 60.0, 200.0])
     ap.add_argument("--keep", action="store_true", help="keep the sweep directories")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_rendering_"))

@@ -20,6 +20,7 @@ from workflows.analysis.reading import read_pvd
 from workflows.present.contact_sheet import CELL_H, CELL_W, COL_HEAD_H, LABEL_H, TITLE_H, contact_sheets
 from workflows.present.render_scene import load_snapshot, series_times
 from workflows.present.run_animation import render_animation
+from workflows.present.run_figures import SWEEP_PICTURE_COLORS, SWEEP_PICTURE_WIDTH_PX, RunFigureWriter
 from workflows.present.run_pictures import KEY_BAND_PX, TITLE_BAND_PX, render_frame, render_run_pictures
 from workflows.run.runner import run_scene
 from workflows.scene.specs import RockfallSpec
@@ -54,6 +55,25 @@ def test_final_and_initial_pictures(run):
     assert np.abs(final - initial).mean() > 1.0   # the block broke and the bed moved
     by_size = _scene_pixels(render_run_pictures(run, width_px=WIDTH, color_by="size")["final"])
     assert np.abs(by_size - final).mean() > 0.1
+
+
+def test_sweep_pictures_are_smaller_palette_pngs_of_the_same_scene(run, tmp_path):
+    """The sweep's hook draws 640 px in a 256-colour palette; the scene is the one drawn in full colour."""
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy, ignore=shutil.ignore_patterns("figures"))
+    writer = RunFigureWriter()
+    try:
+        got = writer.render(copy)
+    finally:
+        writer.close()
+    assert sorted(Path(p).name for p in got["figures"]) == ["final.png", "initial.png"]
+    with Image.open(copy / "figures" / "final.png") as im:
+        assert im.mode == "P" and im.size[0] == SWEEP_PICTURE_WIDTH_PX
+        assert len(im.getcolors(maxcolors=SWEEP_PICTURE_COLORS)) <= SWEEP_PICTURE_COLORS
+    palette = _scene_pixels(copy / "figures" / "final.png", SWEEP_PICTURE_WIDTH_PX)
+    full = _scene_pixels(render_run_pictures(copy, width_px=SWEEP_PICTURE_WIDTH_PX)["final"], SWEEP_PICTURE_WIDTH_PX)
+    assert palette.std() > 20.0
+    assert np.abs(palette - full).mean() < 3.0   # the palette changes shades, not what is drawn
 
 
 def test_animation_has_one_frame_per_vtk_step(run, tmp_path):

@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 from PIL import Image, ImageDraw
 
-from .render_scene import check_color_by, load_snapshot, make_stage, series_times
+from .render_scene import check_color_by, load_snapshots, make_stage
 from .run_pictures import INK, MUTED, RendererCache, _font, _length, _nice_length, save_png
 
 CELL_W, CELL_H = 280, 210
@@ -27,9 +27,8 @@ def _safe(name: str) -> str:
 
 
 def _cell(cache: RendererCache, run_dir: Path, color_by: str, d_min_m) -> Image.Image:
-    times = series_times(run_dir)
-    snap = load_snapshot(run_dir, times[-1])
-    stage = make_stage(run_dir, [load_snapshot(run_dir, times[0]), snap], aspect=CELL_W / CELL_H)
+    first, snap = load_snapshots(run_dir, ["first", None])
+    stage = make_stage(run_dir, [first, snap], aspect=CELL_W / CELL_H)
     r = cache.get(stage, CELL_W, color_by, d_min_m)
     img = Image.fromarray(r.render(snap))
     d = ImageDraw.Draw(img)

@@ -98,8 +98,19 @@ def series_times(run_dir) -> np.ndarray:
 
 def load_snapshot(run_dir, time=None) -> Snapshot:
     """The bodies of the VTK step at or before ``time`` (s; None: the last step)."""
+    return load_snapshots(run_dir, [time])[0]
+
+
+def load_snapshots(run_dir, times) -> list:
+    """The :class:`Snapshot` at or before each of ``times`` (s; None: the last step, "first":
+    the first), the series read once."""
     series = _series(Path(run_dir))
-    t = snapshot_time(series["time_s"].unique(), time, Path(run_dir) / "vtk")
+    steps = series["time_s"].unique()
+    return [_snapshot(run_dir, series, float(steps.min()) if t == "first" else
+                      snapshot_time(steps, t, Path(run_dir) / "vtk")) for t in times]
+
+
+def _snapshot(run_dir, series: pd.DataFrame, t: float) -> Snapshot:
     rocks, rock_spheres, others = [], [], []
     density = None
     for f in series.loc[series["time_s"] == t, "file"]:
@@ -236,6 +247,9 @@ def _add_spheres(plotter, spheres: pv.DataSet, opacity: float = 1.0, color=None,
     actor.mapper.scale_array = "radius"
     actor.mapper.scale_factor = 1.0
     actor.mapper.SetSplatShaderCode(SPHERE_SPLAT)
+    # the quads only as large as the disc: VTK sizes them for a Gaussian's 3 sigma by default
+    # (BoundScale 3, nine times the area), and the shader discarded 8 of every 9 fragments
+    actor.mapper.SetBoundScale(1.0)
     actor.prop.opacity = opacity
     return actor
 
@@ -281,6 +295,10 @@ class SceneRenderer:
             self.plotter.disable_anti_aliasing()
         self.plotter.set_background("white")
         self.plotter.enable_parallel_projection()
+        # translucent bed by plain blending: VTK's order-independent translucency (its default
+        # without depth peeling) costs a third of the picture in extra full-screen passes
+        # (docs/pictures.md, "What a picture costs")
+        self.plotter.renderer.SetUseOIT(False)
 
     def retarget(self, stage: Stage, d_min_m: float | None = None):
         """Aim this renderer (same picture size) at another run's stage."""

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from ..core.atomic_io import write_bytes_atomic
 from ..run.rundir import FIGURES_DIR
-from .render_scene import check_color_by, load_snapshot, make_stage, series_times
+from .render_scene import check_color_by, load_snapshots, make_stage, series_times
 from .run_pictures import RendererCache, compose, run_label, time_text
 
 FORMATS = (".gif", ".mp4")
@@ -59,7 +59,7 @@ def render_animation(run_dir, out_path=None, fps: float = 8.0, color_by: str = "
     if not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be > 0, got {fps!r}")
     times = series_times(run_dir)
-    snaps = [load_snapshot(run_dir, t) for t in times]
+    snaps = load_snapshots(run_dir, times)
     stage = make_stage(run_dir, snaps)
     label = run_label(run_dir)
     own = cache is None

@@ -18,11 +18,19 @@ from pathlib import Path
 from .run_pictures import RendererCache, render_run_pictures
 
 
+#: a sweep's run pictures: 640 px wide as the animations, in a 256-colour palette (``rockfrag run``
+#: draws 800 px in full colour): the software renderer and the PNG encoder cost in proportion to
+#: the pixels and the bytes, and a sweep's runs can be cheaper than their pictures
+#: (docs/pictures.md, Cost)
+SWEEP_PICTURE_WIDTH_PX, SWEEP_PICTURE_COLORS = 640, 256
+
+
 class RunFigureWriter:
     """Callable hook: the initial and final pictures of a run directory, rendered in one thread."""
 
-    def __init__(self, color_by: str = "generation", width_px: int = 800):
-        self.color_by, self.width_px = color_by, int(width_px)
+    def __init__(self, color_by: str = "generation", width_px: int = SWEEP_PICTURE_WIDTH_PX,
+                 palette_colors: int | None = SWEEP_PICTURE_COLORS):
+        self.color_by, self.width_px, self.palette_colors = color_by, int(width_px), palette_colors
         self._lock = threading.Lock()
         self._pool: ThreadPoolExecutor | None = None
         self._cache: RendererCache | None = None
@@ -32,7 +40,8 @@ class RunFigureWriter:
     def _render(self, run_dir: Path) -> list:
         if self._cache is None:
             self._cache = RendererCache()
-        out = render_run_pictures(run_dir, color_by=self.color_by, width_px=self.width_px, cache=self._cache)
+        out = render_run_pictures(run_dir, color_by=self.color_by, width_px=self.width_px, cache=self._cache,
+                                  palette_colors=self.palette_colors)
         return [str(p) for p in out.values()]
 
     def _timed(self, run_dir: Path) -> dict:
@@ -70,7 +79,7 @@ class RunFigureWriter:
             pool.shutdown(wait=True)
 
     def __getstate__(self):
-        return {"color_by": self.color_by, "width_px": self.width_px}
+        return {"color_by": self.color_by, "width_px": self.width_px, "palette_colors": self.palette_colors}
 
     def __setstate__(self, state):
         self.__init__(**state)

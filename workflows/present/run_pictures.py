@@ -25,7 +25,7 @@ from ..core.atomic_io import write_bytes_atomic
 from ..analysis.reading import fines_mass_kg
 from ..run.rundir import FIGURES_DIR, read_params, run_status
 from .render_scene import (GENERATION_COLORS, SIZE_CMAP, SceneRenderer, Snapshot, Stage, check_color_by,
-                           load_snapshot, make_stage, series_times)
+                           load_snapshots, make_stage)
 
 TITLE_BAND_PX, KEY_BAND_PX = 58, 64
 INK, MUTED = (30, 30, 30), (110, 110, 110)
@@ -184,8 +184,12 @@ def time_text(t_s: float) -> str:
 
 
 # --------------------------------------------------------------------------- stills
-def save_png(img: Image.Image, path) -> Path:
-    """``img`` as a PNG at ``path``, written atomically."""
+def save_png(img: Image.Image, path, palette_colors: int | None = None) -> Path:
+    """``img`` as a PNG at ``path``, written atomically; with ``palette_colors``, reduced to a
+    palette of that many colours first (Pillow's fast octree: a third of the encoding time and
+    of the file, faint bands in the shading of the bed grains)."""
+    if palette_colors:
+        img = img.quantize(int(palette_colors), method=Image.Quantize.FASTOCTREE)
     buf = io.BytesIO()
     img.save(buf, format="PNG", compress_level=1)  # zlib level 1: 2x faster than the default, files about 10 % larger
     return write_bytes_atomic(path, buf.getvalue())
@@ -219,9 +223,8 @@ def render_frame(run_dir, out_png, time=None, color_by: str = "generation", widt
     framed like the run's initial and final pictures."""
     check_color_by(color_by)
     run_dir = Path(run_dir)
-    times = series_times(run_dir)
-    snap = load_snapshot(run_dir, time)
-    stage = make_stage(run_dir, [load_snapshot(run_dir, times[0]), snap, load_snapshot(run_dir, times[-1])])
+    first, snap, last = load_snapshots(run_dir, ["first", time, None])
+    stage = make_stage(run_dir, [first, snap, last])
     label = run_label(run_dir)
     own = cache is None
     cache = cache or RendererCache()
@@ -235,13 +238,12 @@ def render_frame(run_dir, out_png, time=None, color_by: str = "generation", widt
 
 
 def render_run_pictures(run_dir, color_by: str = "generation", width_px: int = 800,
-                        cache: RendererCache | None = None) -> dict:
-    """``figures/initial.png`` and ``figures/final.png`` of a run directory (framed alike);
-    returns {"initial": path, "final": path}."""
+                        cache: RendererCache | None = None, palette_colors: int | None = None) -> dict:
+    """``figures/initial.png`` and ``figures/final.png`` of a run directory (framed alike;
+    ``palette_colors``: see :func:`save_png`); returns {"initial": path, "final": path}."""
     check_color_by(color_by)
     run_dir = Path(run_dir)
-    times = series_times(run_dir)
-    first, last = load_snapshot(run_dir, times[0]), load_snapshot(run_dir, times[-1])
+    first, last = load_snapshots(run_dir, ["first", None])
     stage = make_stage(run_dir, [first, last])
     label = run_label(run_dir)
     own = cache is None
@@ -252,7 +254,7 @@ def render_run_pictures(run_dir, color_by: str = "generation", width_px: int = 8
         for name, snap in (("initial", first), ("final", last)):
             state = f"{name} state, {time_text(snap.time_s)}"
             img = compose(r.render(snap), stage, label, snap, state, color_by, r.norm)
-            out[name] = save_png(img, run_dir / FIGURES_DIR / f"{name}.png")
+            out[name] = save_png(img, run_dir / FIGURES_DIR / f"{name}.png", palette_colors)
     finally:
         if own:
             cache.close()
