@@ -249,7 +249,8 @@ def _add_spheres(plotter, spheres: pv.DataSet, opacity: float = 1.0, color=None,
     actor.mapper.SetSplatShaderCode(SPHERE_SPLAT)
     # the quads only as large as the disc: VTK sizes them for a Gaussian's 3 sigma by default
     # (BoundScale 3, nine times the area), and the shader discarded 8 of every 9 fragments
-    actor.mapper.SetBoundScale(1.0)
+    set_bound = getattr(actor.mapper, "SetBoundScale", None) or actor.mapper.SetTriangleScale  # VTK < 9.3
+    set_bound(1.0)
     actor.prop.opacity = opacity
     return actor
 
