@@ -33,6 +33,7 @@ by the scenes with full precision) is preferred in a run directory.
 from __future__ import annotations
 
 import math
+import os
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -282,7 +283,8 @@ def read_pvd(path) -> pd.DataFrame:
         raise ValueError(f"{path}: a DataSet timestep or part is not a number: {exc}") from None
     if not datasets:
         raise ValueError(f"{path}: .pvd collection lists no DataSet")
-    return pd.DataFrame([dict(time_s=d.time, part=d.part, file=str((path.parent / d.path).resolve()))
+    parent = path.parent.resolve()  # once, not per dataset (a picture pair read it in 5 ms)
+    return pd.DataFrame([dict(time_s=d.time, part=d.part, file=os.path.normpath(parent / d.path))
                          for d in datasets])
 
 

@@ -60,7 +60,13 @@ class Snapshot:
     others: pv.PolyData | None         # generation -1 spheres: bed grains or the ball
 
     def rock_table(self) -> pd.DataFrame:
-        """id, generation, mass_kg, d_eq_m and centre (x_m, y_m, z_m) of every rock body drawn."""
+        """id, generation, mass_kg, d_eq_m and centre (x_m, y_m, z_m) of every rock body drawn
+        (made once per snapshot: the stage and the bands both ask)."""
+        if getattr(self, "_rock_table", None) is None:
+            self._rock_table = self._make_rock_table()
+        return self._rock_table
+
+    def _make_rock_table(self) -> pd.DataFrame:
         rows = []
         if self.rocks is not None and self.rocks.n_cells:
             cd = self.rocks.cell_data
