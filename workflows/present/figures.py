@@ -113,7 +113,7 @@ def _empty(ax, what="no completed runs"):
 # --------------------------------------------------------------------------- figures
 def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     """Br against l per lithology, with the fitted saturation curves Br = a(1 - exp(-b l))."""
-    fig, ax = _new()
+    fig, ax = _new(figsize=(9.0, 4.6))
     ax = ax[0, 0]
     liths = sorted(breakage["lithology"].unique())
     style = _style(liths)
@@ -141,8 +141,8 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     ax.set_ylabel("relative breakage Br (-)")
     ax.set_title("Relative breakage against length ratio")
     ax.grid(True, which="both", alpha=0.3)
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=8, loc="best")
+    if ax.get_legend_handles_labels()[0]:  # outside: "best" put it over the points of a full grid
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     _fit_fail_text(ax, fails)
     return save_figure(fig, stem)
 
