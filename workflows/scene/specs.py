@@ -33,7 +33,9 @@ SMALL_REPRESENTATIONS = ("sphere", "clump")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
 #: the default size law of the breakage criterion (docs/breakage-model.md says why)
 DEFAULT_SIZE_LAW = "tavares"
-EVENT_RULES = ("impact", "first_drop")              # yade_scripts/breakage/events.py
+#: yade_scripts/breakage/events.py; "impact_within": the impact's events, a body broken within its
+#: open impact once the loading work so far breaks it (yade_scripts/breakage/callback.py)
+EVENT_RULES = ("impact", "first_drop", "impact_within")
 DRAW_MODES = ("independent", "paired")              # yade_scripts/draws.py
 END_CRITERIA = ("max_time", "impact_over")   # yade_scripts/run_end.py
 OVERLAP_SPEEDS = ("impact", "current")        # yade_scripts/timestep.py
@@ -85,7 +87,7 @@ class _SceneSpec:
     size_law_gamma: float | None = None        # "power" exponent (None: the lithology's, data/materials.toml)
     size_law_d0_m: float | None = None         # "tavares" saturation size, m (None: the lithology's)
     size_law_phi: float | None = None          # "tavares" exponent below d0 (None: the lithology's)
-    event_rule: str = "impact"                 # stressing event: one per impact, or "first_drop"
+    event_rule: str = "impact"                 # stressing event: one per impact, "first_drop" or "impact_within"
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
     gravity_m_per_s2: float = G_M_PER_S2

@@ -41,6 +41,8 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, excess_t10, min_spe
 from .energy import (elastic_energy_j, interactions_of,
                      scene_kinetic_energy_j, vec, world_vertices)
 from .events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
+
+WITHIN_IMPACT_RULE = "impact_within"
 from .ledger import BreakageLedger
 from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
 
@@ -99,9 +101,15 @@ class BreakageCallback:
         self.material = as_material(params["material"])
         self.size_law = size_law_of(b.get("size_law", b.get("emin_scaling", DEFAULT_EMIN_SCALING)), self.material)
         self.emin_scaling = self.size_law                            # the criterion functions' argument
-        self.event_rule = b.get("event_rule", DEFAULT_EVENT_RULE)
-        if self.event_rule not in EVENT_RULES:
-            raise ValueError(f"params['breakage']['event_rule'] must be one of {EVENT_RULES}, got {self.event_rule!r}")
+        rule = b.get("event_rule", DEFAULT_EVENT_RULE)
+        if rule not in EVENT_RULES + (WITHIN_IMPACT_RULE,):
+            raise ValueError(f"params['breakage']['event_rule'] must be one of {EVENT_RULES + (WITHIN_IMPACT_RULE,)}, "
+                             f"got {rule!r}")
+        #: "impact_within": the impact's events, and a body breaks within its open impact as soon as
+        #: the loading work so far breaks it (the fast-breakage anchors break when the accumulated
+        #: energy passes the strength) instead of when the impact ends
+        self.within_impact = rule == WITHIN_IMPACT_RULE
+        self.event_rule = "impact" if self.within_impact else rule
         self.record_only = bool(b.get("record_only", False))
         self.representation = b.get("representation", "polyhedron")
         if self.representation not in REPRESENTATIONS:
@@ -264,6 +272,8 @@ class BreakageCallback:
             vel = O.bodies[bid].state.vel
             vel = (vel[0], vel[1], vel[2])
             ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
+            if ev is None and self.within_impact and self._breaks_so_far(bid):
+                ev = self.tracker.close(bid, now)
             if ev is not None:
                 ended.append(ev)
                 self._record_rule(ev, primary=True)
@@ -281,6 +291,19 @@ class BreakageCallback:
         self._last_time = now
         if self.n_calls % self.flush_every_calls == 0:
             self.flush()
+
+    def _breaks_so_far(self, bid: int) -> bool:
+        """Under "impact_within": whether the loading work of the open impact of ``bid`` so far
+        breaks it (the criterion of :meth:`_evaluate`, tried only above Emin)."""
+        if self.record_only or not self.tracker.is_open(bid):
+            return False
+        info = self.registry[bid]
+        m = float(self.O.bodies[bid].state.mass)
+        e = self.tracker.open_energy_j(bid) / m if m > 0.0 else 0.0
+        if e <= self._emin(bid, info.d_eq_m):
+            return False
+        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, info.strength, self.material,
+                                 self.size_law).broke
 
     def _emin(self, bid, d):
         e = self._emin_cache.get(bid)
@@ -549,7 +572,8 @@ class BreakageCallback:
             n_breakages=len(self.ledger.ledger), n_events=len(self.ledger.events),
             n_rock_bodies=len(self.registry), max_generation=self.max_generation,
             min_fragment_size_m=self.min_size_m, representation=self.representation,
-            size_law=self.size_law.to_dict(), event_rule=self.event_rule, record_only=self.record_only,
+            size_law=self.size_law.to_dict(), event_rule=WITHIN_IMPACT_RULE if self.within_impact else self.event_rule,
+            record_only=self.record_only,
             calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
             replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
         )
