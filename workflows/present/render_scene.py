@@ -18,7 +18,7 @@ on a reusable off-screen plotter and returns the RGB array; colours follow gener
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -58,11 +58,12 @@ class Snapshot:
     rocks: pv.PolyData | None          # polyhedra, one closed surface per body (cell data)
     rock_spheres: pv.PolyData | None   # sphere fragments: points with radius (point data)
     others: pv.PolyData | None         # generation -1 spheres: bed grains or the ball
+    _rock_table: pd.DataFrame | None = field(default=None, init=False, repr=False, compare=False)
 
     def rock_table(self) -> pd.DataFrame:
         """id, generation, mass_kg, d_eq_m and centre (x_m, y_m, z_m) of every rock body drawn
         (made once per snapshot: the stage and the bands both ask)."""
-        if getattr(self, "_rock_table", None) is None:
+        if self._rock_table is None:
             self._rock_table = self._make_rock_table()
         return self._rock_table
 

@@ -41,10 +41,11 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, excess_t10, min_spe
 from .energy import (elastic_energy_j, interactions_of,
                      scene_kinetic_energy_j, vec, world_vertices)
 from .events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
-
-WITHIN_IMPACT_RULE = "impact_within"
 from .ledger import BreakageLedger
 from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
+
+#: the rule "impact" with a body broken within its open impact (see ``within_impact``)
+WITHIN_IMPACT_RULE = "impact_within"
 
 #: default minimum simulated fragment size, as a fraction of the largest initial rock body (d_eq)
 DEFAULT_MIN_SIZE_FRACTION = 0.1
@@ -272,8 +273,8 @@ class BreakageCallback:
             vel = O.bodies[bid].state.vel
             vel = (vel[0], vel[1], vel[2])
             ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
-            if ev is None and self.within_impact and self._breaks_so_far(bid):
-                ev = self.tracker.close(bid, now)
+            if ev is None and self.within_impact and self.tracker.is_open(bid) and self.could_break(bid, 0.0):
+                ev = self.tracker.close(bid, now)   # the loading work so far breaks it: the event ends here
             if ev is not None:
                 ended.append(ev)
                 self._record_rule(ev, primary=True)
@@ -291,19 +292,6 @@ class BreakageCallback:
         self._last_time = now
         if self.n_calls % self.flush_every_calls == 0:
             self.flush()
-
-    def _breaks_so_far(self, bid: int) -> bool:
-        """Under "impact_within": whether the loading work of the open impact of ``bid`` so far
-        breaks it (the criterion of :meth:`_evaluate`, tried only above Emin)."""
-        if self.record_only or not self.tracker.is_open(bid):
-            return False
-        info = self.registry[bid]
-        m = float(self.O.bodies[bid].state.mass)
-        e = self.tracker.open_energy_j(bid) / m if m > 0.0 else 0.0
-        if e <= self._emin(bid, info.d_eq_m):
-            return False
-        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, info.strength, self.material,
-                                 self.size_law).broke
 
     def _emin(self, bid, d):
         e = self._emin_cache.get(bid)
