@@ -4,7 +4,8 @@ and completed.json with the record of the tables, as a scene writes it: :func:`s
 Not YADE output: a run's current distribution is built as the mixture
 Fc ~ w Fu + (1 - w) F0 (Br close to w), w drawn from a known saturation law, so the
 analysis can be exercised end to end and its fits checked against known constants. Fu is
-the analysis's default, the model's progeny at t10 = A (``ultimate="model"``), or the
+the analysis's default, all mass finer than dm (``ultimate="hardin"``: the broken mass is
+one fines class below dm), the model's progeny at t10 = A (``ultimate="model"``), or the
 fractal one (``ultimate="fractal"``).
 """
 from __future__ import annotations
@@ -16,13 +17,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from workflows.analysis.distributions import DEFAULT_ULTIMATE
 from workflows.run.rundir import outputs_record
 
 DENSITY = {"hs_sandstone": 2930.0, "limestone": 2710.0, "ls_sandstone": 2650.0}
 
 
 def write_run(run_dir, lithology, block_size_m, height_m, seed, w, fractal_dimension=2.5, status="completed",
-              fines_below_ratio=0.1, n_bins=40, d_min_ratio=1e-3, ultimate="model"):
+              fines_below_ratio=0.1, n_bins=40, d_min_ratio=1e-3, ultimate=DEFAULT_ULTIMATE):
     """One run directory whose fragments+fines follow (1 - w) block + w Fu, by mass."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -40,7 +42,10 @@ def write_run(run_dir, lithology, block_size_m, height_m, seed, w, fractal_dimen
     if w < 1:
         rows.append(((1 - w) * v0, 0))
     edges = np.geomspace(d_min_ratio * d0, d0, n_bins + 1)
-    if ultimate == "model":
+    if ultimate == "hardin":                      # all broken mass finer than dm: one fines class
+        fines.append(dict(event=0, time_s=0.01, parent_id=0, class_upper_m=d_min_ratio * d0, mass_kg=w * m0))
+        fu = np.zeros_like(edges)
+    elif ultimate == "model":
         from breakage_plugin import load_material, progeny_passing
         fu = progeny_passing(edges / d0, load_material(lithology).t10_max, load_material(lithology))
     else:

@@ -53,7 +53,7 @@ BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Bp", "eta", "n_fragme
 class AnalysisOptions:
     """Settings of an analysis (recorded in fits.json)."""
 
-    ultimate: str = DEFAULT_ULTIMATE                 # Fu: "model" (progeny at t10 = A) or "fractal"
+    ultimate: str = DEFAULT_ULTIMATE                 # Fu: "hardin" (all finer than dm), "model" or "fractal"
     fractal_dimension: float = DEFAULT_FRACTAL_DIMENSION
     d_min_ratio: float = DEFAULT_D_MIN_RATIO
     d_min_m: float | None = None

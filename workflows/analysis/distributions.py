@@ -16,15 +16,22 @@ Conventions (documented in docs/analysis.md):
   interpolation of sieve data). The lower bound of a class is the next smaller class's
   upper bound; the smallest class gets the same size ratio as its neighbour (or a factor 2
   when there is a single class).
-* Fu is, by default (``ultimate="model"``), the breakage model's own ultimate distribution:
-  every initial body broken once at t10 = A, its progeny from the t_n curve of its
-  lithology (``breakage_plugin.ultimate_passing``), mass-weighted over the initial bodies.
-  ``ultimate="fractal"`` gives Fu(d) = (d/dM)^(3 - D_f), D_f = 2.5 (Einav 2007; the paper's
-  ultimate distribution), truncated at dm: the mass below dm is lumped at dm. The model's
-  progeny at t10 = A is finer than any fractal Fu near the top sizes (limestone:
-  F(D/2) = 0.99 against 0.71), so with the fractal Fu a single breakage at t10 = A gives
-  Br > 1; with the model's Fu such a breakage gives Br = 1 and Br is smooth in t10
-  (docs/analysis.md, docs/breakage-model.md).
+* Fu is, by default (``ultimate="hardin"``), the finest distribution the size range holds:
+  all mass finer than dm, so Fu = 1 on the whole grid and Bp = Int (1 - F0) d ln d (for a
+  single block, ln(dM/dm)). That is Hardin's potential breakage (Hardin 1985, J. Geotech.
+  Eng. 111(10): every particle ground below the smallest size of interest), and it is the
+  model's true ultimate: repeated breakage at t10 = A, which the model allows (fragments
+  break again), drives every size to the fragment cut-off and below. Since no Fc can be
+  finer than it, 0 <= Br <= 1 for any run of a single block (any Fc >= F0).
+  ``ultimate="model"`` is the breakage model's progeny of one breakage at t10 = A, its
+  t_n curve per lithology (``breakage_plugin.ultimate_passing``), mass-weighted over the
+  initial bodies: one breakage gives Br <= 1 on average, but a drawn progeny can be finer
+  than the curve and re-broken fragments finer still (25 of 100 quick-study runs had
+  Br > 1 with it, docs/analysis.md). ``ultimate="fractal"`` gives Fu(d) = (d/dM)^(3 - D_f),
+  D_f = 2.5 (Einav 2007; the paper's ultimate distribution), truncated at dm: the mass
+  below dm is lumped at dm. The model's progeny at t10 = A is finer than any fractal Fu
+  near the top sizes (limestone: F(D/2) = 0.99 against 0.71), so with the fractal Fu a
+  single breakage at t10 = A gives Br > 1 (docs/analysis.md, docs/breakage-model.md).
 """
 from __future__ import annotations
 
@@ -38,9 +45,9 @@ from breakage_plugin import ultimate_passing
 __all__ = ["log_size_grid", "cumulative_passing", "fractal_ultimate", "fines_passing_kg", "fines_class_bounds", "RunDistributions", "run_distributions",
            "DEFAULT_FRACTAL_DIMENSION", "DEFAULT_D_MIN_RATIO", "DEFAULT_N_GRID", "ULTIMATES", "DEFAULT_ULTIMATE"]
 
-#: the ultimate distributions Fu: the breakage model's progeny at t10 = A (default) or fractal
-ULTIMATES = ("model", "fractal")
-DEFAULT_ULTIMATE = "model"
+#: the ultimate distributions Fu: all finer than dm (Hardin; default), the model's progeny at t10 = A, fractal
+ULTIMATES = ("hardin", "model", "fractal")
+DEFAULT_ULTIMATE = "hardin"
 DEFAULT_FRACTAL_DIMENSION = 2.5
 DEFAULT_D_MIN_RATIO = 1e-3
 DEFAULT_N_GRID = 2001
@@ -156,8 +163,9 @@ def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, ini
                       fines_lower_m=None, ultimate: str = "fractal", material=None) -> RunDistributions:
     """F0 (initial bodies), Fc (fragments plus fines) and Fu on one log-size grid.
 
-    ``ultimate``: "model" (the lithology ``material``'s progeny at t10 = A of every initial
-    body, mass-weighted; needs ``material``) or "fractal" (``fractal_dimension``).
+    ``ultimate``: "hardin" (all mass finer than dm: Fu = 1 on the grid), "model" (the
+    lithology ``material``'s progeny at t10 = A of every initial body, mass-weighted; needs
+    ``material``) or "fractal" (``fractal_dimension``).
 
     ``fines_sizes_m`` are the upper bounds of the fines classes (``fines_lower_m`` their
     lower bounds, derived from the class list when not given); their mass is spread
@@ -195,7 +203,9 @@ def run_distributions(fragment_sizes_m, fragment_masses_kg, initial_sizes_m, ini
         raise ValueError("fragments plus fines have no mass: no current distribution Fc")
     frag_pass = cumulative_passing(frag_s, frag_w, grid) * frag_w.sum() if frag_w.sum() > 0 else 0.0
     Fc = np.clip((frag_pass + fines_passing_kg(grid, fin_s, fin_w, fines_lower_m)) / total, 0.0, 1.0)
-    if ultimate == "model":
+    if ultimate == "hardin":
+        Fu = np.ones_like(grid)          # every mass finer than dm passes every size of the grid
+    elif ultimate == "model":
         if material is None:
             raise ValueError("ultimate='model' needs the lithology's material (its t_n curve)")
         Fu = np.clip(ultimate_passing(grid, init_s, initial_masses_kg, material), 0.0, 1.0)

@@ -5,6 +5,7 @@ from pathlib import Path
 
 
 def add_parser(subparsers):
+    from ..analysis.distributions import DEFAULT_ULTIMATE, ULTIMATES
     p = subparsers.add_parser(
         "analyze", help="relative breakage, scaling fits, figures and a report from run directories",
         description="Analyse run directories (or parents containing them): Br, Bp, eta and l per run "
@@ -15,9 +16,10 @@ def add_parser(subparsers):
                     "analysed or for bad input.")
     p.add_argument("paths", nargs="+", metavar="RUN_OR_SWEEP_DIR", help="run directories or their parents")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--ultimate", choices=("model", "fractal"), default="model",
-                   help="ultimate distribution Fu of Br: the breakage model's progeny at t10 = A (default; Br <= 1 "
-                        "for one breakage) or the fractal (d/dM)^(3-D_F)")
+    p.add_argument("--ultimate", choices=ULTIMATES, default=DEFAULT_ULTIMATE,
+                   help="ultimate distribution Fu of Br: 'hardin', all mass finer than the grid's smallest size "
+                        "(default; 0 <= Br <= 1 always), 'model', the breakage model's progeny at t10 = A (Br <= 1 "
+                        "for one breakage on average), or 'fractal', (d/dM)^(3-D_F)")
     p.add_argument("--fractal-dimension", type=float, default=2.5, metavar="D_F",
                    help="fractal dimension of the ultimate distribution Fu = (d/dM)^(3-D_F) (default 2.5)")
     p.add_argument("--d-min-ratio", type=float, default=1e-3, metavar="R",

@@ -96,8 +96,9 @@ def _data_notes(breakage: pd.DataFrame) -> list[str]:
     out = []
     n_over = int((breakage["Br"] > 1).sum())
     if n_over:
+        kind = set(breakage["ultimate"]) if "ultimate" in breakage else {"fractal"}
         fu = ("the model's Fu (fragments broken again, or a progeny drawn finer than the curve it is drawn "
-              "from)") if "ultimate" in breakage and (breakage["ultimate"] == "model").all() else "the fractal Fu"
+              "from)") if kind == {"model"} else "the fractal Fu" if kind == {"fractal"} else "Fu"
         out.append(f"- {n_over} of {len(breakage)} runs have Br > 1: their Fc is finer than {fu} over "
                    "part of the size range (Br is not capped).")
     n_zero = int((breakage["Br"] == 0).sum())
@@ -135,20 +136,24 @@ def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
         L.append(f"- skipped `{sk['run_dir']}`: {sk['reason']}")
     dm = f"d_min_m = {s['d_min_m']:g} m" if s.get("d_min_m") else f"dm = {s.get('d_min_ratio', 1e-3):g} dM"
     dfr = s.get("fractal_dimension", 2.5)
-    model_fu = s.get("ultimate", "fractal") == "model"
-    bp_closed = (1 - s.get("d_min_ratio", 1e-3) ** (3 - dfr)) / (3 - dfr) if not (s.get("d_min_m") or model_fu) else None
-    fu_text = ("Fu = the breakage model's ultimate distribution (the block broken once at t10 = A, its t_n "
-               "progeny curve), so one breakage gives Br <= 1" if model_fu else
-               f"Fu = fractal (d/dM)^(3 − D_f) with D_f = {dfr:g}")
+    fu_kind = s.get("ultimate", "fractal")
+    ratio = s.get("d_min_ratio", 1e-3)      # Bp of a single block in closed form (none for the model's Fu)
+    bp_closed = None if s.get("d_min_m") else {"hardin": -math.log(ratio),
+                                               "fractal": (1 - ratio ** (3 - dfr)) / (3 - dfr)}.get(fu_kind)
+    fu_text = {"hardin": "Fu = all mass finer than dm (Hardin 1985: the finest grading the size range holds), "
+                         "so 0 ≤ Br ≤ 1 for every run",
+               "model": "Fu = the breakage model's ultimate distribution (the block broken once at t10 = A, its "
+                        "t_n progeny curve), so one breakage gives Br <= 1 on average"}.get(
+        fu_kind, f"Fu = fractal (d/dM)^(3 − D_f) with D_f = {dfr:g}")
+    bp_form = {"hardin": "Bp = ln(dM/dm)", "fractal": "Bp = [1 − (dm/dM)^(3 − D_f)]/(3 − D_f)"}.get(fu_kind)
     L += ["", "## How the numbers were made", "",
           f"- Sizes: equivalent-sphere diameters d = (6V/π)^(1/3). F0 = the block (one size, dM), "
           f"Fc = fragments plus fines, {fu_text}, on a log grid from "
           f"{dm} to dM ({s.get('n_grid')} points); Br and Bp by paper Eq. 12, trapezoids in ln d.",
           ("- Bp depends on the size range chosen and on Fu; with the model's Fu it is the same for every "
            "run of one lithology (a single block, a fixed relative size range), so η is Br times a "
-           "constant per lithology." if model_fu else
-           "- Bp depends on the size range chosen: for a single block and a fractal Fu, "
-           "Bp = [1 − (dm/dM)^(3 − D_f)]/(3 − D_f)"
+           "constant per lithology." if bp_form is None else
+           f"- Bp depends on the size range chosen: for a single block and this Fu, {bp_form}"
            + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
               f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else ".")),
           "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
