@@ -95,3 +95,45 @@ def test_fit_field_outputs_and_held_out(tmp_path):
     mat = load_material("limestone", path=tmp_path / "material_limestone_field.toml")
     assert mat.size_law_d0_m == pytest.approx(fit.fits["tavares"]["shared"]["value"]) and mat.size_law_phi == 1.0
     assert mat.provenance["size_law_d0_m"]["command"] == "rockfrag calibrate-field --out X"
+
+
+def test_t10_rule_beyond_strength_breaks_the_same_blocks_into_coarser_pieces():
+    mat = load_material("limestone")
+    law = SizeLaw("tavares", d0_m=0.03, phi=1.0)
+    d = (6 * 0.2 / math.pi) ** (1 / 3)
+    energies = np.geomspace(0.1, 100.0, 200)
+    pbs = np.array([first_breakage([e], d, mat, law, [0.0])[1][0] for e in energies])
+    e_mid = float(energies[np.nanargmin(abs(pbs - 0.6))])       # Pb about 0.6: about 60 % of the strengths break
+    blocks = [_hist("vallirana", 0.2, [e_mid])]
+    a = simulate_event([blocks], mat, law, 2e-5, 0.25, 200)
+    b = simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="beyond_strength")
+    np.testing.assert_array_equal(a.n_broken, b.n_broken)       # the criterion decides, not the t10 rule
+    broke = a.n_broken == 1
+    assert 0.4 < broke.mean() < 0.8
+    # t10 = A (Pb - u)/(1 - u) <= A Pb: a block just at its strength keeps a large piece
+    assert np.median(b.largest_m3[broke]) > 1.3 * np.median(a.largest_m3[broke])   # 1.6x with these draws
+    assert np.median(b.pieces[broke]) < np.median(a.pieces[broke])
+    # Pb = 1: both rules give t10 = A, the same pieces
+    hot = [_hist("vallirana", 0.2, [500.0])]
+    np.testing.assert_array_equal(simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5).pieces,
+                                  simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5, t10_rule="beyond_strength").pieces)
+    with pytest.raises(ValueError, match="t10_rule"):
+        simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5, t10_rule="tavares")
+
+
+def test_t10_rule_offline_refits_from_a_calibration_directory(tmp_path, capsys):
+    import pandas as pd
+    from workflows.studies import t10_rule_offline as tro
+    pd.DataFrame([{"event": "vallirana", "ibsd_seed": 1, "block": 0, "volume_m3": 0.2, "d_m": 0.7256,
+                   "status": "completed", "n_events": 2, "e_max_j_per_kg": 7.28, "energies_j_per_kg": "7.28 0.32"},
+                  {"event": "vallirana", "ibsd_seed": 1, "block": 1, "volume_m3": 0.12, "d_m": 0.6188,
+                   "status": "completed", "n_events": 1, "e_max_j_per_kg": 6.8, "energies_j_per_kg": "6.8"}]
+                 ).to_csv(tmp_path / "histories.csv", index=False)
+    rec = tro.records_from_histories(tmp_path / "histories.csv")
+    assert [len(b) for _, b in rec["vallirana"]] == [2]
+    np.testing.assert_allclose(rec["vallirana"][0][1][0].energies_j_per_kg, [7.28, 0.32])
+    assert tro.main([str(tmp_path), "--replicates", "2", "--csv", str(tmp_path / "t.csv")]) == 0
+    t = pd.read_csv(tmp_path / "t.csv")
+    assert set(t.t10_rule) == {"pb", "beyond_strength"} and set(t.event) == {"vallirana"}
+    assert "beyond_strength" in capsys.readouterr().out
+    assert tro.main([str(tmp_path / "nowhere")]) == 2

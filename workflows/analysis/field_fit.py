@@ -147,7 +147,7 @@ class FieldFit:
 
 def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = DEFAULT_REPLICATES,
               sigma_n: float = COUNT_SIGMA, sigma_v: float = VOLUME_SIGMA, seed: int = 1,
-              min_fragment_fraction: float = 0.25, progress=None) -> FieldFit:
+              min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = "pb") -> FieldFit:
     """Scan each family's grid, fit shared / per-event / held-out values (module docstring).
 
     ``records``: {event: [(ibsd, [BlockHistory, ...]), ...]} from ``studies.field_records.run_records``.
@@ -163,7 +163,7 @@ def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = 
                 ev = evs[name]
                 mat = load_material(ev.lithology)
                 out = simulate_event([blocks for _, blocks in per], mat, law, float(ev.min_measured_volume_m3),
-                                     min_fragment_fraction, n_replicates, seed)
+                                     min_fragment_fraction, n_replicates, seed, t10_rule)
                 ll, se = event_loglik(out, ev.rbsd_measured_blocks, ev.max_measured_volume_m3, sigma_n, sigma_v)
                 outcomes[(fam_name, value, name)] = out
                 rows.append({"family": fam_name, "parameter": fam.parameter, "value": value, "event": name,
@@ -209,7 +209,7 @@ def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = 
     best = max(fits, key=lambda f: fits[f]["shared"]["loglik_max"] if fits[f]["shared"]["loglik_max"] is not None
                else -math.inf)
     settings = {"families": list(families), "n_replicates_per_ibsd": n_replicates, "sigma_n": sigma_n,
-                "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction,
+                "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction, "t10_rule": t10_rule,
                 "events": names,
                 "ibsd": {n: [{"seed": ib.seed, "synthetic": ib.synthetic, "blocks": len(ib.volumes_m3),
                               "failed_records": sum(b.status != "completed" for b in bl)}

@@ -8,6 +8,14 @@ counting event with Pb_k >= u, with t10 = A Pb_k (Eq. 9), and its progeny is dra
 ``breakage_plugin.sample_fragment_volumes`` at the validation's minimum fragment size, as
 the callback does. This is exactly what a full run does up to the block's first breakage.
 
+``t10_rule``: ``"pb"`` is the model's (t10 = A Pb_k, Eqs. 6 and 9 with the same S).
+``"beyond_strength"`` is an offline alternative, not in the callback: t10 = A (Pb_k - u) /
+(1 - u) = A [1 - exp(-S g (Ecum_k - E_u))], E_u the energy at which Pb reaches the body's
+strength u, i.e. the progeny's fineness from the energy beyond the body's own breakage
+energy (a body that just reaches its strength splits into a few large pieces), as in
+Tavares's model where t10 follows the ratio of the stressing energy to the particle's own
+fracture energy. ``workflows/studies/t10_rule_offline.py`` compares the two on the records.
+
 What it leaves out (the surrogate part, stated wherever its results are used): the
 fragments are not broken again, and the Laguerre geometry, clipping and crushing at the
 replacement are not applied (the sampled volumes are taken as the fragments). With one
@@ -27,7 +35,10 @@ from breakage_plugin import Material, as_size_law, sample_fragment_volumes
 
 from .piece_counts import largest_piece_m3, pieces_at_least
 
-__all__ = ["EventOutcomes", "first_breakage", "simulate_event"]
+__all__ = ["EventOutcomes", "T10_RULES", "first_breakage", "simulate_event"]
+
+#: how t10 follows from the breaking event (module docstring)
+T10_RULES = ("pb", "beyond_strength")
 
 
 def first_breakage(energies_j_per_kg, d_m: float, mat: Material, law, strengths) -> tuple:
@@ -62,7 +73,7 @@ class EventOutcomes:
 
 
 def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float, min_fragment_fraction: float,
-                   n_replicates: int, seed: int = 1) -> EventOutcomes:
+                   n_replicates: int, seed: int = 1, t10_rule: str = "pb") -> EventOutcomes:
     """Replicates of one event: ``n_replicates`` per IBSD (``histories_by_ibsd``: lists of BlockHistory).
 
     Blocks whose record run failed are left out (the event then lacks their volume; the
@@ -70,6 +81,8 @@ def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float,
     """
     if not (isinstance(n_replicates, int) and n_replicates >= 1):
         raise ValueError(f"n_replicates must be an integer >= 1, got {n_replicates!r}")
+    if t10_rule not in T10_RULES:
+        raise ValueError(f"t10_rule must be one of {T10_RULES}, got {t10_rule!r}")
     law = as_size_law(law, mat)
     pieces, largest, broken, seeds = [], [], [], []
     for blocks in histories_by_ibsd:
@@ -88,8 +101,9 @@ def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float,
                     bodies.append(np.array([b.volume_m3]))
                     continue
                 nb += 1
+                frac = float(pb) if t10_rule == "pb" else (float(pb) - u[r, j]) / (1.0 - u[r, j])
                 rng = np.random.default_rng([int(seed), int(s0), int(r), int(j)])
-                smp = sample_fragment_volumes(b.volume_m3, mat.t10_max * float(pb), mat,
+                smp = sample_fragment_volumes(b.volume_m3, mat.t10_max * frac, mat,
                                               min_fragment_fraction * b.d_m, rng)
                 bodies.append(np.asarray(smp.volumes_m3, dtype=float))
                 ups.append(np.asarray(smp.fines_class_upper_m, dtype=float))

@@ -1,0 +1,101 @@
+"""The t10 rule against the field events, offline: the field calibration refitted under each rule.
+
+    .venv/bin/python -m workflows.studies.t10_rule_offline DIR [--replicates 50] [--csv FILE]
+
+DIR is a ``rockfrag calibrate-field`` output directory: its ``histories.csv`` holds every
+in-situ block's recorded stressing events (record runs, breakage recorded, not applied).
+For each rule of ``analysis.field_surrogate.T10_RULES`` (``pb``: the model's t10 = A Pb;
+``beyond_strength``: t10 from the energy beyond the body's own breakage energy, offline
+only) the tavares d0 is fitted as ``calibrate-field`` fits it (``analysis.field_fit``:
+per event, shared, held out), and the predictive distribution of each event is printed at
+its own fitted d0: blocks at or above the smallest measured volume (median, 5-95 %), the
+largest piece, the share of replicates within both of the validation's tolerances (count
+within 25 %, largest within a factor 1.5). Nothing is run in YADE and nothing is written
+but ``--csv``. What the surrogate leaves out (no secondary breakage, no Laguerre geometry)
+is in ``analysis/field_surrogate.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..analysis import field_validation as fv
+from ..analysis.field_fit import _summary, fit_field
+from ..analysis.field_surrogate import T10_RULES
+from .field_records import BlockHistory
+
+
+def records_from_histories(path: Path) -> dict:
+    """{event: [(IBSD, [BlockHistory, ...]), ...]} from a calibrate-field ``histories.csv``."""
+    h = pd.read_csv(path)
+    known = fv.load_events()
+    out = {}
+    for name, per_event in h.groupby("event", sort=False):
+        per = []
+        for seed, g in per_event.groupby("ibsd_seed"):
+            blocks = [BlockHistory(name, int(seed), int(r.block), float(r.volume_m3), float(r.d_m),
+                                   np.array([float(x) for x in str(r.energies_j_per_kg).split()])
+                                   if isinstance(r.energies_j_per_kg, str) else np.empty(0), status=str(r.status))
+                      for r in g.sort_values("block").itertuples()]
+            per.append((fv.ibsd_for_event(known[name], None, seed=max(int(seed), 1)), blocks))
+        out[name] = per
+    return out
+
+
+def compare(records: dict, n_replicates: int) -> pd.DataFrame:
+    """One row per rule and event: fitted d0 and the predictive distribution at it; held-out rows too."""
+    known = fv.load_events()
+    rows = []
+    for rule in T10_RULES:
+        fit = fit_field(records, families=("tavares",), n_replicates=n_replicates, t10_rule=rule)
+        f = fit.fits["tavares"]
+        for name, pe in f["per_event"].items():
+            ev = known[name]
+            s = _summary(fit.outcomes[("tavares", pe["value"], name)], ev.rbsd_measured_blocks, ev.max_measured_volume_m3)
+            rows.append({"t10_rule": rule, "fit": "own event", "event": name, "d0_m": pe["value"],
+                         "d0_ci95": pe["ci95"], "reported_blocks": ev.rbsd_measured_blocks,
+                         "reported_largest_m3": ev.max_measured_volume_m3, **s})
+        for r in fit.held_out.itertuples():
+            rows.append({"t10_rule": rule, "fit": f"held out (on {r.fitted_on})", "event": r.held_out_event,
+                         "d0_m": r.fitted_value, "d0_ci95": [r.ci95_lo, r.ci95_hi], "reported_blocks": r.reported_blocks,
+                         "reported_largest_m3": r.reported_largest_m3, "median_blocks": r.predicted_blocks,
+                         "p05_blocks": r.predicted_blocks_p05, "p95_blocks": r.predicted_blocks_p95,
+                         "median_largest_m3": r.predicted_largest_m3, "share_within_tolerance": r.share_within_tolerance})
+    return pd.DataFrame(rows)
+
+
+def _ci(c) -> str:
+    return "[" + ", ".join("open" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}" for x in c) + "]"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dir", type=Path, help="a rockfrag calibrate-field output directory (histories.csv)")
+    ap.add_argument("--replicates", type=int, default=50, help="replicates per IBSD and d0 value (default 50)")
+    ap.add_argument("--csv", type=Path, help="write the table here")
+    a = ap.parse_args(argv)
+    path = a.dir / "histories.csv"
+    if not path.is_file():
+        print(f"error: {path} not found (run rockfrag calibrate-field --out {a.dir} first)", file=sys.stderr)
+        return 2
+    if a.replicates < 1:
+        print(f"error: --replicates must be >= 1, got {a.replicates}", file=sys.stderr)
+        return 2
+    t = compare(records_from_histories(path), a.replicates)
+    if a.csv:
+        t.to_csv(a.csv, index=False)
+    for r in t.itertuples():
+        print(f"{r.t10_rule:16s} {r.fit:38s} {r.event:10s} d0 {r.d0_m:.3g} m {_ci(r.d0_ci95):22s} blocks "
+              f"{r.median_blocks:6.0f} [{r.p05_blocks:.0f}, {r.p95_blocks:.0f}] (field {r.reported_blocks:.0f}), "
+              f"largest {r.median_largest_m3:.3g} m3 (field {r.reported_largest_m3:g}), within both "
+              f"tolerances {100 * r.share_within_tolerance:.0f} % of replicates")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
