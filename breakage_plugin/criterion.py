@@ -55,7 +55,14 @@ __all__ = [
     "excess_t10",
     "StressOutcome",
     "stressing_outcome",
+    "T10_RULES",
+    "DEFAULT_T10_RULE",
+    "breakage_t10",
 ]
+
+#: how a breaking body's t10 follows from its event (:func:`breakage_t10`)
+T10_RULES = ("pb", "beyond_strength")
+DEFAULT_T10_RULE = "pb"
 
 #: the size laws without parameters: "vogel_peukert" (Emin,ref*dref/d), "paper" (Emin,ref*d/dref)
 EMIN_SCALINGS = ("vogel_peukert", "paper")
@@ -204,6 +211,28 @@ def excess_t10(e_excess_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALI
     """t10 of Eq. 9 at an accumulated excess energy Ecum (J/kg): A * :func:`excess_probability`."""
     mat = rock_material(material)
     return mat.t10_max * excess_probability(e_excess_j_per_kg, d_m, mat, emin_scaling)
+
+
+def breakage_t10(pb: float, strength: float, material, rule: str = DEFAULT_T10_RULE) -> float:
+    """t10 (fraction) of a body that breaks with Pb(Ecum) = ``pb`` >= its ``strength`` u.
+
+    * ``"pb"`` (default, the paper): Eq. 9 with the same exponent as Eq. 6, t10 = A Pb.
+    * ``"beyond_strength"``: t10 = A (Pb - u) / (1 - u) = A [1 - exp(-S g (Ecum - E_u))],
+      E_u the energy at which Pb reaches u: the fineness follows the energy beyond the
+      body's own breakage energy (a body that just reaches its strength splits into a few
+      large pieces), as Tavares's model takes the progeny from the ratio of the stressing
+      energy to the particle's own fracture energy. Measured offline on the field events
+      in docs/calibration.md ("The t10 rule"); not the default.
+    """
+    mat = rock_material(material)
+    p, u = float(pb), float(strength)
+    if not (0.0 <= p <= 1.0 and 0.0 <= u <= 1.0):
+        raise ValueError(f"pb={pb!r} and strength={strength!r} must lie in [0, 1]")
+    if rule == "pb":
+        return float(mat.t10_max * p)
+    if rule == "beyond_strength":
+        return float(mat.t10_max * max(p - u, 0.0) / (1.0 - u)) if u < 1.0 else 0.0
+    raise ValueError(f"t10 rule must be one of {T10_RULES}, got {rule!r}")
 
 
 @dataclass(frozen=True)

@@ -145,3 +145,26 @@ def test_size_law_parameters_from_the_material_and_bad_values(limestone):
         stressing_outcome(0.0, 1.0, 1.0, 1.5, limestone)
     with pytest.raises(ValueError, match="unknown size law parameter"):
         as_size_law({"name": "power", "gamma": 1.0, "beta": 2.0})
+
+
+def test_breakage_t10_rules_by_hand():
+    from breakage_plugin import T10_RULES, breakage_t10
+    mat = load_material("limestone")
+    a = mat.t10_max
+    assert T10_RULES == ("pb", "beyond_strength")
+    # "pb": Eq. 9 with Eq. 6's exponent, t10 = A Pb, whatever the strength
+    assert breakage_t10(0.6, 0.2, mat) == pytest.approx(a * 0.6, rel=1e-15)
+    assert breakage_t10(0.6, 0.5, mat, "pb") == pytest.approx(a * 0.6, rel=1e-15)
+    # "beyond_strength": A (Pb - u)/(1 - u): 0 at the strength, A at Pb = 1, A Pb for u = 0
+    assert breakage_t10(0.6, 0.5, mat, "beyond_strength") == pytest.approx(a * 0.2, rel=1e-12)
+    assert breakage_t10(0.5, 0.5, mat, "beyond_strength") == 0.0
+    assert breakage_t10(1.0, 0.7, mat, "beyond_strength") == pytest.approx(a, rel=1e-12)
+    assert breakage_t10(0.6, 0.0, mat, "beyond_strength") == pytest.approx(a * 0.6, rel=1e-12)
+    # = A [1 - exp(-(x - x_u))] with Pb = 1 - exp(-x), u = 1 - exp(-x_u)
+    x, xu = 1.3, 0.4
+    assert breakage_t10(-math.expm1(-x), -math.expm1(-xu), mat, "beyond_strength") == pytest.approx(
+        a * -math.expm1(-(x - xu)), rel=1e-12)
+    with pytest.raises(ValueError, match="t10 rule"):
+        breakage_t10(0.6, 0.5, mat, "tavares")
+    with pytest.raises(ValueError, match="strength"):
+        breakage_t10(0.6, 1.5, mat, "pb")

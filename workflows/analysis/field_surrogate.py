@@ -8,13 +8,10 @@ counting event with Pb_k >= u, with t10 = A Pb_k (Eq. 9), and its progeny is dra
 ``breakage_plugin.sample_fragment_volumes`` at the validation's minimum fragment size, as
 the callback does. This is exactly what a full run does up to the block's first breakage.
 
-``t10_rule``: ``"pb"`` is the model's (t10 = A Pb_k, Eqs. 6 and 9 with the same S).
-``"beyond_strength"`` is an offline alternative, not in the callback: t10 = A (Pb_k - u) /
-(1 - u) = A [1 - exp(-S g (Ecum_k - E_u))], E_u the energy at which Pb reaches the body's
-strength u, i.e. the progeny's fineness from the energy beyond the body's own breakage
-energy (a body that just reaches its strength splits into a few large pieces), as in
-Tavares's model where t10 follows the ratio of the stressing energy to the particle's own
-fracture energy. ``workflows/studies/t10_rule_offline.py`` compares the two on the records.
+``t10_rule`` (``breakage_plugin.breakage_t10``, as the callback's ``t10_rule``): ``"pb"``,
+the model's default (t10 = A Pb_k, Eqs. 6 and 9 with the same S), or ``"beyond_strength"``,
+t10 from the energy beyond the body's own breakage energy;
+``workflows/studies/t10_rule_offline.py`` compares the two on the records.
 
 What it leaves out (the surrogate part, stated wherever its results are used): the
 fragments are not broken again, and the Laguerre geometry, clipping and crushing at the
@@ -31,14 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from breakage_plugin import Material, as_size_law, sample_fragment_volumes
+from breakage_plugin import T10_RULES, Material, as_size_law, breakage_t10, sample_fragment_volumes
 
 from .piece_counts import largest_piece_m3, pieces_at_least
 
 __all__ = ["EventOutcomes", "T10_RULES", "first_breakage", "simulate_event"]
-
-#: how t10 follows from the breaking event (module docstring)
-T10_RULES = ("pb", "beyond_strength")
 
 
 def first_breakage(energies_j_per_kg, d_m: float, mat: Material, law, strengths) -> tuple:
@@ -101,9 +95,9 @@ def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float,
                     bodies.append(np.array([b.volume_m3]))
                     continue
                 nb += 1
-                frac = float(pb) if t10_rule == "pb" else (float(pb) - u[r, j]) / (1.0 - u[r, j])
+                t10 = breakage_t10(pb, u[r, j], mat, t10_rule)
                 rng = np.random.default_rng([int(seed), int(s0), int(r), int(j)])
-                smp = sample_fragment_volumes(b.volume_m3, mat.t10_max * frac, mat,
+                smp = sample_fragment_volumes(b.volume_m3, t10, mat,
                                               min_fragment_fraction * b.d_m, rng)
                 bodies.append(np.asarray(smp.volumes_m3, dtype=float))
                 ups.append(np.asarray(smp.fines_class_upper_m, dtype=float))

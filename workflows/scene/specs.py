@@ -19,7 +19,8 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from breakage_plugin import SIZE_LAWS, as_size_law, known_materials, load_material
+from breakage_plugin import SIZE_LAWS, T10_RULES, as_size_law, known_materials, load_material
+from breakage_plugin.criterion import DEFAULT_T10_RULE
 
 from .. import __version__
 from ..core.paths import REPO_ROOT
@@ -88,6 +89,7 @@ class _SceneSpec:
     size_law_d0_m: float | None = None         # "tavares" saturation size, m (None: the lithology's)
     size_law_phi: float | None = None          # "tavares" exponent below d0 (None: the lithology's)
     event_rule: str = "impact"                 # stressing event: one per impact, "first_drop" or "impact_within"
+    t10_rule: str = DEFAULT_T10_RULE           # t10 of a breaking body: "pb" (A Pb) or "beyond_strength"
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
     gravity_m_per_s2: float = G_M_PER_S2
@@ -134,6 +136,7 @@ class _SceneSpec:
                 _check_number(name, getattr(self, name), lo=0)
         self.resolved_size_law()
         _check_choice("event_rule", self.event_rule, EVENT_RULES)
+        _check_choice("t10_rule", self.t10_rule, T10_RULES)
         if not isinstance(self.breakage_record_only, bool):
             raise ValueError(f"breakage_record_only must be true or false, got {self.breakage_record_only!r}")
         _check_choice("draws", self.draws, DRAW_MODES)
@@ -204,7 +207,8 @@ class _SceneSpec:
                          "fragment_representation": self.fragment_representation},
             "breakage": {"enabled": bool(self.breakage_enabled), "period_steps": int(self.breakage_period_steps),
                          "min_fragment_size_m": float(min_frag), "size_law": self.resolved_size_law(),
-                         "event_rule": self.event_rule, "record_only": bool(self.breakage_record_only),
+                         "event_rule": self.event_rule, "t10_rule": self.t10_rule,
+                         "record_only": bool(self.breakage_record_only),
                          "representation": self.fragment_representation,
                          "sphere_below_m": float(self.polyhedron_above_fraction) * self.rock_size_m(),
                          "small_representation": self.small_fragment_representation,

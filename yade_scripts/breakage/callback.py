@@ -35,8 +35,8 @@ import yade
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
 from breakage_plugin import as_material
-from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, excess_t10, min_specific_energy, size_law_of,
-                                       stressing_outcome)
+from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T10_RULES, breakage_t10,
+                                       min_specific_energy, size_law_of, stressing_outcome)
 
 from .energy import (elastic_energy_j, interactions_of,
                      scene_kinetic_energy_j, vec, world_vertices)
@@ -77,7 +77,8 @@ class BreakageCallback:
     ``params["breakage"]`` keys: ``enabled``, ``period_steps``, ``min_fragment_size_m``
     (None/absent: 0.1 x the largest initial rock d_eq), ``size_law`` (a name or a dict with
     the law's parameters, see ``breakage_plugin/size_law.py``; ``emin_scaling`` is read when
-    it is absent), ``event_rule`` ("impact" or "first_drop"), ``record_only`` (track and
+    it is absent), ``event_rule`` ("impact" or "first_drop"), ``t10_rule`` ("pb" or
+    "beyond_strength", ``breakage_plugin.breakage_t10``), ``record_only`` (track and
     record events, never break), ``representation`` ("polyhedron", "sphere",
     "clump", "polyhedron_above"), optional ``sphere_below_m`` and ``small_representation``
     ("sphere" or "clump", for "polyhedron_above"), ``clump_max_spheres`` (5), ``volume_tol``
@@ -111,6 +112,9 @@ class BreakageCallback:
         #: energy passes the strength) instead of when the impact ends
         self.within_impact = rule == WITHIN_IMPACT_RULE
         self.event_rule = "impact" if self.within_impact else rule
+        self.t10_rule = b.get("t10_rule", DEFAULT_T10_RULE)
+        if self.t10_rule not in T10_RULES:
+            raise ValueError(f"params['breakage']['t10_rule'] must be one of {T10_RULES}, got {self.t10_rule!r}")
         self.record_only = bool(b.get("record_only", False))
         self.representation = b.get("representation", "polyhedron")
         if self.representation not in REPRESENTATIONS:
@@ -391,7 +395,7 @@ class BreakageCallback:
             step=O.iter, time_s=float(O.time), parent_id=ev.body_id, generation=info.generation,
             parent_mass_kg=m, parent_d_m=d, specific_energy_j_per_kg=e, e_damage_before_j_per_kg=dmg,
             e_cum_j_per_kg=dmg + e, e_min_j_per_kg=emin, e_excess_j_per_kg=out.e_excess_j_per_kg, pb=out.pb,
-            strength=info.strength, t10=excess_t10(out.e_excess_j_per_kg, d, self.material, self.size_law),
+            strength=info.strength, t10=breakage_t10(out.pb, info.strength, self.material, self.t10_rule),
             contact_x_m=ev.contact_point[0], contact_y_m=ev.contact_point[1], contact_z_m=ev.contact_point[2],
             peak_force_n=ev.peak_force_n,
         )
@@ -561,7 +565,7 @@ class BreakageCallback:
             n_rock_bodies=len(self.registry), max_generation=self.max_generation,
             min_fragment_size_m=self.min_size_m, representation=self.representation,
             size_law=self.size_law.to_dict(), event_rule=WITHIN_IMPACT_RULE if self.within_impact else self.event_rule,
-            record_only=self.record_only,
+            t10_rule=self.t10_rule, record_only=self.record_only,
             calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
             replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
         )

@@ -1,0 +1,52 @@
+"""t10_rule "beyond_strength": the same breakage decision, a t10 from the energy beyond the body's strength.
+
+The tiny rockfall of test_within_impact (limestone D = 0.3 m, h = 20 m, seed 1: the block
+breaks) run with t10_rule "pb" (default) and "beyond_strength": the criterion does not
+depend on the rule, so the block breaks at the same step on the same energy with the same
+strength; its t10 is A Pb under "pb" and A (Pb - u)/(1 - u) under "beyond_strength"
+(breakage_plugin.breakage_t10).
+"""
+import json
+
+import pandas as pd
+import pytest
+
+from breakage_plugin import as_material
+from workflows.run.runner import run_scene
+from workflows.scene.specs import RockfallSpec
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("t10rule")
+    out = {}
+    for rule in ("pb", "beyond_strength"):
+        spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
+                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, t10_rule=rule)
+        res = run_scene(spec, tmp / rule, timeout_s=600)
+        assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
+        out[rule] = res.run_dir
+    return out
+
+
+def test_same_decision_and_the_t10_of_each_rule(runs):
+    first = {}
+    for rule, d in runs.items():
+        assert json.loads((d / "params.json").read_text())["breakage"]["t10_rule"] == rule
+        assert json.loads((d / "breakage.json").read_text())["t10_rule"] == rule
+        first[rule] = pd.read_csv(d / "ledger.csv").iloc[0]
+    a, b = first["pb"], first["beyond_strength"]
+    for col in ("step", "specific_energy_j_per_kg", "pb", "strength"):
+        assert a[col] == b[col], col
+    A = as_material(json.loads((runs["pb"] / "params.json").read_text())["material"]).t10_max
+    assert a["t10"] == pytest.approx(A * a["pb"], rel=1e-12)
+    assert b["t10"] == pytest.approx(A * (b["pb"] - b["strength"]) / (1 - b["strength"]), rel=1e-12)
+    assert b["t10"] < a["t10"]
+    # the coarser curve, drawn from the same stream, gives no more pieces and no more fines (this
+    # block's strength is low, u = 0.015: the two t10 are 0.047 and 0.054, the same fragments)
+    assert b["n_fragments"] <= a["n_fragments"] and b["fines_mass_kg"] <= a["fines_mass_kg"]
+
+
+def test_a_bad_t10_rule_is_refused_before_yade_starts():
+    with pytest.raises(ValueError, match="t10_rule"):
+        RockfallSpec("limestone", 0.3, 20.0, 1, t10_rule="tavares").validate()
