@@ -38,7 +38,7 @@ def test_params_hold_every_input_with_the_material_and_breakage_section():
     assert p["impact_velocity_m_per_s"] == pytest.approx(math.sqrt(2 * 9.81 * 10.0))
     assert p["breakage"] == {"enabled": False, "period_steps": 1, "min_fragment_size_m": 0.1,
                              "size_law": {"name": "tavares", "d0_m": 0.02383, "phi": 1.0}, "event_rule": "impact",
-                             "record_only": False, "representation": "clump",
+                             "t10_rule": "pb", "record_only": False, "representation": "clump",
                              "sphere_below_m": pytest.approx(0.3), "small_representation": "sphere",
                              "clump_max_spheres": 5, "volume_tol": 1e-3}
     assert p["bed"]["d_m"] == pytest.approx(0.1) and p["bed"]["extent_m"] == pytest.approx(3.0)
