@@ -19,8 +19,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from breakage_plugin import SIZE_LAWS, T10_RULES, as_size_law, known_materials, load_material
-from breakage_plugin.criterion import DEFAULT_T10_RULE
+from breakage_plugin import DEFAULT_T10_RULE, SIZE_LAWS, T10_RULES, as_size_law, known_materials, load_material
 
 from .. import __version__
 from ..core.paths import REPO_ROOT
