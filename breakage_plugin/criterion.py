@@ -57,12 +57,18 @@ __all__ = [
     "stressing_outcome",
     "T10_RULES",
     "DEFAULT_T10_RULE",
+    "FIELD_T10_RULE",
     "breakage_t10",
 ]
 
 #: how a breaking body's t10 follows from its event (:func:`breakage_t10`)
 T10_RULES = ("pb", "beyond_strength")
+#: the paper's rule (Eqs. 6 and 9 share their exponent): the laboratory scene's default, the form
+#: Table 3's A and b were fitted in
 DEFAULT_T10_RULE = "pb"
+#: the field scenes' default (a block on a bed, the field events): the rule under which the field
+#: calibration's predictive medians meet Table 1's counts (docs/calibration.md, "The t10 rule")
+FIELD_T10_RULE = "beyond_strength"
 
 #: the size laws without parameters: "vogel_peukert" (Emin,ref*dref/d), "paper" (Emin,ref*d/dref)
 EMIN_SCALINGS = ("vogel_peukert", "paper")
@@ -216,13 +222,13 @@ def excess_t10(e_excess_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALI
 def breakage_t10(pb: float, strength: float, material, rule: str = DEFAULT_T10_RULE) -> float:
     """t10 (fraction) of a body that breaks with Pb(Ecum) = ``pb`` >= its ``strength`` u.
 
-    * ``"pb"`` (default, the paper): Eq. 9 with the same exponent as Eq. 6, t10 = A Pb.
+    * ``"pb"`` (:data:`DEFAULT_T10_RULE`, the paper): Eq. 9 with the same exponent as Eq. 6, t10 = A Pb.
     * ``"beyond_strength"``: t10 = A (Pb - u) / (1 - u) = A [1 - exp(-S g (Ecum - E_u))],
       E_u the energy at which Pb reaches u: the fineness follows the energy beyond the
       body's own breakage energy (a body that just reaches its strength splits into a few
       large pieces), as Tavares's model takes the progeny from the ratio of the stressing
-      energy to the particle's own fracture energy. Measured offline on the field events
-      in docs/calibration.md ("The t10 rule"); not the default.
+      energy to the particle's own fracture energy. :data:`FIELD_T10_RULE`, the rockfall
+      scene's default: the evidence is in docs/calibration.md ("The t10 rule").
     """
     mat = rock_material(material)
     p, u = float(pb), float(strength)

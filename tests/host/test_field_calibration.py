@@ -105,8 +105,9 @@ def test_t10_rule_beyond_strength_breaks_the_same_blocks_into_coarser_pieces():
     pbs = np.array([first_breakage([e], d, mat, law, [0.0])[1][0] for e in energies])
     e_mid = float(energies[np.nanargmin(abs(pbs - 0.6))])       # Pb about 0.6: about 60 % of the strengths break
     blocks = [_hist("vallirana", 0.2, [e_mid])]
-    a = simulate_event([blocks], mat, law, 2e-5, 0.25, 200)
-    b = simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="beyond_strength")
+    a = simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="pb")
+    b = simulate_event([blocks], mat, law, 2e-5, 0.25, 200)     # the default: the rockfall scene's rule
+    assert b.pieces.tolist() == simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="beyond_strength").pieces.tolist()
     np.testing.assert_array_equal(a.n_broken, b.n_broken)       # the criterion decides, not the t10 rule
     broke = a.n_broken == 1
     assert 0.4 < broke.mean() < 0.8
@@ -115,7 +116,7 @@ def test_t10_rule_beyond_strength_breaks_the_same_blocks_into_coarser_pieces():
     assert np.median(b.pieces[broke]) < np.median(a.pieces[broke])
     # Pb = 1: both rules give t10 = A, the same pieces
     hot = [_hist("vallirana", 0.2, [500.0])]
-    np.testing.assert_array_equal(simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5).pieces,
+    np.testing.assert_array_equal(simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5, t10_rule="pb").pieces,
                                   simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5, t10_rule="beyond_strength").pieces)
     with pytest.raises(ValueError, match="t10_rule"):
         simulate_event([hot], mat, "vogel_peukert", 2e-5, 0.25, 5, t10_rule="tavares")

@@ -38,7 +38,7 @@ def test_params_hold_every_input_with_the_material_and_breakage_section():
     assert p["impact_velocity_m_per_s"] == pytest.approx(math.sqrt(2 * 9.81 * 10.0))
     assert p["breakage"] == {"enabled": False, "period_steps": 1, "min_fragment_size_m": 0.1,
                              "size_law": {"name": "tavares", "d0_m": 0.02383, "phi": 1.0}, "event_rule": "impact",
-                             "t10_rule": "pb", "record_only": False, "representation": "clump",
+                             "t10_rule": "beyond_strength", "record_only": False, "representation": "clump",
                              "sphere_below_m": pytest.approx(0.3), "small_representation": "sphere",
                              "clump_max_spheres": 5, "volume_tol": 1e-3}
     assert p["bed"]["d_m"] == pytest.approx(0.1) and p["bed"]["extent_m"] == pytest.approx(3.0)
@@ -68,3 +68,11 @@ def test_scene_dict_errors_name_the_key(tmp_path):
         scene_from_dict({"scene": "avalanche"})
     with pytest.raises(ValueError, match="does not exist"):
         load_scene_file(tmp_path / "missing.toml")
+
+
+def test_the_t10_rule_defaults_field_scene_beyond_strength_laboratory_scene_pb():
+    from breakage_plugin import DEFAULT_T10_RULE, FIELD_T10_RULE
+
+    assert (FIELD_T10_RULE, DEFAULT_T10_RULE) == ("beyond_strength", "pb")
+    assert rf().t10_rule == "beyond_strength" and rf().to_params()["breakage"]["t10_rule"] == "beyond_strength"
+    assert dw().t10_rule == "pb" and dw().to_params()["breakage"]["t10_rule"] == "pb"

@@ -1,7 +1,7 @@
 """t10_rule "beyond_strength": the same breakage decision, a t10 from the energy beyond the body's strength.
 
 The tiny rockfall of test_within_impact (limestone D = 0.3 m, h = 20 m, seed 1: the block
-breaks) run with t10_rule "pb" (default) and "beyond_strength": the criterion does not
+breaks) run with t10_rule "pb" and "beyond_strength" (the rockfall's default): the criterion does not
 depend on the rule, so the block breaks at the same step on the same energy with the same
 strength; its t10 is A Pb under "pb" and A (Pb - u)/(1 - u) under "beyond_strength"
 (breakage_plugin.breakage_t10).

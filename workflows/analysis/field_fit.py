@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from breakage_plugin import DEFAULT_T10_RULE, SizeLaw, load_material
+from breakage_plugin import FIELD_T10_RULE, SizeLaw, load_material
 
 from . import field_validation as fv
 from .field_surrogate import EventOutcomes, simulate_event
@@ -147,7 +147,7 @@ class FieldFit:
 
 def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = DEFAULT_REPLICATES,
               sigma_n: float = COUNT_SIGMA, sigma_v: float = VOLUME_SIGMA, seed: int = 1,
-              min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = DEFAULT_T10_RULE) -> FieldFit:
+              min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = FIELD_T10_RULE) -> FieldFit:
     """Scan each family's grid, fit shared / per-event / held-out values (module docstring).
 
     ``records``: {event: [(ibsd, [BlockHistory, ...]), ...]} from ``studies.field_records.run_records``.

@@ -4,13 +4,13 @@ For a size law, a block of size d with recorded event energies E_1..E_n (``field
 and a strength u ~ U[0, 1) (drawn here, one per block and replicate, as the callback draws
 it at creation): Ecum_k = sum_{j <= k} max(E_j - Emin(d), 0) (Eq. 7, events at or below
 Emin do not count), Pb_k = 1 - exp(-S g(d) Ecum_k) (Eq. 6); the block breaks at the first
-counting event with Pb_k >= u, with t10 = A Pb_k (Eq. 9), and its progeny is drawn with
+counting event with Pb_k >= u, with the t10 of ``t10_rule`` (below), and its progeny is drawn with
 ``breakage_plugin.sample_fragment_volumes`` at the validation's minimum fragment size, as
 the callback does. This is exactly what a full run does up to the block's first breakage.
 
-``t10_rule`` (``breakage_plugin.breakage_t10``, as the callback's ``t10_rule``): ``"pb"``,
-the model's default (t10 = A Pb_k, Eqs. 6 and 9 with the same S), or ``"beyond_strength"``,
-t10 from the energy beyond the body's own breakage energy;
+``t10_rule`` (``breakage_plugin.breakage_t10``, as the callback's ``t10_rule``):
+``"beyond_strength"``, the rockfall scene's default (t10 from the energy beyond the body's
+own breakage energy), or ``"pb"``, the paper's t10 = A Pb_k (Eqs. 6 and 9 with the same S);
 ``workflows/studies/t10_rule_offline.py`` compares the two on the records.
 
 What it leaves out (the surrogate part, stated wherever its results are used): the
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from breakage_plugin import DEFAULT_T10_RULE, T10_RULES, Material, as_size_law, breakage_t10, sample_fragment_volumes
+from breakage_plugin import FIELD_T10_RULE, T10_RULES, Material, as_size_law, breakage_t10, sample_fragment_volumes
 
 from .piece_counts import largest_piece_m3, pieces_at_least
 
@@ -67,7 +67,7 @@ class EventOutcomes:
 
 
 def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float, min_fragment_fraction: float,
-                   n_replicates: int, seed: int = 1, t10_rule: str = DEFAULT_T10_RULE) -> EventOutcomes:
+                   n_replicates: int, seed: int = 1, t10_rule: str = FIELD_T10_RULE) -> EventOutcomes:
     """Replicates of one event: ``n_replicates`` per IBSD (``histories_by_ibsd``: lists of BlockHistory).
 
     Blocks whose record run failed are left out (the event then lacks their volume; the

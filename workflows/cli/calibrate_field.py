@@ -28,6 +28,9 @@ def add_parser(subparsers):
     p.add_argument("--ibsd-seeds", default="5", metavar="K", help="synthetic IBSD draws, seeds 1..K (default 5)")
     p.add_argument("--family", action="append", default=None, choices=("tavares", "power"),
                    help="size-law family to fit (repeatable; default both)")
+    p.add_argument("--t10-rule", choices=("beyond_strength", "pb"), default=None,
+                   help="t10 of a breaking block in the offline criterion (default: the rockfall scene's, "
+                        "beyond_strength; pb is the paper's t10 = A Pb)")
     p.add_argument("--replicates", default="200", metavar="R", help="replicates per IBSD and parameter value")
     p.add_argument("--count-sigma", default=None, metavar="S", help="log observation error of a count (default ln(63/57))")
     p.add_argument("--volume-sigma", default=None, metavar="S", help="log observation error of the largest volume (0.25)")
@@ -55,20 +58,23 @@ def main(args) -> int:
     timeout = _number("--timeout", args.timeout, 1e-3)
     families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
     fidelity = bed_fidelity_from_args(args)
+    from breakage_plugin import FIELD_T10_RULE
+    rule = args.t10_rule or FIELD_T10_RULE
+    fidelity["t10_rule"] = rule   # the record runs break nothing; their params.json say which rule the fit used
     mff = min_fragment_fraction_from_args(args)
     executor = None if args.no_run else executor_from_args(args)
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSDs are SYNTHETIC (seeds 1..{k}, docs/validation.md)")
     records = run_records(events, args.out, ibsd_seeds=range(1, k + 1), ibsd_csv=args.ibsd, executor=executor,
                           timeout_s=timeout, progress=not args.no_progress, run=not args.no_run,
-                          min_fragment_fraction=mff, fidelity=fidelity or None)
+                          min_fragment_fraction=mff, fidelity=fidelity)
     missing = [(n, ib.seed, b.index, b.status) for n, per in records.items() for ib, bl in per for b in bl
                if b.status != "completed"]
     for m in missing:
         print(f"warning: record run of {m[0]} IBSD {m[1]} block {m[2]} is {m[3]}: left out of the fit")
     progress = None if args.no_progress else fc.main_progress
     fit = ff.fit_field(records, families=families, n_replicates=reps, sigma_n=sn, sigma_v=sv, progress=progress,
-                       min_fragment_fraction=mff)
+                       min_fragment_fraction=mff, t10_rule=rule)
     command = "rockfrag " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["calibrate-field"] \
         else "rockfrag calibrate-field " + " ".join(f"--event {e}" for e in events) + f" --out {args.out}"
     files = fc.write_outputs(fit, records, args.out, command)

@@ -19,7 +19,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from breakage_plugin import DEFAULT_T10_RULE, SIZE_LAWS, T10_RULES, as_size_law, known_materials, load_material
+from breakage_plugin import DEFAULT_T10_RULE, FIELD_T10_RULE, SIZE_LAWS, T10_RULES, as_size_law, known_materials, load_material
 
 from .. import __version__
 from ..core.paths import REPO_ROOT
@@ -88,7 +88,7 @@ class _SceneSpec:
     size_law_d0_m: float | None = None         # "tavares" saturation size, m (None: the lithology's)
     size_law_phi: float | None = None          # "tavares" exponent below d0 (None: the lithology's)
     event_rule: str = "impact"                 # stressing event: one per impact, "first_drop" or "impact_within"
-    t10_rule: str = DEFAULT_T10_RULE           # t10 of a breaking body: "pb" (A Pb) or "beyond_strength"
+    t10_rule: str = DEFAULT_T10_RULE           # t10 of a breaking body: "pb" (A Pb) or "beyond_strength" (rockfall's)
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
     gravity_m_per_s2: float = G_M_PER_S2
@@ -319,6 +319,9 @@ class RockfallSpec(_SceneSpec):
     timestep_overlap_speed: str = field(default="current", kw_only=True)
     collider_verlet_dist: float = field(default=-0.1, kw_only=True)
     fragment_representation: str = field(default="clump", kw_only=True)
+    # the field's t10 rule: the one under which the field calibration meets Table 1 (docs/calibration.md,
+    # "The t10 rule"); the drop-weight keeps the paper's t10 = A Pb, the form of Table 3's A and b
+    t10_rule: str = field(default=FIELD_T10_RULE, kw_only=True)
 
     kind = "rockfall"
     DRAW_KEY_FIELDS = ("lithology", "block_size_m", "height_m")

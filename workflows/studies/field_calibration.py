@@ -67,6 +67,8 @@ def material_toml(lithology: str, fam: str, value: float, fit: dict, prov: dict)
     lines.append(f"command = {json.dumps(prov['command'])}")
     lines.append(f"commit = {json.dumps(prov['commit'])}")
     lines.append(f"date = {json.dumps(prov['date'])}")
+    if "t10_rule" in prov:
+        lines.append(f"t10_rule = {json.dumps(prov['t10_rule'])}")
     lines.append(f"ci95 = [{lo if lo is not None else 'nan'}, {hi if hi is not None else 'inf'}]")
     return "\n".join(lines) + "\n"
 
@@ -74,7 +76,7 @@ def material_toml(lithology: str, fam: str, value: float, fit: dict, prov: dict)
 def write_outputs(fit: FieldFit, records: dict, out_dir, command: str) -> list:
     """field_fit.json, profile.csv, held_out.csv, histories.csv, a material TOML per lithology, the figure."""
     out_dir = Path(out_dir)
-    prov = provenance(command)
+    prov = {**provenance(command), "t10_rule": fit.settings["t10_rule"]}
     files = []
     doc = {"provenance": prov, "adopted_family": fit.adopted, "fits": fit.fits, "settings": fit.settings,
            "observations": {n: {"blocks": int(fv.load_events()[n].rbsd_measured_blocks),
