@@ -38,7 +38,8 @@ def test_params_hold_every_input_with_the_material_and_breakage_section():
     assert p["impact_velocity_m_per_s"] == pytest.approx(math.sqrt(2 * 9.81 * 10.0))
     assert p["breakage"] == {"enabled": False, "period_steps": 1, "min_fragment_size_m": 0.1,
                              "size_law": {"name": "tavares", "d0_m": 0.02383, "phi": 1.0}, "event_rule": "impact",
-                             "t10_rule": "beyond_strength", "record_only": False, "representation": "clump",
+                             "t10_rule": "beyond_strength", "record_only": False, "initial_strength": None,
+                             "representation": "clump",
                              "sphere_below_m": pytest.approx(0.3), "small_representation": "sphere",
                              "clump_max_spheres": 5, "volume_tol": 1e-3}
     assert p["bed"]["d_m"] == pytest.approx(0.1) and p["bed"]["extent_m"] == pytest.approx(3.0)
@@ -76,3 +77,10 @@ def test_the_t10_rule_defaults_field_scene_beyond_strength_laboratory_scene_pb()
     assert (FIELD_T10_RULE, DEFAULT_T10_RULE) == ("beyond_strength", "pb")
     assert rf().t10_rule == "beyond_strength" and rf().to_params()["breakage"]["t10_rule"] == "beyond_strength"
     assert dw().t10_rule == "pb" and dw().to_params()["breakage"]["t10_rule"] == "pb"
+
+
+def test_initial_strength_is_checked_and_reaches_the_callback():
+    assert rf(initial_strength=0.25).to_params()["breakage"]["initial_strength"] == 0.25
+    for bad in (-0.1, 1.0, 2, "0.5", True):
+        with pytest.raises(ValueError, match="initial_strength"):
+            rf(initial_strength=bad).validate()

@@ -20,18 +20,59 @@ from workflows.scene.specs import RockfallSpec
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("t10rule")
     out = {}
-    for rule in ("pb", "beyond_strength"):
+    for rule, u in (("pb", None), ("beyond_strength", None), ("given_0.05", 0.05), ("given_0.25", 0.25),
+                    ("record", 0.25)):
         spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
-                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, t10_rule=rule)
+                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5,
+                            t10_rule="pb" if rule == "pb" else "beyond_strength", initial_strength=u,
+                            breakage_record_only=rule == "record")
         res = run_scene(spec, tmp / rule, timeout_s=600)
         assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
         out[rule] = res.run_dir
     return out
 
 
+def test_a_given_initial_strength_is_the_blocks_and_decides_as_the_criterion_says(runs):
+    """initial_strength (the stratified ensembles of rockfrag validate): the block's u is the given one;
+    the drawn block (u = 0.015) breaks at Pb = 0.10, so u = 0.05 breaks it and u = 0.25 does not."""
+    drawn = pd.read_csv(runs["beyond_strength"] / "events.csv")
+    assert not drawn.strength.isin([0.05, 0.25]).any()
+    broke = {}
+    for u in (0.05, 0.25):
+        d = runs[f"given_{u}"]
+        assert json.loads((d / "params.json").read_text())["breakage"]["initial_strength"] == u
+        ev = pd.read_csv(d / "events.csv")
+        ev = ev[ev.generation == 0]
+        assert len(ev) >= 1 and (ev.strength == u).all()
+        led = pd.read_csv(d / "ledger.csv")
+        broke[u] = len(led) > 0
+        if broke[u]:
+            assert led.iloc[0]["strength"] == u and led.iloc[0]["pb"] >= u
+            assert (ev[ev.step < led.iloc[0]["step"]].pb < u).all()
+        else:
+            assert (ev.pb < u).all()
+    assert broke == {0.05: True, 0.25: False}
+
+
+def test_a_record_run_records_until_no_event_can_count_whatever_its_strength(runs):
+    """A record-only run (rockfrag calibrate-field) must not end where its own strength could not break the
+    block: the offline criterion needs every event that counts for some strength. Its strength 0.25 stops
+    the full run at the end of the impact's first part (the block cannot break); the record run goes on and
+    records the event on which the drawn block (u = 0.015) breaks, with the same energy."""
+    rec = pd.read_csv(runs["record"] / "events.csv")
+    brk = pd.read_csv(runs["beyond_strength"] / "ledger.csv").iloc[0]
+    assert pd.read_csv(runs["record"] / "ledger.csv").empty            # nothing broke
+    hit = rec[(rec.step == brk["step"]) & (rec.generation == 0)]
+    assert len(hit) == 1
+    assert hit.iloc[0]["specific_energy_j_per_kg"] == pytest.approx(brk["specific_energy_j_per_kg"], rel=1e-12)
+    full = pd.read_csv(runs["given_0.25"] / "events.csv")
+    assert full.step.max() < brk["step"]                               # the full run of u = 0.25 ended before
+
+
 def test_same_decision_and_the_t10_of_each_rule(runs):
     first = {}
-    for rule, d in runs.items():
+    for rule in ("pb", "beyond_strength"):
+        d = runs[rule]
         assert json.loads((d / "params.json").read_text())["breakage"]["t10_rule"] == rule
         assert json.loads((d / "breakage.json").read_text())["t10_rule"] == rule
         first[rule] = pd.read_csv(d / "ledger.csv").iloc[0]

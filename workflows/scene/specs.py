@@ -90,6 +90,7 @@ class _SceneSpec:
     event_rule: str = "impact"                 # stressing event: one per impact, "first_drop" or "impact_within"
     t10_rule: str = DEFAULT_T10_RULE           # t10 of a breaking body: "pb" (A Pb) or "beyond_strength" (rockfall's)
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
+    initial_strength: float | None = None      # strength u in [0, 1) of the initial rock body (None: drawn, the default)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
     gravity_m_per_s2: float = G_M_PER_S2
     shape_n_vertices: int = 40              # points of the perturbed sphere (yade_scripts/shapes.py)
@@ -138,6 +139,8 @@ class _SceneSpec:
         _check_choice("t10_rule", self.t10_rule, T10_RULES)
         if not isinstance(self.breakage_record_only, bool):
             raise ValueError(f"breakage_record_only must be true or false, got {self.breakage_record_only!r}")
+        if self.initial_strength is not None:
+            _check_number("initial_strength", self.initial_strength, lo=0, hi=1.0, hi_open=True)
         _check_choice("draws", self.draws, DRAW_MODES)
         bounds.check("gravity_m_per_s2", self.gravity_m_per_s2)
         _check_number("shape_n_vertices", self.shape_n_vertices, lo=8, hi=500, integer=True)
@@ -208,6 +211,7 @@ class _SceneSpec:
                          "min_fragment_size_m": float(min_frag), "size_law": self.resolved_size_law(),
                          "event_rule": self.event_rule, "t10_rule": self.t10_rule,
                          "record_only": bool(self.breakage_record_only),
+                         "initial_strength": None if self.initial_strength is None else float(self.initial_strength),
                          "representation": self.fragment_representation,
                          "sphere_below_m": float(self.polyhedron_above_fraction) * self.rock_size_m(),
                          "small_representation": self.small_fragment_representation,

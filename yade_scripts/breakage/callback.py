@@ -10,7 +10,8 @@ Usage in a scene (the generated scene.py does this when params["breakage"]["enab
     breakage.finish()
 
 Every rock body gets one strength u, drawn from the run's generator when it is
-created (the block at the start, each fragment when it is made). Each call:
+created (the block at the start, each fragment when it is made; a stratified ensemble
+may set the initial body's, ``initial_strength``). Each call:
 (1) samples the loading power of every contact of every rock body
 (``events``) and closes the stressing events that have ended (by the
 event rule, default one event per impact); (2) for each closed event with
@@ -165,6 +166,14 @@ class BreakageCallback:
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         for i in registry.ids():
             self._draw_strength(i)
+        given = b.get("initial_strength")
+        if given is not None:
+            # a stratified ensemble sets the initial body's strength (rockfrag validate --replicates); it is
+            # still drawn above, so every later draw of the run is the one it would have been
+            if not (0.0 <= float(given) < 1.0):
+                raise ValueError(f"params['breakage']['initial_strength'] must be in [0, 1), got {given!r}")
+            for i in registry.ids():
+                self.registry[i].strength = float(given)
         silence_polyhedra_warnings()
 
     def _draw_strength(self, bid: int) -> None:
@@ -350,9 +359,10 @@ class BreakageCallback:
         """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (plus the energy
         per unit mass of its open event so far under "impact"; the larger of the two under
         "first_drop") would break it: the criterion the events
-        use (``stressing_outcome`` with the body's strength; run end, yade_scripts/run_end.py)."""
-        if self.record_only:
-            return False
+        use (``stressing_outcome`` with the body's strength; run end, yade_scripts/run_end.py).
+        A record-only run asks for the weakest body (strength 0): whether the event would still count
+        (E > Emin), since every counting event moves Pb and so the outcome for some strength; it
+        records until none can."""
         info = self.registry[bid]
         m = float(self.O.bodies[bid].state.mass)
         so_far = self.tracker.open_energy_j(bid) / m if m > 0 else 0.0
@@ -360,8 +370,8 @@ class BreakageCallback:
             e = so_far + float(e_available_j_per_kg)
         else:
             e = max(float(e_available_j_per_kg), so_far)
-        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, info.strength, self.material,
-                                 self.size_law).broke
+        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, 0.0 if self.record_only else info.strength,
+                                 self.material, self.size_law).broke
 
     def _evaluate(self, ev):
         """Apply one finished event to its body (strength criterion); return a partial ledger row if it breaks."""
