@@ -1,4 +1,7 @@
 """A one-event field validation on a tiny IBSD, in real YADE, through the sweep driver."""
+import json
+
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -12,7 +15,7 @@ def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
     out = tmp_path / "val"
     args = ["validate", "--event", "vallirana", "--ibsd", str(ibsd), "--bed-size-ratio", "3",
             "--bed-extent-factor", "2", "--bed-depth-factor", "0.5", "--min-fragment-fraction", "0.3",
-            "--workers", "2", "--timeout", "600", "--no-progress", "--out", str(out)]
+            "--seed", "1", "--replicates", "2", "--workers", "2", "--timeout", "600", "--no-progress", "--out", str(out)]
     assert cli_main(args) == 0
     text = (out / "validation.csv").read_text()
     assert text.startswith("# IBSD from user files")
@@ -20,7 +23,14 @@ def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
     assert len(df) == 1
     row = df.iloc[0]
     assert row["event"] == "vallirana" and not row["ibsd_synthetic"]
-    assert row["runs"] == 2 and row["runs_failed"] == 0
+    assert row["runs"] == 4 and row["runs_failed"] == 0      # 2 blocks x 2 strength replicates
+    assert row["members"] == 2 and row["replicates"] == 2 and str(row["ibsd_seeds"]) == "1"
+    members = pd.read_csv(out / "validation_members.csv")
+    assert members.replicate.tolist() == [1, 2] and (members.ibsd_seed == 1).all()
+    # the event's count is the members' median (of two: their mean), its range theirs
+    assert row["simulated_blocks"] == pytest.approx(np.median(members.simulated_blocks), rel=1e-5)
+    assert row["simulated_blocks_p05"] <= row["simulated_blocks"] <= row["simulated_blocks_p95"]
+    assert row["within_25pct_blocks"] == (abs(row["simulated_blocks"] / 63 - 1) <= 0.25)
     assert row["reported_measured_blocks"] == 63 and row["reported_max_volume_m3"] == 0.2
     # mass closure across breakage: bodies + fines = the IBSD (volumes, one density)
     assert row["simulated_total_volume_m3"] == pytest.approx(0.0016, rel=1e-6)
@@ -29,7 +39,15 @@ def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
     assert row["simulated_bodies_all"] >= 1 or row["simulated_fines_volume_m3"] > 0
     assert (out / "validation.png").stat().st_size > 5000
     points = pd.read_csv(out / "vallirana" / "sweep" / "points.csv")
-    assert len(points) == 2   # both blocks ran (runs_failed == 0 above: completed, or ground to fines)
+    assert len(points) == 4   # every run ran (runs_failed == 0 above: completed, or ground to fines)
+    # the replicates of a block are the same run (seed, size) but for its strength: one in each half of [0, 1)
+    runs = [json.loads(p.read_text()) for p in (out / "vallirana" / "sweep" / "runs").glob("*/params.json")]
+    by_block = {}
+    for r in runs:
+        by_block.setdefault((r["seed"], r["spec"]["block_size_m"]), []).append(r["breakage"]["initial_strength"])
+    assert len(by_block) == 2
+    for u in by_block.values():
+        assert sorted(int(x * 2) for x in u) == [0, 1]
     mtimes = [p.stat().st_mtime for p in (out / "vallirana" / "sweep" / "runs").glob("*/run.json")]
     # running again resumes: both runs are complete, nothing is re-run
     capsys.readouterr()

@@ -332,12 +332,12 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     }
 
 
-def write_validation_csv(rows: list, path) -> Path:
-    """``validation.csv``: one row per event, columns :data:`VALIDATION_COLUMNS`, atomically.
+def write_validation_csv(rows: list, path, extra_columns=()) -> Path:
+    """``validation.csv``: one row per event, columns :data:`VALIDATION_COLUMNS` (then ``extra_columns``), atomically.
 
     A comment line first says whether any IBSD is synthetic.
     """
-    df = pd.DataFrame(rows, columns=VALIDATION_COLUMNS)
+    df = pd.DataFrame(rows, columns=VALIDATION_COLUMNS + list(extra_columns))
     synth = [r["event"] for r in rows if r["ibsd_synthetic"]]
     head = ("# IBSD SYNTHETIC (not field data) for: " + ", ".join(synth) + "\n") if synth else \
         "# IBSD from user files for every event\n"

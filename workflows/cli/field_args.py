@@ -18,6 +18,25 @@ def number(name, text, lo, hi=math.inf, integer=False):
     return v
 
 
+def seed_list(name, text) -> list:
+    """``1-5`` or ``1,3,7`` (or a mix, ``1-3,9``) as a list of distinct integers >= 0; a ValueError naming the option."""
+    out = []
+    for part in str(text).split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            vals = range(int(lo), int(hi) + 1) if sep else [int(part)]
+        except ValueError:
+            raise ValueError(f"{name} must be integers or ranges like 1-5, got {text!r}") from None
+        if sep and int(hi) < int(lo):
+            raise ValueError(f"{name}: range {part!r} is empty")
+        out += list(vals)
+    out = list(dict.fromkeys(out))
+    if not out or min(out) < 0 or len(out) > 1000:
+        raise ValueError(f"{name} must be 1 to 1000 integers >= 0, got {text!r}")
+    return out
+
+
 def add_bed_options(p, what: str = "") -> None:
     """--bed-size-ratio, --bed-extent-factor, --bed-depth-factor (defaults: the validation's)."""
     p.add_argument("--bed-size-ratio", default=None, metavar="R",

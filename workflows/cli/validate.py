@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
-                         number as _number)
+                         number as _number, seed_list)
 from .run_options import add_executor_options, executor_from_args
 
 
@@ -21,7 +21,12 @@ def add_parser(subparsers):
                    help="vallirana, omells or lluca (repeatable; default: all three)")
     p.add_argument("--ibsd", metavar="CSV", default=None,
                    help="in-situ block volumes of the event (column volume_m3); needs exactly one --event")
-    p.add_argument("--seed", default="1", metavar="S", help="base seed (synthetic IBSD and block shapes)")
+    p.add_argument("--seeds", default=None, metavar="LIST",
+                   help="IBSD seeds of the ensemble, e.g. 1-5 or 1,3 (synthetic IBSD and block shapes; default 1-5, "
+                        "the field calibration's)")
+    p.add_argument("--seed", default=None, metavar="S", help="one IBSD seed (the same as --seeds S)")
+    p.add_argument("--replicates", default=None, metavar="R",
+                   help="runs of every in-situ block with stratified strengths (default 20; 1: the run draws it)")
     p.add_argument("--bed", choices=("shared", "per-block"), default="shared",
                    help="one bed per event scaled to its largest block (default), or one per block")
     add_bed_options(p)
@@ -42,7 +47,18 @@ def main(args) -> int:
     from ..studies.validation import run_validation
 
     events = events_from_args(args)
-    seed = _number("--seed", args.seed, 0, integer=True)
+    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS
+
+    if args.seed is not None and args.seeds is not None:
+        raise ValueError("give --seed or --seeds, not both")
+    if args.seed is not None:
+        seeds = [_number("--seed", args.seed, 0, integer=True)]
+    elif args.seeds is not None:
+        seeds = seed_list("--seeds", args.seeds)
+    else:
+        seeds = list(DEFAULT_SEEDS)
+    reps = DEFAULT_REPLICATES if args.replicates is None else _number("--replicates", args.replicates, 1, 1000,
+                                                                      integer=True)
     timeout = _number("--timeout", args.timeout, 1e-3)
     fidelity = bed_fidelity_from_args(args)
     if args.fragment_representation:
@@ -51,7 +67,8 @@ def main(args) -> int:
     if not args.ibsd:
         print(f"note: no --ibsd given: the IBSD of {', '.join(events)} is SYNTHETIC (docs/validation.md)")
     mff = min_fragment_fraction_from_args(args)
-    res = run_validation(events, args.out, ibsd_csv=args.ibsd, seed=seed, executor=executor, bed=args.bed,
+    print(f"validate: {len(seeds)} IBSD seed(s) x {reps} strength replicate(s) per event")
+    res = run_validation(events, args.out, ibsd_csv=args.ibsd, seeds=seeds, replicates=reps, executor=executor, bed=args.bed,
                          timeout_s=timeout, fidelity=fidelity, retry_failed=args.retry_failed,
                          progress=not args.no_progress, min_fragment_fraction=mff)
     for line in res.summary_lines():

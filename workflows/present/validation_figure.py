@@ -13,7 +13,7 @@ from ..core.physics import d_eq_from_volume
 from .canvas import pyplot, save_figure
 
 
-def plot_validation(results: list, out_base) -> list:
+def plot_validation(results: list, out_base, ensemble: list | None = None) -> list:
     """The validation figure, as ``out_base``.png and .svg; returns the paths.
 
     ``results``: tuples (FieldEvent, IBSD, [BlockResult]). Panel a: cumulative
@@ -22,10 +22,17 @@ def plot_validation(results: list, out_base) -> list:
     largest measured volume at the measured count and at 1; the field curves
     are not published). Panel b: blocks larger than 5% of their in-situ
     volume, per in-situ block, against v* = sqrt(2H/D), with each event's
-    simulated and Table 1 block counts at the event's volume-weighted v*.
+    simulated and Table 1 block counts at the event's volume-weighted v*. ``ensemble``:
+    [(FieldEvent, [member rows]), ...]; with more than one member, panels a and b show the
+    first member and panel c every member's count (pieces at or above the smallest measured
+    volume), their median, and Table 1's count with its 25 % band.
     """
     plt = pyplot()
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 6.4))
+    multi = bool(ensemble) and any(len(m) > 1 for _, m in ensemble)
+    if multi:
+        fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 6.4))
+    else:
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 6.4))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     any_synth = False
     for i, (ev, ibsd, blocks) in enumerate(results):
@@ -80,7 +87,34 @@ def plot_validation(results: list, out_base) -> list:
     bx.set_title("b  blocks > 5% of in-situ volume (open, per block); event counts (filled)", fontsize=10)
     bx.grid(True, which="both", alpha=0.3)
     bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    if multi:
+        _ensemble_panel(cx, ensemble, colors)
+        ax.set_title(ax.get_title() + "\n(first member: IBSD seed %s, replicate 1)" % ensemble[0][1][0]["ibsd_seed"],
+                     fontsize=10)
     fig.tight_layout()
     paths = save_figure(fig, out_base)
     plt.close(fig)
     return paths
+
+
+def _ensemble_panel(cx, ensemble: list, colors) -> None:
+    """Panel c: every member's count per event (jittered dots), their median (bar), Table 1 (square, 25 % band)."""
+    rng = np.random.default_rng(0)
+    for i, (ev, members) in enumerate(ensemble):
+        c = colors[i % len(colors)]
+        n = np.array([m["simulated_blocks"] for m in members if m["runs_failed"] < m["runs"]], dtype=float)
+        rep = float(ev.rbsd_measured_blocks)
+        cx.fill_between([i - 0.4, i + 0.4], 0.75 * rep, 1.25 * rep, color=c, alpha=0.18, lw=0)
+        cx.plot(i + rng.uniform(-0.25, 0.25, n.size), np.maximum(n, 0.8), "o", ms=3, color=c, alpha=0.55,
+                mfc="none")
+        if n.size:
+            cx.plot([i - 0.35, i + 0.35], [np.median(n)] * 2, "-", color=c, lw=3,
+                    label=f"{ev.location}: median of {n.size} members, {np.median(n):.0f}")
+        cx.plot([i], [rep], "s", color="k", ms=8, mfc="none", mew=1.5)
+    cx.plot([], [], "s", color="k", mfc="none", mew=1.5, label="Table 1 measured count (band: +-25 %)")
+    cx.set_yscale("log")
+    cx.set_xticks(range(len(ensemble)), [ev.location for ev, _ in ensemble])
+    cx.set_ylabel("pieces >= smallest measured volume (bodies and fines)")
+    cx.set_title("c  the ensemble: one dot per member (IBSD seed x strength)", fontsize=10)
+    cx.grid(True, which="both", axis="y", alpha=0.3)
+    cx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=1)

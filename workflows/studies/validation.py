@@ -24,6 +24,13 @@ are recorded in every run's params.json and in validation.json.
 
 Every block gets its own seed (``seed * 1000 + block index``, blocks ordered
 largest first), so blocks have different shapes and breakage draws.
+
+The prediction is an ensemble (docs/validation.md): IBSD seeds (``seeds``, default the
+field calibration's 1-5) times ``replicates`` runs of every in-situ block that differ only
+in the block's strength, one strength in each of R equal strata of [0, 1) (Latin
+hypercube sampling, McKay et al. 1979), so an event's count is a predictive distribution
+and ``validation.csv`` gives its median (with its 5-95 % range and a bootstrap interval of
+the median); ``validation_members.csv`` has every member.
 """
 from __future__ import annotations
 
@@ -34,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from breakage_plugin import load_material
 
@@ -48,8 +56,8 @@ from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
 from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
 
-__all__ = ["VALIDATION_FIDELITY", "block_seed", "event_points", "event_sweep", "collect_blocks", "run_validation",
-           "ValidationResult"]
+__all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "block_seed", "stratified_strengths",
+           "event_points", "event_sweep", "collect_blocks", "ensemble_row", "run_validation", "ValidationResult"]
 
 #: default fidelity of the validation runs (see the module docstring and docs/validation.md)
 VALIDATION_FIDELITY = {
@@ -59,6 +67,24 @@ VALIDATION_FIDELITY = {
 }
 #: default smallest simulated fragment, fraction of its block's D (the scene's own default is 0.1)
 DEFAULT_MIN_FRAGMENT_FRACTION = 0.25
+#: IBSD seeds of the ensemble: the field calibration's (rockfrag calibrate-field --ibsd-seeds 5), fixed before any fit
+DEFAULT_SEEDS = (1, 2, 3, 4, 5)
+#: strength replicates per in-situ block: the smallest R at which the ensemble median's 5-95 % sampling
+#: range is about +-25 % (offline, on the field calibration's records; docs/validation.md)
+DEFAULT_REPLICATES = 20
+
+
+def stratified_strengths(seed: int, index: int, replicates: int):
+    """Strengths u of the ``replicates`` runs of block ``index``: one uniform draw in each of R equal strata
+    of [0, 1), in random order (Latin hypercube), from a generator of (seed, index); None for R = 1 (the
+    run draws its own, as every run does)."""
+    r = int(replicates)
+    if r < 1:
+        raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
+    if r == 1:
+        return None
+    rng = np.random.default_rng([int(seed), int(index), 11])
+    return (rng.permutation(r) + rng.random(r)) / r
 
 
 def block_seed(seed: int, index: int) -> int:
@@ -121,8 +147,12 @@ def _distinct_sizes(d: np.ndarray) -> np.ndarray:
 
 def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = "shared",
                  timeout_s: float | None = 7200.0, fidelity: dict | None = None,
-                 min_fragment_fraction: float | None = None) -> list:
-    """One ``SweepPoint`` per in-situ block (largest first), named like every sweep point.
+                 min_fragment_fraction: float | None = None, replicates: int = 1) -> list:
+    """One ``SweepPoint`` per in-situ block (largest first) and replicate, named like every sweep point.
+
+    Replicate-major: points ``[r * n, (r + 1) * n)`` are replicate r of the n blocks; with
+    ``replicates`` > 1 each has its block's stratified strength (:func:`stratified_strengths`,
+    spec field ``initial_strength``) and otherwise the same run (seed, shape, bed).
 
     ``fidelity``: extra RockfallSpec fields for every block (overriding
     :data:`VALIDATION_FIDELITY`); breakage is always enabled.
@@ -141,8 +171,10 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
     # shared bed particle: D_max / bed_size_ratio, but at most half the smallest block (the scene needs D/d >= 2)
     d_bed = min(d_max / fid["bed_size_ratio"], float(sizes.min()) / 2.0)
     h = float(event.total_impact_height_m)
+    strengths = [stratified_strengths(seed, i, replicates) for i in range(len(sizes))]
     points = []
-    for i, d in enumerate(sizes):
+    for r, i in ((r, i) for r in range(int(replicates)) for i in range(len(sizes))):
+        d = sizes[i]
         d = float(d)
         f = dict(fid)
         if bed == "shared":
@@ -153,6 +185,8 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
             if not (0 < min_fragment_fraction < 1):
                 raise ValueError(f"min_fragment_fraction must be in (0, 1), got {min_fragment_fraction!r}")
             f["min_fragment_size_m"] = float(min_fragment_fraction) * d
+        if strengths[i] is not None:
+            f["initial_strength"] = float(strengths[i][r])
         axes = {"block_size_m": d, "height_m": h}
         s = block_seed(seed, i)
         proto = SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s)
@@ -165,9 +199,11 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
 
 def event_sweep(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = "shared",
                 timeout_s: float | None = 7200.0, fidelity: dict | None = None,
-                min_fragment_fraction: float | None = None):
-    """The sweep of one event: the points of :func:`event_points` (one per block)."""
-    pts = event_points(event, ibsd, seed, bed, timeout_s, fidelity, min_fragment_fraction)
+                min_fragment_fraction: float | None = None, replicates: int = 1, points: list | None = None):
+    """The sweep of one event: the points of :func:`event_points` (one per block and replicate), or the
+    ``points`` given (the ensemble's, all IBSD seeds in one sweep)."""
+    pts = points if points is not None else event_points(event, ibsd, seed, bed, timeout_s, fidelity,
+                                                         min_fragment_fraction, replicates)
     sweep = Sweep(
         name=f"validate_{event.name}", kind="rockfall", lithologies=[event.lithology],
         grid={"block_size_m": [p.axes["block_size_m"] for p in pts], "height_m": [float(event.total_impact_height_m)]},
@@ -202,6 +238,55 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
     return out
 
 
+#: validation.csv columns that an ensemble adds (after fv.VALIDATION_COLUMNS)
+ENSEMBLE_COLUMNS = ["members", "ibsd_seeds", "replicates", "simulated_blocks_p05", "simulated_blocks_p95",
+                    "simulated_blocks_median_ci90_lo", "simulated_blocks_median_ci90_hi",
+                    "simulated_largest_m3_p05", "simulated_largest_m3_p95", "share_members_within_tolerance"]
+
+
+def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000) -> dict:
+    """One row of ``validation.csv`` from the member rows (``fv.compare_event``) of one event.
+
+    The ``simulated_*`` and ``rel_diff_*`` columns are medians over the members (the point
+    prediction: the predictive median, as calibrate-field reports it), with the 5-95 % range
+    of the count and the largest piece, a 90 % bootstrap interval of the median count (its
+    Monte-Carlo precision), and the share of members within both tolerances; the tolerance
+    flags judge the medians. ``runs``, ``runs_failed`` and ``wall_time_s`` are sums.
+    """
+    ok = [m for m in members if m["runs_failed"] < m["runs"]]
+    row = dict(members[0])
+    med = lambda k: float(np.median([m[k] for m in ok])) if ok else math.nan  # noqa: E731
+    for k in row:
+        if (k.startswith("simulated_") or k.startswith("rel_diff_")) and not isinstance(row[k], bool):
+            row[k] = med(k)
+    for k in ("ibsd_blocks", "ibsd_total_volume_m3", "ibsd_max_volume_m3"):
+        row[k] = med(k)
+    for k in ("runs", "runs_failed", "wall_time_s"):
+        row[k] = sum(m[k] for m in members)
+    n = np.array([m["simulated_blocks"] for m in ok], dtype=float)
+    v = np.array([m["simulated_largest_m3"] for m in ok], dtype=float)
+    rep_n, rep_v = row["reported_blocks"], row["reported_largest_m3"]
+    boot = np.median(np.random.default_rng(0).choice(n, (n_boot, n.size)), axis=1) if n.size else np.array([math.nan])
+    within = [abs(m["simulated_blocks"] / rep_n - 1) <= 0.25 and m["within_factor_1p5_largest"] for m in ok]
+    row.update({
+        "within_25pct_blocks": bool(ok) and abs(row["simulated_blocks"] / rep_n - 1.0) <= 0.25,
+        "within_factor_1p5_largest": bool(ok) and max(row["simulated_largest_m3"] / rep_v,
+                                                      rep_v / row["simulated_largest_m3"]) <= 1.5,
+        "ibsd_source": members[0]["ibsd_source"] if len({m["ibsd_source"] for m in members}) == 1 else
+        f"{'synthetic' if row['ibsd_synthetic'] else 'file'}, IBSD seeds {', '.join(map(str, seeds))} "
+        f"(<event>/ibsd_seed<S>.csv)",
+        "members": len(members), "ibsd_seeds": " ".join(map(str, seeds)), "replicates": int(replicates),
+        "simulated_blocks_p05": float(np.quantile(n, 0.05)) if n.size else math.nan,
+        "simulated_blocks_p95": float(np.quantile(n, 0.95)) if n.size else math.nan,
+        "simulated_blocks_median_ci90_lo": float(np.quantile(boot, 0.05)),
+        "simulated_blocks_median_ci90_hi": float(np.quantile(boot, 0.95)),
+        "simulated_largest_m3_p05": float(np.quantile(v, 0.05)) if v.size else math.nan,
+        "simulated_largest_m3_p95": float(np.quantile(v, 0.95)) if v.size else math.nan,
+        "share_members_within_tolerance": float(np.mean(within)) if within else math.nan,
+    })
+    return row
+
+
 @dataclass
 class ValidationResult:
     out_dir: Path
@@ -217,32 +302,47 @@ class ValidationResult:
     def summary_lines(self) -> list:
         lines = [f"validation: {len(self.rows)} event(s) in {self.wall_s:.0f} s -> {self.out_dir}"]
         for r in self.rows:
+            ens = (f"median of {r['members']} members (IBSD seeds {r['ibsd_seeds']} x {r['replicates']} strengths; "
+                   f"5-95 % {r['simulated_blocks_p05']:.0f}-{r['simulated_blocks_p95']:.0f}, median's 90 % "
+                   f"{r['simulated_blocks_median_ci90_lo']:.0f}-{r['simulated_blocks_median_ci90_hi']:.0f}) "
+                   if r.get("members", 1) > 1 else "")
             lines.append(
                 f"  {r['event']}: {'SYNTHETIC IBSD' if r['ibsd_synthetic'] else 'IBSD from file'} "
-                f"({r['ibsd_blocks']} blocks); pieces >= {r['detection_volume_m3']:g} m3 (bodies and fines): "
-                f"simulated {r['simulated_blocks']:.0f} vs measured {r['reported_measured_blocks']} "
-                f"(estimated {r['reported_estimated_blocks']}; bodies alone {r['simulated_bodies_blocks']}); "
+                f"({r['ibsd_blocks']:.0f} blocks); pieces >= {r['detection_volume_m3']:g} m3 (bodies and fines): "
+                f"simulated {r['simulated_blocks']:.0f} {ens}vs measured {r['reported_measured_blocks']} "
+                f"(estimated {r['reported_estimated_blocks']}; bodies alone {r['simulated_bodies_blocks']:.0f}); "
                 f"largest {r['simulated_largest_m3']:.3g} vs {r['reported_largest_m3']:g} m3; "
-                f"total {r['simulated_total_volume_m3']:.3g} vs "
-                f"{r['reported_total_volume_m3']:g} m3; runs failed {r['runs_failed']}/{r['runs']}")
+                f"within 25 % / factor 1.5: {'yes' if r['within_25pct_blocks'] else 'NO'} / "
+                f"{'yes' if r['within_factor_1p5_largest'] else 'NO'}; runs failed {r['runs_failed']}/{r['runs']}")
         for name, msg in self.failed:
             lines.append(f"  FAILED {name}: {msg}")
         lines += [f"  wrote {f}" for f in self.files]
         return lines
 
 
-def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor=None, bed: str = "shared",
+def _parse_seeds(seed, seeds) -> list:
+    if seeds is None:
+        seeds = [seed] if seed is not None else list(DEFAULT_SEEDS)
+    out = list(dict.fromkeys(int(x) for x in seeds))
+    if not out or min(out) < 0:
+        raise ValueError(f"seeds must be integers >= 0, got {seeds!r}")
+    return out
+
+
+def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None, executor=None, bed: str = "shared",
                    timeout_s: float | None = 7200.0, fidelity: dict | None = None, retry_failed: bool = False,
                    progress: bool = True, ibsd_rule: dict | None = None,
                    min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION,
-                   crash_retries: int = 2) -> ValidationResult:
+                   crash_retries: int = 2, seeds=None, replicates: int = 1) -> ValidationResult:
     """Validate ``events`` (names from data/field_events.toml); see the module docstring.
 
-    Writes, under ``out_dir``: ``<event>/ibsd.csv`` (the IBSD used, marked when
-    synthetic), ``<event>/sweep/`` (the sweep's run directories and manifest),
-    ``validation.csv`` (one row per event), ``validation.json`` (settings, wall
-    times) and the figure ``validation.png``/``.svg``. Runs in which YADE died on
-    a signal are run again, at most ``crash_retries`` times.
+    ``seeds`` (IBSD seeds; ``seed`` is one of them) times ``replicates`` (stratified strengths)
+    members per event. Writes, under ``out_dir``: ``<event>/ibsd_seed<S>.csv`` (the IBSD of each
+    seed, marked when synthetic; ``<event>/ibsd.csv`` for a user's), ``<event>/sweep/`` (the
+    runs and manifest of all members), ``validation.csv`` (one row per event: the ensemble's
+    medians), ``validation_members.csv`` (one row per member), ``validation.json`` (settings,
+    wall times) and the figure ``validation.png``/``.svg``. Runs in which YADE died on a signal
+    are run again, at most ``crash_retries`` times.
     """
     t0 = time.monotonic()
     out_dir = Path(out_dir)
@@ -252,17 +352,30 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor
             raise ValueError(f"event must be one of {', '.join(known)}, got {e!r}")
     if ibsd_csv is not None and len(events) != 1:
         raise ValueError("ibsd_csv (--ibsd) holds the blocks of one event: give exactly one event (--event)")
+    seeds = _parse_seeds(seed, seeds)
+    if not (isinstance(replicates, int) and replicates >= 1):
+        raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
     plans = []
     for name in events:
         ev = known[name]
-        ibsd = fv.ibsd_for_event(ev, ibsd_csv, seed=seed, **(ibsd_rule or {}))
-        sweep = event_sweep(ev, ibsd, seed=seed, bed=bed, timeout_s=timeout_s, fidelity=fidelity,
-                            min_fragment_fraction=min_fragment_fraction)
-        plans.append((ev, ibsd, sweep))
-    rows, results, failed, walls = [], [], [], {}
-    for ev, ibsd, sweep in plans:
+        members = []   # (seed, replicate, ibsd, points)
+        for s in seeds:
+            ibsd = fv.ibsd_for_event(ev, ibsd_csv, seed=s, **(ibsd_rule or {}))
+            pts = event_points(ev, ibsd, seed=s, bed=bed, timeout_s=timeout_s, fidelity=fidelity,
+                               min_fragment_fraction=min_fragment_fraction, replicates=replicates)
+            n = len(pts) // replicates
+            members += [(s, r, ibsd, pts[r * n:(r + 1) * n]) for r in range(replicates)]
+        sweep = event_sweep(ev, members[0][2], bed=bed, timeout_s=timeout_s,
+                            points=[p for *_, pts in members for p in pts])
+        plans.append((ev, members, sweep))
+    rows, member_rows, results, failed, walls = [], [], [], [], {}
+    for ev, members, sweep in plans:
         edir = out_dir / ev.name
-        fv.write_ibsd_csv(ibsd, edir / "ibsd.csv")
+        if ibsd_csv is not None:
+            fv.write_ibsd_csv(members[0][2], edir / "ibsd.csv")
+        else:
+            for s in seeds:
+                fv.write_ibsd_csv(next(m[2] for m in members if m[0] == s), edir / f"ibsd_seed{s}.csv")
         te = time.monotonic()
         res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=retry_failed,
                         progress=progress)
@@ -276,27 +389,44 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int = 1, executor
             res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=True,
                             progress=progress)
         walls[ev.name] = time.monotonic() - te
-        blocks = collect_blocks(sweep.points(), edir / "sweep", load_material(ev.lithology).density_kg_per_m3)
-        used = {Path(b.run_dir).name for b in blocks if b.status == "completed"}
+        density = load_material(ev.lithology).density_kg_per_m3
+        per_event, used = [], set()
+        for s, r, ibsd, pts in members:
+            blocks = collect_blocks(pts, edir / "sweep", density)
+            used |= {Path(b.run_dir).name for b in blocks if b.status == "completed"}
+            wall_runs = 0.0
+            for p in pts:
+                info = read_run_json(st.runs_dir(edir / "sweep") / p.name) or {}
+                try:
+                    wall_runs += float(info.get("wall_s") or 0.0)
+                except (TypeError, ValueError):
+                    pass
+            row = fv.compare_event(ev, ibsd, blocks, wall_time_s=wall_runs)
+            per_event.append(row)
+            member_rows.append({"ibsd_seed": s, "replicate": r + 1, **row})
+            if not results or results[-1][0] is not ev:
+                results.append((ev, ibsd, blocks))     # the figure's panels a and b: the first member
         failed += [(f"{ev.name}/{n}", m) for n, m in res.failed if n not in used]
-        wall_runs = 0.0
-        for p in sweep.points():
-            info = read_run_json(st.runs_dir(edir / "sweep") / p.name) or {}
-            try:
-                wall_runs += float(info.get("wall_s") or 0.0)
-            except (TypeError, ValueError):
-                pass
-        rows.append(fv.compare_event(ev, ibsd, blocks, wall_time_s=wall_runs))
-        results.append((ev, ibsd, blocks))
-    files = [fv.write_validation_csv(rows, out_dir / "validation.csv")]
-    files += plot_validation(results, out_dir / "validation")
+        rows.append(ensemble_row(per_event, seeds, replicates))
+    files = [fv.write_validation_csv(rows, out_dir / "validation.csv", extra_columns=ENSEMBLE_COLUMNS)]
+    mcols = ["event", "ibsd_seed", "replicate"] + [c for c in fv.VALIDATION_COLUMNS if c != "event"]
+    p = out_dir / "validation_members.csv"
+    write_text_atomic(p, pd.DataFrame(member_rows, columns=mcols).to_csv(index=False, float_format="%.6g"))
+    files.append(p)
+    files += plot_validation(results, out_dir / "validation", ensemble=[(ev, [m for m in member_rows
+                                                                               if m["event"] == ev.name])
+                                                                         for ev, _, _ in plans])
     meta = {
-        "events": events, "seed": seed, "bed": bed, "fidelity": {**VALIDATION_FIDELITY, **(fidelity or {})},
+        "events": events, "seeds": seeds, "replicates": replicates,
+        "strengths": "stratified: one per stratum of [0, 1) per block (validation.stratified_strengths)"
+                     if replicates > 1 else "drawn by each run",
+        "bed": bed, "fidelity": {**VALIDATION_FIDELITY, **(fidelity or {})},
         "min_fragment_fraction": min_fragment_fraction,
-        "ibsd": {ev.name: {"synthetic": ib.synthetic, "source": ib.source, "blocks": len(ib.volumes_m3)}
-                 for ev, ib, _ in results},
+        "ibsd": {ev.name: [{"seed": s, "synthetic": ib.synthetic, "source": ib.source, "blocks": len(ib.volumes_m3)}
+                           for s, r, ib, _ in ms if r == 0] for ev, ms, _ in plans},
         "wall_s_this_call": time.monotonic() - t0, "wall_s_per_event_this_call": walls,
-        "note": "wall_time_s in validation.csv is the sum of the runs' own wall times (run.json)",
+        "note": "wall_time_s in validation.csv is the sum of the runs' own wall times (run.json); "
+                "simulated_* columns are medians over the members (validation_members.csv)",
     }
     write_text_atomic(out_dir / "validation.json", json.dumps(meta, indent=2, default=str) + "\n")
     files.append(out_dir / "validation.json")
