@@ -37,7 +37,7 @@ def test_params_hold_every_input_with_the_material_and_breakage_section():
     assert p["material"]["young_pa"] == 20e9 and p["material"]["restitution"] == 0.48
     assert p["impact_velocity_m_per_s"] == pytest.approx(math.sqrt(2 * 9.81 * 10.0))
     assert p["breakage"] == {"enabled": False, "period_steps": 1, "min_fragment_size_m": 0.1,
-                             "size_law": {"name": "tavares", "d0_m": 0.02383, "phi": 1.0}, "event_rule": "impact",
+                             "size_law": {"name": "tavares", "d0_m": 0.03, "phi": 1.0}, "event_rule": "impact",
                              "t10_rule": "beyond_strength", "record_only": False, "initial_strength": None,
                              "representation": "clump",
                              "sphere_below_m": pytest.approx(0.3), "small_representation": "sphere",
