@@ -1,7 +1,7 @@
 """t10_rule "beyond_strength": the same breakage decision, a t10 from the energy beyond the body's strength.
 
 The tiny rockfall of test_within_impact (limestone D = 0.3 m, h = 20 m, seed 1: the block
-breaks) run with t10_rule "pb" and "beyond_strength" (the rockfall's default): the criterion does not
+breaks; d0 pinned at 0.024 m so that a refit of data/materials.toml does not move it) run with t10_rule "pb" and "beyond_strength" (the rockfall's default): the criterion does not
 depend on the rule, so the block breaks at the same step on the same energy with the same
 strength; its t10 is A Pb under "pb" and A (Pb - u)/(1 - u) under "beyond_strength"
 (breakage_plugin.breakage_t10).
@@ -23,7 +23,7 @@ def runs(tmp_path_factory):
     for rule, u in (("pb", None), ("beyond_strength", None), ("given_0.05", 0.05), ("given_0.25", 0.25),
                     ("record", 0.25)):
         spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
-                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5,
+                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, size_law_d0_m=0.024,
                             t10_rule="pb" if rule == "pb" else "beyond_strength", initial_strength=u,
                             breakage_record_only=rule == "record")
         res = run_scene(spec, tmp / rule, timeout_s=600)
