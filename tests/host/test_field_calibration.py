@@ -138,3 +138,28 @@ def test_t10_rule_offline_refits_from_a_calibration_directory(tmp_path, capsys):
     assert set(t.t10_rule) == {"pb", "beyond_strength"} and set(t.event) == {"vallirana"}
     assert "beyond_strength" in capsys.readouterr().out
     assert tro.main([str(tmp_path / "nowhere")]) == 2
+
+
+def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(tmp_path, capsys):
+    import json
+
+    import pandas as pd
+    from workflows.studies import ensemble_precision as ep
+    from workflows.studies.validation import stratified_strengths
+
+    u = stratified_strengths(3, 1, 20)
+    assert sorted(np.floor(u * 20).astype(int).tolist()) == list(range(20))     # one in each twentieth
+    assert not np.array_equal(u, stratified_strengths(3, 2, 20))                # blocks differ
+    np.testing.assert_array_equal(u, stratified_strengths(3, 1, 20))            # and repeat
+    assert stratified_strengths(3, 1, 1) is None
+    with pytest.raises(ValueError, match="replicates"):
+        stratified_strengths(3, 1, 0)
+    pd.DataFrame([{"event": "vallirana", "ibsd_seed": 1, "block": 0, "volume_m3": 0.2, "d_m": 0.7256,
+                   "status": "completed", "n_events": 1, "e_max_j_per_kg": 500.0, "energies_j_per_kg": "500"}]
+                 ).to_csv(tmp_path / "histories.csv", index=False)
+    (tmp_path / "field_fit.json").write_text(json.dumps({"settings": {"t10_rule": "beyond_strength"}, "fits": {
+        "tavares": {"per_event": {"vallirana": {"value": 0.03}}}}}))
+    assert ep.main([str(tmp_path), "--replicates", "4", "--trials", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "vallirana: d0 0.03 m, 1 IBSDs x R = 4 (stratified)" in out and "within 25 %" in out
+    assert ep.main([str(tmp_path / "nowhere")]) == 2
