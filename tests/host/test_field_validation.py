@@ -173,3 +173,40 @@ def test_validate_cli_refuses_bad_input(tmp_path, capsys):
     assert cli_main(["validate", "--event", "lluca", "--ibsd", str(ib), "--out", out]) == 2
     assert "row 1, column 'volume_m3'" in capsys.readouterr().err
     assert not (tmp_path / "v" / "validation.csv").exists()
+
+
+def test_ensemble_row_takes_the_members_median_and_judges_it():
+    from workflows.studies.validation import ENSEMBLE_COLUMNS, ensemble_row
+
+    ev = fv.load_event("vallirana")   # 63 pieces, largest 0.2 m3
+    ib = fv.IBSD(np.array([0.2, 0.1]), True, "synthetic, seed 1")
+    rows = []
+    for n_pieces in (1, 2, 60, 70, 400):   # pieces >= 2e-5 m3, one breakage each but the first
+        frags = np.array([0.2] + [0.1 / n_pieces] * n_pieces) if n_pieces > 1 else np.array([0.2, 0.1])
+        rows.append(fv.compare_event(ev, ib, [fv.BlockResult(0.3, frags)], wall_time_s=2.0))
+    r = ensemble_row(rows, [1], 5, n_boot=200)
+    counts = sorted(x["simulated_blocks"] for x in rows)
+    assert r["simulated_blocks"] == counts[2] == 61 and r["within_25pct_blocks"]      # the median member
+    assert r["simulated_largest_m3"] == 0.2 and r["within_factor_1p5_largest"]
+    assert r["simulated_blocks_p05"] < 61 < r["simulated_blocks_p95"]
+    assert r["simulated_blocks_median_ci90_lo"] <= 61 <= r["simulated_blocks_median_ci90_hi"]
+    assert r["share_members_within_tolerance"] == pytest.approx(2 / 5)             # 61 and 71 pieces
+    assert r["members"] == 5 and r["replicates"] == 5 and r["ibsd_seeds"] == "1"
+    assert r["runs"] == 5 and r["wall_time_s"] == 10.0
+    assert set(ENSEMBLE_COLUMNS) <= set(r)
+
+
+def test_event_points_replicates_share_the_run_but_the_strength():
+    from workflows.studies.validation import event_points
+
+    ev = fv.load_event("lluca")
+    ib = fv.synthetic_ibsd(ev, seed=2)
+    one = event_points(ev, ib, seed=2)
+    pts = event_points(ev, ib, seed=2, replicates=4)
+    n = len(one)
+    assert len(pts) == 4 * n and len({p.name for p in pts}) == 4 * n
+    for i in range(n):
+        reps = [pts[r * n + i] for r in range(4)]
+        assert {p.seed for p in reps} == {one[i].seed} and {p.axes["block_size_m"] for p in reps} == {one[i].axes["block_size_m"]}
+        assert sorted(int(4 * p.fidelity["initial_strength"]) for p in reps) == [0, 1, 2, 3]
+    assert "initial_strength" not in one[0].fidelity

@@ -67,11 +67,14 @@ class EventOutcomes:
 
 
 def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float, min_fragment_fraction: float,
-                   n_replicates: int, seed: int = 1, t10_rule: str = FIELD_T10_RULE) -> EventOutcomes:
+                   n_replicates: int, seed: int = 1, t10_rule: str = FIELD_T10_RULE,
+                   strengths=None) -> EventOutcomes:
     """Replicates of one event: ``n_replicates`` per IBSD (``histories_by_ibsd``: lists of BlockHistory).
 
     Blocks whose record run failed are left out (the event then lacks their volume; the
-    caller reports how many failed).
+    caller reports how many failed). ``strengths(blocks, n_replicates)``, if given, returns
+    the (n_replicates, len(blocks)) strengths u instead of independent uniform draws (the
+    stratified ensembles of ``rockfrag validate``: ``studies.ensemble_precision``).
     """
     if not (isinstance(n_replicates, int) and n_replicates >= 1):
         raise ValueError(f"n_replicates must be an integer >= 1, got {n_replicates!r}")
@@ -84,7 +87,8 @@ def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float,
         if not ok:
             continue
         s0 = ok[0].ibsd_seed
-        u = np.random.default_rng([int(seed), int(s0), 7]).random((n_replicates, len(ok)))
+        u = (np.random.default_rng([int(seed), int(s0), 7]).random((n_replicates, len(ok))) if strengths is None
+             else np.asarray(strengths(ok, n_replicates), dtype=float).reshape(n_replicates, len(ok)))
         res = [first_breakage(b.energies_j_per_kg, b.d_m, mat, law, u[:, j]) for j, b in enumerate(ok)]
         for r in range(n_replicates):
             bodies, ups, vols = [], [], []

@@ -20,41 +20,23 @@ from pathlib import Path
 
 import numpy as np
 
-from breakage_plugin import SizeLaw, breakage_t10, load_material, sample_fragment_volumes
+from breakage_plugin import SizeLaw, load_material
 
 from ..analysis import field_validation as fv
-from ..analysis.field_surrogate import first_breakage
-from ..analysis.piece_counts import pieces_at_least
+from ..analysis.field_surrogate import simulate_event
 from .t10_rule_offline import records_from_histories
 from .validation import stratified_strengths
 
 
 def ensemble_median(per_ibsd: list, mat, law, v_min_m3: float, replicates: int, rule: str, trial: int,
-                    independent: bool, rng) -> float:
-    """Median count of one simulated ensemble (all IBSDs x ``replicates`` strengths per block)."""
-    counts = []
-    for _, blocks in per_ibsd:
-        ok = [b for b in blocks if b.status == "completed"]
-        if independent:
-            u = rng.random((replicates, len(ok)))
-        else:
-            u = np.stack([stratified_strengths(1000 * trial + b.ibsd_seed, b.index, replicates)
-                          if replicates > 1 else rng.random(1) for b in ok], axis=1)
-        res = [first_breakage(b.energies_j_per_kg, b.d_m, mat, law, u[:, j]) for j, b in enumerate(ok)]
-        for r in range(replicates):
-            bodies, ups, vols = [], [], []
-            for j, b in enumerate(ok):
-                broke, pb = res[j][0][r], res[j][1][r]
-                if not broke:
-                    bodies.append(np.array([b.volume_m3]))
-                    continue
-                smp = sample_fragment_volumes(b.volume_m3, breakage_t10(pb, u[r, j], mat, rule), mat, 0.25 * b.d_m, rng)
-                bodies.append(np.asarray(smp.volumes_m3))
-                ups.append(np.asarray(smp.fines_class_upper_m))
-                vols.append(np.asarray(smp.fines_class_volume_m3))
-            counts.append(pieces_at_least(np.concatenate(bodies), np.concatenate(ups) if ups else np.empty(0),
-                                          np.concatenate(vols) if vols else np.empty(0), v_min_m3))
-    return float(np.median(counts))
+                    independent: bool) -> float:
+    """Median count of one simulated ensemble (all IBSDs x ``replicates`` strengths per block), trial ``trial``."""
+    def stratified(blocks, r):
+        return np.stack([stratified_strengths(1000 * trial + b.ibsd_seed, b.index, r) for b in blocks], axis=1)
+
+    out = simulate_event([blocks for _, blocks in per_ibsd], mat, law, v_min_m3, 0.25, replicates, seed=trial,
+                         t10_rule=rule, strengths=None if independent or replicates == 1 else stratified)
+    return float(np.median(out.pieces))
 
 
 def main(argv=None) -> int:
@@ -75,14 +57,13 @@ def main(argv=None) -> int:
     rule = fit["settings"]["t10_rule"]
     per_event = fit["fits"]["tavares"]["per_event"]
     known = fv.load_events()
-    rng = np.random.default_rng(5)
     for name, per in records_from_histories(a.dir / "histories.csv").items():
         ev = known[name]
         mat = load_material(ev.lithology)
         d0 = per_event[name]["value"]
         law = SizeLaw("tavares", d0_m=d0, phi=1.0)
         med = np.array([ensemble_median(per, mat, law, float(ev.min_measured_volume_m3), a.replicates, rule, k + 1,
-                                        a.independent, rng) for k in range(a.trials)])
+                                        a.independent) for k in range(a.trials)])
         q = np.quantile(med, [0.05, 0.5, 0.95])
         within = np.mean(np.abs(med / ev.rbsd_measured_blocks - 1) <= 0.25)
         print(f"{name}: d0 {d0:.4g} m, {len(per)} IBSDs x R = {a.replicates} "
