@@ -44,11 +44,9 @@ def add_parser(subparsers):
 
 
 def main(args) -> int:
-    from ..studies.validation import run_validation
+    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS, run_validation
 
     events = events_from_args(args)
-    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS
-
     if args.seed is not None and args.seeds is not None:
         raise ValueError("give --seed or --seeds, not both")
     if args.seed is not None:
@@ -68,8 +66,8 @@ def main(args) -> int:
         print(f"note: no --ibsd given: the IBSD of {', '.join(events)} is SYNTHETIC (docs/validation.md)")
     mff = min_fragment_fraction_from_args(args)
     print(f"validate: {len(seeds)} IBSD seed(s) x {reps} strength replicate(s) per event")
-    res = run_validation(events, args.out, ibsd_csv=args.ibsd, seeds=seeds, replicates=reps, executor=executor, bed=args.bed,
-                         timeout_s=timeout, fidelity=fidelity, retry_failed=args.retry_failed,
+    res = run_validation(events, args.out, ibsd_csv=args.ibsd, seeds=seeds, replicates=reps, executor=executor,
+                         bed=args.bed, timeout_s=timeout, fidelity=fidelity, retry_failed=args.retry_failed,
                          progress=not args.no_progress, min_fragment_fraction=mff)
     for line in res.summary_lines():
         print(line)

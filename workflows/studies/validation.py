@@ -69,8 +69,8 @@ VALIDATION_FIDELITY = {
 DEFAULT_MIN_FRAGMENT_FRACTION = 0.25
 #: IBSD seeds of the ensemble: the field calibration's (rockfrag calibrate-field --ibsd-seeds 5), fixed before any fit
 DEFAULT_SEEDS = (1, 2, 3, 4, 5)
-#: strength replicates per in-situ block: the smallest R at which the ensemble median's 5-95 % sampling
-#: range is about +-25 % (offline, on the field calibration's records; docs/validation.md)
+#: strength replicates per in-situ block: at R = 20 the ensemble median's 5-95 % sampling range is about
+#: +-25 %, the count tolerance (offline, workflows/studies/ensemble_precision.py; docs/validation.md)
 DEFAULT_REPLICATES = 20
 
 
@@ -174,8 +174,7 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
     strengths = [stratified_strengths(seed, i, replicates) for i in range(len(sizes))]
     points = []
     for r, i in ((r, i) for r in range(int(replicates)) for i in range(len(sizes))):
-        d = sizes[i]
-        d = float(d)
+        d = float(sizes[i])
         f = dict(fid)
         if bed == "shared":
             d, f["bed_size_ratio"], f["bed_extent_factor"], f["bed_depth_factor"] = shared_bed_fidelity(
