@@ -89,6 +89,13 @@ def test_fit_field_outputs_and_held_out(tmp_path):
     for col in ("predicted_blocks", "reported_blocks", "predicted_largest_m3", "reported_largest_m3"):
         assert col in fit.held_out
     assert fit.adopted == "tavares"
+    # the size laws without a parameter predict every event, nothing fitted (the held-out table's other rows)
+    assert sorted(set(fit.held_out.family)) == ["paper", "tavares", "vogel_peukert"]
+    fixed = fit.held_out[fit.held_out.family != "tavares"]
+    assert len(fixed) == 6 and (fixed.fitted_on == "nothing").all() and fixed.fitted_value.isna().all()
+    # the paper's Eq. 8 (Emin growing with d) breaks no metre block at these energies: the in-situ blocks come back
+    paper = fixed[fixed.family == "paper"].set_index("held_out_event")
+    assert paper.loc["lluca", "predicted_blocks"] == 1 and paper.loc["lluca", "predicted_largest_m3"] == pytest.approx(8.47)
     files = write_outputs(fit, rec, tmp_path, "rockfrag calibrate-field --out X")
     names = {f.name for f in files}
     assert {"field_fit.json", "held_out.csv", "profile.csv", "material_limestone_field.toml"} <= names

@@ -31,7 +31,9 @@ reported open on that side, one with fewer than three grid points inside is flag
 
 Fits: shared by the three lithologies (all events), each lithology on its own event, and
 the held-out test (fit a shared value on two events, predict the third, each event in
-turn), reported whatever it shows.
+turn), reported whatever it shows. The size laws without a parameter (:data:`FIXED_LAWS`:
+the paper's literal Eq. 8 and Vogel-Peukert) fit nothing, so each event is held out from
+them already: their predictions are rows of the same table (``fitted_on`` "nothing").
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ from breakage_plugin import FIELD_T10_RULE, SizeLaw, load_material
 from . import field_validation as fv
 from .field_surrogate import EventOutcomes, simulate_event
 
-__all__ = ["FAMILIES", "COUNT_SIGMA", "VOLUME_SIGMA", "DEFAULT_IBSD_SEEDS", "CHI2_1_95", "Family", "event_loglik",
+__all__ = ["FAMILIES", "FIXED_LAWS", "COUNT_SIGMA", "VOLUME_SIGMA", "DEFAULT_IBSD_SEEDS", "CHI2_1_95", "Family", "event_loglik",
            "profile_interval", "FieldFit", "fit_field"]
 
 #: observation error of a field count (log scale): Table 1's two counts of Vallirana, ln(63 / 57)
@@ -55,6 +57,8 @@ COUNT_SIGMA = math.log(63.0 / 57.0)
 #: tape-measured axes of +-8% each (3 x 0.08 ~ 0.25); not given by the paper
 VOLUME_SIGMA = 0.25
 DEFAULT_IBSD_SEEDS = (1, 2, 3, 4, 5)
+#: size laws without a field parameter, predicted in the held-out table beside the fitted families
+FIXED_LAWS = ("paper", "vogel_peukert")
 DEFAULT_REPLICATES = 200      # per IBSD draw and parameter value
 CHI2_1_95 = 3.841458820694124
 
@@ -147,7 +151,8 @@ class FieldFit:
 
 def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = DEFAULT_REPLICATES,
               sigma_n: float = COUNT_SIGMA, sigma_v: float = VOLUME_SIGMA, seed: int = 1,
-              min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = FIELD_T10_RULE) -> FieldFit:
+              min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = FIELD_T10_RULE,
+              fixed_laws=FIXED_LAWS) -> FieldFit:
     """Scan each family's grid, fit shared / per-event / held-out values (module docstring).
 
     ``records``: {event: [(ibsd, [BlockHistory, ...]), ...]} from ``studies.field_records.run_records``.
@@ -206,9 +211,23 @@ def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = 
                          "predicted_largest_m3_p05": s["p05_largest_m3"], "predicted_largest_m3_p95": s["p95_largest_m3"],
                          "reported_largest_m3": float(evs[n].max_measured_volume_m3),
                          "share_within_tolerance": s["share_within_tolerance"]})
+    for law in fixed_laws:     # nothing fitted: every event is held out from these laws
+        for n in names:
+            mat = load_material(evs[n].lithology)
+            out = simulate_event([blocks for _, blocks in records[n]], mat, law, float(evs[n].min_measured_volume_m3),
+                                 min_fragment_fraction, n_replicates, seed, t10_rule)
+            sm = _summary(out, evs[n].rbsd_measured_blocks, evs[n].max_measured_volume_m3)
+            held.append({"family": law, "parameter": "", "held_out_event": n, "fitted_on": "nothing",
+                         "fitted_value": math.nan, "ci95_lo": math.nan, "ci95_hi": math.nan,
+                         "predicted_blocks": sm["median_blocks"], "predicted_blocks_p05": sm["p05_blocks"],
+                         "predicted_blocks_p95": sm["p95_blocks"], "reported_blocks": int(evs[n].rbsd_measured_blocks),
+                         "predicted_largest_m3": sm["median_largest_m3"],
+                         "predicted_largest_m3_p05": sm["p05_largest_m3"], "predicted_largest_m3_p95": sm["p95_largest_m3"],
+                         "reported_largest_m3": float(evs[n].max_measured_volume_m3),
+                         "share_within_tolerance": sm["share_within_tolerance"]})
     best = max(fits, key=lambda f: fits[f]["shared"]["loglik_max"] if fits[f]["shared"]["loglik_max"] is not None
                else -math.inf)
-    settings = {"families": list(families), "n_replicates_per_ibsd": n_replicates, "sigma_n": sigma_n,
+    settings = {"families": list(families), "fixed_laws": list(fixed_laws), "n_replicates_per_ibsd": n_replicates, "sigma_n": sigma_n,
                 "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction, "t10_rule": t10_rule,
                 "events": names,
                 "ibsd": {n: [{"seed": ib.seed, "synthetic": ib.synthetic, "blocks": len(ib.volumes_m3),

@@ -85,7 +85,8 @@ def main(args) -> int:
         for n, pe in f["per_event"].items():
             print(f"  {n} ({pe['lithology']}) alone: {pe['value']:.4g} (95% {pe['ci95']})")
     for r in fit.held_out.itertuples():
-        print(f"held out {r.held_out_event} ({r.family}, fitted on {r.fitted_on}: {r.fitted_value:.4g}): "
+        fitted = "nothing fitted" if r.fitted_on == "nothing" else f"fitted on {r.fitted_on}: {r.fitted_value:.4g}"
+        print(f"held out {r.held_out_event} ({r.family}, {fitted}): "
               f"blocks {r.predicted_blocks:.0f} [{r.predicted_blocks_p05:.0f}, {r.predicted_blocks_p95:.0f}] vs "
               f"{r.reported_blocks}; largest {r.predicted_largest_m3:.3g} m3 vs {r.reported_largest_m3:g}")
     for f in files:

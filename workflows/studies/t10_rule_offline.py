@@ -52,7 +52,7 @@ def compare(records: dict, n_replicates: int) -> pd.DataFrame:
     known = fv.load_events()
     rows = []
     for rule in T10_RULES:
-        fit = fit_field(records, families=("tavares",), n_replicates=n_replicates, t10_rule=rule)
+        fit = fit_field(records, families=("tavares",), n_replicates=n_replicates, t10_rule=rule, fixed_laws=())
         f = fit.fits["tavares"]
         for name, pe in f["per_event"].items():
             ev = known[name]
