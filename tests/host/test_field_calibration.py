@@ -164,7 +164,7 @@ def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(t
     pd.DataFrame([{"event": "vallirana", "ibsd_seed": 1, "block": 0, "volume_m3": 0.2, "d_m": 0.7256,
                    "status": "completed", "n_events": 1, "e_max_j_per_kg": 500.0, "energies_j_per_kg": "500"}]
                  ).to_csv(tmp_path / "histories.csv", index=False)
-    (tmp_path / "field_fit.json").write_text(json.dumps({"settings": {"t10_rule": "beyond_strength"}, "fits": {
+    (tmp_path / "field_fit.json").write_text(json.dumps({"settings": {"t10_rule": "beyond_strength", "min_fragment_fraction": 0.25}, "fits": {
         "tavares": {"per_event": {"vallirana": {"value": 0.03}}}}}))
     assert ep.main([str(tmp_path), "--replicates", "4", "--trials", "3"]) == 0
     out = capsys.readouterr().out

@@ -131,12 +131,24 @@ def profile_interval(grid, loglik, log_scale: bool) -> dict:
 
 def _summary(out: EventOutcomes, n_obs: float, v_obs: float) -> dict:
     """Median and 5-95% of the predicted count and largest piece; share of replicates within the tolerances."""
-    within = (np.abs(out.pieces / n_obs - 1.0) <= 0.25) & (np.maximum(out.largest_m3 / v_obs, v_obs / out.largest_m3) <= 1.5)
+    within = fv.count_within(out.pieces, n_obs) & fv.largest_within(out.largest_m3, v_obs)
     q = lambda a, p: float(np.quantile(a, p)) if a.size else math.nan  # noqa: E731
     return {"median_blocks": q(out.pieces, 0.5), "p05_blocks": q(out.pieces, 0.05), "p95_blocks": q(out.pieces, 0.95),
             "median_largest_m3": q(out.largest_m3, 0.5), "p05_largest_m3": q(out.largest_m3, 0.05),
             "p95_largest_m3": q(out.largest_m3, 0.95), "mean_broken": float(out.n_broken.mean()) if out.n_broken.size else math.nan,
             "share_within_tolerance": float(within.mean()) if within.size else math.nan}
+
+
+def _held_out_row(family: str, parameter: str, ev, fitted_on: str, value, ci95, out: EventOutcomes) -> dict:
+    """One row of held_out.csv: event ``ev`` predicted by ``family`` at ``value`` fitted on ``fitted_on``."""
+    sm = _summary(out, ev.rbsd_measured_blocks, ev.max_measured_volume_m3)
+    return {"family": family, "parameter": parameter, "held_out_event": ev.name, "fitted_on": fitted_on,
+            "fitted_value": value, "ci95_lo": ci95[0], "ci95_hi": ci95[1],
+            "predicted_blocks": sm["median_blocks"], "predicted_blocks_p05": sm["p05_blocks"],
+            "predicted_blocks_p95": sm["p95_blocks"], "reported_blocks": int(ev.rbsd_measured_blocks),
+            "predicted_largest_m3": sm["median_largest_m3"], "predicted_largest_m3_p05": sm["p05_largest_m3"],
+            "predicted_largest_m3_p95": sm["p95_largest_m3"], "reported_largest_m3": float(ev.max_measured_volume_m3),
+            "share_within_tolerance": sm["share_within_tolerance"]}
 
 
 @dataclass
@@ -201,34 +213,17 @@ def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = 
                 continue
             f = fit_on(rest)
             out = outcomes[(fam_name, f["value"], n)]
-            s = _summary(out, evs[n].rbsd_measured_blocks, evs[n].max_measured_volume_m3)
-            held.append({"family": fam_name, "parameter": fam.parameter, "held_out_event": n,
-                         "fitted_on": " ".join(rest), "fitted_value": f["value"], "ci95_lo": f["ci95"][0],
-                         "ci95_hi": f["ci95"][1], "predicted_blocks": s["median_blocks"],
-                         "predicted_blocks_p05": s["p05_blocks"], "predicted_blocks_p95": s["p95_blocks"],
-                         "reported_blocks": int(evs[n].rbsd_measured_blocks),
-                         "predicted_largest_m3": s["median_largest_m3"],
-                         "predicted_largest_m3_p05": s["p05_largest_m3"], "predicted_largest_m3_p95": s["p95_largest_m3"],
-                         "reported_largest_m3": float(evs[n].max_measured_volume_m3),
-                         "share_within_tolerance": s["share_within_tolerance"]})
+            held.append(_held_out_row(fam_name, fam.parameter, evs[n], " ".join(rest), f["value"], f["ci95"], out))
     for law in fixed_laws:     # nothing fitted: every event is held out from these laws
         for n in names:
-            mat = load_material(evs[n].lithology)
-            out = simulate_event([blocks for _, blocks in records[n]], mat, law, float(evs[n].min_measured_volume_m3),
-                                 min_fragment_fraction, n_replicates, seed, t10_rule)
-            sm = _summary(out, evs[n].rbsd_measured_blocks, evs[n].max_measured_volume_m3)
-            held.append({"family": law, "parameter": "", "held_out_event": n, "fitted_on": "nothing",
-                         "fitted_value": math.nan, "ci95_lo": math.nan, "ci95_hi": math.nan,
-                         "predicted_blocks": sm["median_blocks"], "predicted_blocks_p05": sm["p05_blocks"],
-                         "predicted_blocks_p95": sm["p95_blocks"], "reported_blocks": int(evs[n].rbsd_measured_blocks),
-                         "predicted_largest_m3": sm["median_largest_m3"],
-                         "predicted_largest_m3_p05": sm["p05_largest_m3"], "predicted_largest_m3_p95": sm["p95_largest_m3"],
-                         "reported_largest_m3": float(evs[n].max_measured_volume_m3),
-                         "share_within_tolerance": sm["share_within_tolerance"]})
+            out = simulate_event([blocks for _, blocks in records[n]], load_material(evs[n].lithology), law,
+                                 float(evs[n].min_measured_volume_m3), min_fragment_fraction, n_replicates, seed,
+                                 t10_rule)
+            held.append(_held_out_row(law, "", evs[n], "nothing", math.nan, (math.nan, math.nan), out))
     best = max(fits, key=lambda f: fits[f]["shared"]["loglik_max"] if fits[f]["shared"]["loglik_max"] is not None
                else -math.inf)
-    settings = {"families": list(families), "fixed_laws": list(fixed_laws), "n_replicates_per_ibsd": n_replicates, "sigma_n": sigma_n,
-                "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction, "t10_rule": t10_rule,
+    settings = {"families": list(families), "fixed_laws": list(fixed_laws), "n_replicates_per_ibsd": n_replicates,
+                "sigma_n": sigma_n, "sigma_v": sigma_v, "seed": seed, "min_fragment_fraction": min_fragment_fraction, "t10_rule": t10_rule,
                 "events": names,
                 "ibsd": {n: [{"seed": ib.seed, "synthetic": ib.synthetic, "blocks": len(ib.volumes_m3),
                               "failed_records": sum(b.status != "completed" for b in bl)}

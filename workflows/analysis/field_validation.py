@@ -72,9 +72,31 @@ __all__ = [
     "count_large_fragments",
     "BlockResult",
     "compare_event",
+    "COUNT_TOLERANCE",
+    "LARGEST_FACTOR",
+    "count_within",
+    "largest_within",
     "VALIDATION_COLUMNS",
     "write_validation_csv",
 ]
+
+#: the validation's tolerances: a count within 25 % of Table 1's, the largest block within a factor 1.5
+COUNT_TOLERANCE = 0.25
+LARGEST_FACTOR = 1.5
+
+
+def count_within(simulated, reported):
+    """|simulated / reported - 1| <= :data:`COUNT_TOLERANCE` (element-wise for arrays; NaN is never within)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(np.asarray(simulated, dtype=float) / float(reported) - 1.0) <= COUNT_TOLERANCE
+
+
+def largest_within(simulated_m3, reported_m3):
+    """max(simulated / reported, reported / simulated) <= :data:`LARGEST_FACTOR` (element-wise; NaN never within)."""
+    v = np.asarray(simulated_m3, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.maximum(v / float(reported_m3), float(reported_m3) / v) <= LARGEST_FACTOR
+
 
 #: default parameters of the synthetic IBSD rule
 DEFAULT_FRACTAL_DIMENSION = 2.5
@@ -308,8 +330,8 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     return {
         "event": event.name, "reported_blocks": rep_n, "simulated_blocks": n_all,
         "reported_largest_m3": rep_v, "simulated_largest_m3": largest,
-        "within_25pct_blocks": bool(ok) and abs(n_all / rep_n - 1.0) <= 0.25,
-        "within_factor_1p5_largest": bool(ok) and math.isfinite(largest) and max(largest / rep_v, rep_v / largest) <= 1.5,
+        "within_25pct_blocks": bool(ok) and bool(count_within(n_all, rep_n)),
+        "within_factor_1p5_largest": bool(ok) and bool(largest_within(largest, rep_v)),
         "case": event.case, "location": event.location, "lithology": event.lithology,
         "ibsd_synthetic": bool(ibsd.synthetic), "ibsd_source": ibsd.source, "ibsd_blocks": len(ibsd.volumes_m3),
         "ibsd_total_volume_m3": ibsd.total_volume_m3, "ibsd_max_volume_m3": float(np.max(ibsd.volumes_m3)),

@@ -46,6 +46,8 @@ def add_parser(subparsers):
 
 
 def main(args) -> int:
+    from breakage_plugin import FIELD_T10_RULE
+
     from ..analysis import field_fit as ff
     from ..studies import field_calibration as fc
     from ..studies.field_records import run_records
@@ -58,7 +60,6 @@ def main(args) -> int:
     timeout = _number("--timeout", args.timeout, 1e-3)
     families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
     fidelity = bed_fidelity_from_args(args)
-    from breakage_plugin import FIELD_T10_RULE
     rule = args.t10_rule or FIELD_T10_RULE
     fidelity["t10_rule"] = rule   # the record runs break nothing; their params.json say which rule the fit used
     mff = min_fragment_fraction_from_args(args)

@@ -6,7 +6,7 @@ For each event, at the d0 that DIR's ``field_fit.json`` fitted on it, ``--trials
 of ``rockfrag validate``'s shape (every IBSD seed of DIR's ``histories.csv`` times R strength
 replicates per block, stratified as :func:`validation.stratified_strengths` draws them, or
 independent with ``--independent``) are simulated with the field surrogate
-(``analysis.field_surrogate``: first breakage, t10 rule of the fit), and the 5 / 50 / 95 %
+(``analysis.field_surrogate``: first breakage, the fit's t10 rule and minimum fragment size), and the 5 / 50 / 95 %
 points of their median count are printed: the sampling precision of the validation's point
 prediction. It is how ``validation.DEFAULT_REPLICATES`` was chosen (docs/validation.md).
 Nothing is run in YADE and nothing is written.
@@ -28,14 +28,14 @@ from .t10_rule_offline import records_from_histories
 from .validation import stratified_strengths
 
 
-def ensemble_median(per_ibsd: list, mat, law, v_min_m3: float, replicates: int, rule: str, trial: int,
-                    independent: bool) -> float:
+def ensemble_median(per_ibsd: list, mat, law, v_min_m3: float, min_fragment_fraction: float, replicates: int,
+                    rule: str, trial: int, independent: bool) -> float:
     """Median count of one simulated ensemble (all IBSDs x ``replicates`` strengths per block), trial ``trial``."""
     def stratified(blocks, r):
         return np.stack([stratified_strengths(1000 * trial + b.ibsd_seed, b.index, r) for b in blocks], axis=1)
 
-    out = simulate_event([blocks for _, blocks in per_ibsd], mat, law, v_min_m3, 0.25, replicates, seed=trial,
-                         t10_rule=rule, strengths=None if independent or replicates == 1 else stratified)
+    out = simulate_event([blocks for _, blocks in per_ibsd], mat, law, v_min_m3, min_fragment_fraction, replicates,
+                         seed=trial, t10_rule=rule, strengths=None if independent or replicates == 1 else stratified)
     return float(np.median(out.pieces))
 
 
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
             print(f"error: {a.dir / f} not found (run rockfrag calibrate-field --out {a.dir} first)", file=sys.stderr)
             return 2
     fit = json.loads((a.dir / "field_fit.json").read_text())
-    rule = fit["settings"]["t10_rule"]
+    rule, mff = fit["settings"]["t10_rule"], fit["settings"]["min_fragment_fraction"]
     per_event = fit["fits"]["tavares"]["per_event"]
     known = fv.load_events()
     for name, per in records_from_histories(a.dir / "histories.csv").items():
@@ -62,10 +62,10 @@ def main(argv=None) -> int:
         mat = load_material(ev.lithology)
         d0 = per_event[name]["value"]
         law = SizeLaw("tavares", d0_m=d0, phi=1.0)
-        med = np.array([ensemble_median(per, mat, law, float(ev.min_measured_volume_m3), a.replicates, rule, k + 1,
-                                        a.independent) for k in range(a.trials)])
+        med = np.array([ensemble_median(per, mat, law, float(ev.min_measured_volume_m3), mff, a.replicates, rule,
+                                        k + 1, a.independent) for k in range(a.trials)])
         q = np.quantile(med, [0.05, 0.5, 0.95])
-        within = np.mean(np.abs(med / ev.rbsd_measured_blocks - 1) <= 0.25)
+        within = np.mean(fv.count_within(med, ev.rbsd_measured_blocks))
         print(f"{name}: d0 {d0:.4g} m, {len(per)} IBSDs x R = {a.replicates} "
               f"({'independent' if a.independent else 'stratified'}): ensemble median 5/50/95 % "
               f"{q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} (Table 1: {ev.rbsd_measured_blocks}; within 25 % in "

@@ -171,10 +171,9 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
     # shared bed particle: D_max / bed_size_ratio, but at most half the smallest block (the scene needs D/d >= 2)
     d_bed = min(d_max / fid["bed_size_ratio"], float(sizes.min()) / 2.0)
     h = float(event.total_impact_height_m)
-    strengths = [stratified_strengths(seed, i, replicates) for i in range(len(sizes))]
-    points = []
-    for r, i in ((r, i) for r in range(int(replicates)) for i in range(len(sizes))):
-        d = float(sizes[i])
+    blocks = []   # (size, fidelity) of every block, the same for all its replicates
+    for d in sizes:
+        d = float(d)
         f = dict(fid)
         if bed == "shared":
             d, f["bed_size_ratio"], f["bed_extent_factor"], f["bed_depth_factor"] = shared_bed_fidelity(
@@ -184,15 +183,20 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
             if not (0 < min_fragment_fraction < 1):
                 raise ValueError(f"min_fragment_fraction must be in (0, 1), got {min_fragment_fraction!r}")
             f["min_fragment_size_m"] = float(min_fragment_fraction) * d
-        if strengths[i] is not None:
-            f["initial_strength"] = float(strengths[i][r])
-        axes = {"block_size_m": d, "height_m": h}
-        s = block_seed(seed, i)
-        proto = SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s)
-        spec = proto.make_spec().validate()
-        ph = params_hash(spec_identity("rockfall", spec))
-        points.append(SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s,
-                                 name=run_name("rockfall", event.lithology, axes, s, ph), params_hash=ph))
+        blocks.append((d, f))
+    strengths = [stratified_strengths(seed, i, replicates) for i in range(len(blocks))]
+    points = []
+    for r in range(int(replicates)):
+        for i, (d, f) in enumerate(blocks):
+            if strengths[i] is not None:
+                f = {**f, "initial_strength": float(strengths[i][r])}
+            axes = {"block_size_m": d, "height_m": h}
+            s = block_seed(seed, i)
+            proto = SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s)
+            spec = proto.make_spec().validate()
+            ph = params_hash(spec_identity("rockfall", spec))
+            points.append(SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s,
+                                     name=run_name("rockfall", event.lithology, axes, s, ph), params_hash=ph))
     return points
 
 
@@ -266,11 +270,10 @@ def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000) -> d
     v = np.array([m["simulated_largest_m3"] for m in ok], dtype=float)
     rep_n, rep_v = row["reported_blocks"], row["reported_largest_m3"]
     boot = np.median(np.random.default_rng(0).choice(n, (n_boot, n.size)), axis=1) if n.size else np.array([math.nan])
-    within = [abs(m["simulated_blocks"] / rep_n - 1) <= 0.25 and m["within_factor_1p5_largest"] for m in ok]
+    within = [m["within_25pct_blocks"] and m["within_factor_1p5_largest"] for m in ok]
     row.update({
-        "within_25pct_blocks": bool(ok) and abs(row["simulated_blocks"] / rep_n - 1.0) <= 0.25,
-        "within_factor_1p5_largest": bool(ok) and max(row["simulated_largest_m3"] / rep_v,
-                                                      rep_v / row["simulated_largest_m3"]) <= 1.5,
+        "within_25pct_blocks": bool(ok) and bool(fv.count_within(row["simulated_blocks"], rep_n)),
+        "within_factor_1p5_largest": bool(ok) and bool(fv.largest_within(row["simulated_largest_m3"], rep_v)),
         "ibsd_source": members[0]["ibsd_source"] if len({m["ibsd_source"] for m in members}) == 1 else
         f"{'synthetic' if row['ibsd_synthetic'] else 'file'}, IBSD seeds {', '.join(map(str, seeds))} "
         f"(<event>/ibsd_seed<S>.csv)",
@@ -403,7 +406,7 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
             row = fv.compare_event(ev, ibsd, blocks, wall_time_s=wall_runs)
             per_event.append(row)
             member_rows.append({"ibsd_seed": s, "replicate": r + 1, **row})
-            if not results or results[-1][0] is not ev:
+            if (s, r) == (seeds[0], 0):
                 results.append((ev, ibsd, blocks))     # the figure's panels a and b: the first member
         failed += [(f"{ev.name}/{n}", m) for n, m in res.failed if n not in used]
         rows.append(ensemble_row(per_event, seeds, replicates))
