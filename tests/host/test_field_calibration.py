@@ -161,6 +161,13 @@ def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(t
     assert stratified_strengths(3, 1, 1) is None
     with pytest.raises(ValueError, match="replicates"):
         stratified_strengths(3, 1, 0)
+    # above 20: replicated batches of 20 strata, the first batch R = 20's (an ensemble extends, runs reused)
+    u40 = stratified_strengths(3, 1, 40)
+    np.testing.assert_array_equal(u40[:20], u)
+    assert sorted(np.floor(u40[20:] * 20).astype(int).tolist()) == list(range(20))
+    assert not np.array_equal(u40[20:], u)
+    with pytest.raises(ValueError, match="multiple of 20.*30"):
+        stratified_strengths(3, 1, 30)
     pd.DataFrame([{"event": "vallirana", "ibsd_seed": 1, "block": 0, "volume_m3": 0.2, "d_m": 0.7256,
                    "status": "completed", "n_events": 1, "e_max_j_per_kg": 500.0, "energies_j_per_kg": "500"}]
                  ).to_csv(tmp_path / "histories.csv", index=False)

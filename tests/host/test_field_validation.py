@@ -193,7 +193,10 @@ def test_ensemble_row_takes_the_members_median_and_judges_it():
     assert r["share_members_within_tolerance"] == pytest.approx(2 / 5)             # 61 and 71 pieces
     assert r["members"] == 5 and r["replicates"] == 5 and r["ibsd_seeds"] == "1"
     assert r["runs"] == 5 and r["wall_time_s"] == 10.0
-    assert set(ENSEMBLE_COLUMNS) <= set(r)
+    assert set(ENSEMBLE_COLUMNS) <= set(r) and r["simulated_blocks_batch_medians"] == ""
+    by_batch = ensemble_row(rows, [1], 5, n_boot=200, batches=[0, 0, 0, 1, 1])["simulated_blocks_batch_medians"]
+    first, second = (np.median([x["simulated_blocks"] for x in part]) for part in (rows[:3], rows[3:]))
+    assert by_batch == f"{first:.4g} {second:.4g}" and first < second
 
 
 def test_event_points_replicates_share_the_run_but_the_strength():

@@ -297,6 +297,7 @@ CASES = [
     C("validate-seeds-text", ["validate", "--seeds", "one", "--out", "{t}/v"], "--seeds", "'one'"),
     C("validate-seed-and-seeds", ["validate", "--seed", "1", "--seeds", "2", "--out", "{t}/v"], "--seed or --seeds"),
     C("validate-replicates-0", ["validate", "--replicates", "0", "--out", "{t}/v"], "--replicates", "'0'"),
+    C("validate-replicates-30", ["validate", "--replicates", "30", "--out", "{t}/v"], "--replicates", "multiple of 20 (batches of 20 strata), got '30'"),
     C("calibrate-field-t10-rule", ["calibrate-field", "--t10-rule", "tavares", "--out", "{t}/cf"], "--t10-rule",
       "'tavares'"),
     C("accuracy-out-is-a-file", ["accuracy", "--quick", "--out", "{t}/AFILE"], "--out", "is a file"),

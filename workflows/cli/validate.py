@@ -26,7 +26,8 @@ def add_parser(subparsers):
                         "the field calibration's)")
     p.add_argument("--seed", default=None, metavar="S", help="one IBSD seed (the same as --seeds S)")
     p.add_argument("--replicates", default=None, metavar="R",
-                   help="runs of every in-situ block with stratified strengths (default 20; 1: the run draws it)")
+                   help="runs of every in-situ block with stratified strengths (default 40: two batches of 20 strata; "
+                        "above 20 a multiple of 20; 1: the run draws it)")
     p.add_argument("--bed", choices=("shared", "per-block"), default="shared",
                    help="one bed per event scaled to its largest block (default), or one per block")
     add_bed_options(p)
@@ -44,7 +45,7 @@ def add_parser(subparsers):
 
 
 def main(args) -> int:
-    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS, run_validation
+    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS, LHS_STRATA, run_validation
 
     events = events_from_args(args)
     if args.seed is not None and args.seeds is not None:
@@ -57,6 +58,9 @@ def main(args) -> int:
         seeds = list(DEFAULT_SEEDS)
     reps = DEFAULT_REPLICATES if args.replicates is None else _number("--replicates", args.replicates, 1, 1000,
                                                                       integer=True)
+    if reps > LHS_STRATA and reps % LHS_STRATA:
+        raise ValueError(f"--replicates above {LHS_STRATA} must be a multiple of {LHS_STRATA} (batches of "
+                         f"{LHS_STRATA} strata), got {args.replicates!r}")
     timeout = _number("--timeout", args.timeout, 1e-3)
     fidelity = bed_fidelity_from_args(args)
     if args.fragment_representation:

@@ -56,7 +56,7 @@ from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
 from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
 
-__all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "block_seed", "stratified_strengths",
+__all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "block_seed", "stratified_strengths",
            "event_points", "event_sweep", "collect_blocks", "ensemble_row", "run_validation", "ValidationResult"]
 
 #: default fidelity of the validation runs (see the module docstring and docs/validation.md)
@@ -69,22 +69,37 @@ VALIDATION_FIDELITY = {
 DEFAULT_MIN_FRAGMENT_FRACTION = 0.25
 #: IBSD seeds of the ensemble: the field calibration's (rockfrag calibrate-field --ibsd-seeds 5), fixed before any fit
 DEFAULT_SEEDS = (1, 2, 3, 4, 5)
-#: strength replicates per in-situ block: at R = 20 the ensemble median's 5-95 % sampling range is about
-#: +-25 %, the count tolerance (offline, workflows/studies/ensemble_precision.py; docs/validation.md)
-DEFAULT_REPLICATES = 20
+#: strata of one Latin hypercube of strengths; R above it runs replicated batches of this many
+#: (replicated Latin hypercube, Iman 1981: each batch a stratified sample of its own), so R = 20
+#: runs are the first batch of any larger R and an ensemble can be extended without re-running
+LHS_STRATA = 20
+#: strength replicates per in-situ block: the ensemble median's 5-95 % sampling range is about
+#: +-25 % at R = 20 (the count tolerance itself), +-10 / 17 / 16 % at R = 40 and +-7 / 16 / 14 %
+#: at R = 60 (Els Omells / Vallirana / Lluca; offline, workflows/studies/ensemble_precision.py;
+#: docs/validation.md): 40 halves the spread of 20 at Els Omells for twice the runs, 60 buys
+#: little more at the other two for three times
+DEFAULT_REPLICATES = 40
 
 
 def stratified_strengths(seed: int, index: int, replicates: int):
     """Strengths u of the ``replicates`` runs of block ``index``: one uniform draw in each of R equal strata
     of [0, 1), in random order (Latin hypercube), from a generator of (seed, index); None for R = 1 (the
-    run draws its own, as every run does)."""
+    run draws its own, as every run does). R above :data:`LHS_STRATA` must be a multiple of it and is
+    that many strata per batch, batch b from a generator of (seed, index, b) (batch 0 is R = 20's)."""
     r = int(replicates)
     if r < 1:
         raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
     if r == 1:
         return None
-    rng = np.random.default_rng([int(seed), int(index), 11])
-    return (rng.permutation(r) + rng.random(r)) / r
+    if r > LHS_STRATA and r % LHS_STRATA:
+        raise ValueError(f"replicates above {LHS_STRATA} must be a multiple of {LHS_STRATA} "
+                         f"(batches of a replicated Latin hypercube), got {replicates!r}")
+    out = []
+    for b in range(max(1, r // LHS_STRATA)):
+        n = min(r, LHS_STRATA)
+        rng = np.random.default_rng([int(seed), int(index), 11] + ([b] if b else []))
+        out.append((rng.permutation(n) + rng.random(n)) / n)
+    return np.concatenate(out)
 
 
 def block_seed(seed: int, index: int) -> int:
@@ -244,10 +259,22 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
 #: validation.csv columns that an ensemble adds (after fv.VALIDATION_COLUMNS)
 ENSEMBLE_COLUMNS = ["members", "ibsd_seeds", "replicates", "simulated_blocks_p05", "simulated_blocks_p95",
                     "simulated_blocks_median_ci90_lo", "simulated_blocks_median_ci90_hi",
-                    "simulated_largest_m3_p05", "simulated_largest_m3_p95", "share_members_within_tolerance"]
+                    "simulated_largest_m3_p05", "simulated_largest_m3_p95", "share_members_within_tolerance",
+                    "simulated_blocks_batch_medians"]
 
 
-def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000) -> dict:
+def _batch_medians(members: list, batches) -> str:
+    """Median count of each batch's completed members, space-separated ("" without batches)."""
+    if batches is None:
+        return ""
+    by = {}
+    for m, b in zip(members, batches):
+        if m["runs_failed"] < m["runs"]:
+            by.setdefault(int(b), []).append(m["simulated_blocks"])
+    return " ".join(f"{np.median(by[k]):.4g}" for k in sorted(by))
+
+
+def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000, batches=None) -> dict:
     """One row of ``validation.csv`` from the member rows (``fv.compare_event``) of one event.
 
     The ``simulated_*`` and ``rel_diff_*`` columns are medians over the members (the point
@@ -255,6 +282,9 @@ def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000) -> d
     of the count and the largest piece, a 90 % bootstrap interval of the median count (its
     Monte-Carlo precision), and the share of members within both tolerances; the tolerance
     flags judge the medians. ``runs``, ``runs_failed`` and ``wall_time_s`` are sums.
+    ``batches``: each member's Latin-hypercube batch (:data:`LHS_STRATA`); the median count of
+    each batch is ``simulated_blocks_batch_medians`` (their spread: the precision of a stratified
+    ensemble, which the bootstrap of independent members overstates).
     """
     ok = [m for m in members if m["runs_failed"] < m["runs"]]
     row = dict(members[0])
@@ -285,6 +315,7 @@ def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000) -> d
         "simulated_largest_m3_p05": float(np.quantile(v, 0.05)) if v.size else math.nan,
         "simulated_largest_m3_p95": float(np.quantile(v, 0.95)) if v.size else math.nan,
         "share_members_within_tolerance": float(np.mean(within)) if within else math.nan,
+        "simulated_blocks_batch_medians": _batch_medians(members, batches),
     })
     return row
 
@@ -409,7 +440,7 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
             if (s, r) == (seeds[0], 0):
                 results.append((ev, ibsd, blocks))     # the figure's panels a and b: the first member
         failed += [(f"{ev.name}/{n}", m) for n, m in res.failed if n not in used]
-        rows.append(ensemble_row(per_event, seeds, replicates))
+        rows.append(ensemble_row(per_event, seeds, replicates, batches=[r // LHS_STRATA for _, r, _, _ in members]))
     files = [fv.write_validation_csv(rows, out_dir / "validation.csv", extra_columns=ENSEMBLE_COLUMNS)]
     mcols = ["event", "ibsd_seed", "replicate"] + [c for c in fv.VALIDATION_COLUMNS if c != "event"]
     p = out_dir / "validation_members.csv"
