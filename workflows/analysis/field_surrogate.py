@@ -15,9 +15,11 @@ own breakage energy), or ``"pb"``, the paper's t10 = A Pb_k (Eqs. 6 and 9 with t
 
 What it leaves out (the surrogate part, stated wherever its results are used): the
 fragments are not broken again, and the Laguerre geometry, clipping and crushing at the
-replacement are not applied (the sampled volumes are taken as the fragments). With one
-event per impact the block breaks once its impact is over, so its fragments start nearly
-at rest; full runs of the adopted defaults (``rockfrag validate``) measure what is left out.
+replacement are not applied (the sampled volumes are taken as the fragments: the callback
+cuts cells of exactly those volumes). ``workflows/studies/surrogate_check.py`` pairs this
+criterion run by run with full runs (``rockfrag validate``): the same breakage decisions and
+t10 but where a full run ended early, first-generation pieces within a few per cent, and
+re-broken fragments adding pieces at Vallirana only (docs/validation.md).
 
 Replicates use common random numbers: the strengths and progeny generators depend on the
 replicate and the block, not on the size law's parameter, so a parameter scan is smooth.

@@ -34,6 +34,7 @@ from breakage_plugin import as_material, as_size_law, breakage_t10, sample_fragm
 from ..analysis import field_validation as fv
 from ..analysis.field_surrogate import first_breakage
 from ..analysis.piece_counts import pieces_at_least
+from ..analysis.reading import read_fines, read_fragments
 from .t10_rule_offline import records_from_histories
 from .validation import stratified_strengths
 
@@ -60,12 +61,10 @@ def first_generation(run_dir, density_kg_per_m3: float) -> tuple:
 
 
 def _final(run_dir, density_kg_per_m3: float) -> tuple:
-    d = Path(run_dir)
-    frags = pd.read_csv(d / "fragments.csv")
-    fines = pd.read_csv(d / "fines.csv") if (d / "fines.csv").exists() else pd.DataFrame(
-        columns=["class_upper_m", "mass_kg"])
-    return (frags["volume_m3"].to_numpy(dtype=float), fines["class_upper_m"].to_numpy(dtype=float),
-            fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3)
+    """What ``rockfrag validate`` counts of a run (``validation.collect_blocks`` reads it the same way)."""
+    fines = read_fines(run_dir)
+    return (read_fragments(run_dir, density_kg_per_m3=density_kg_per_m3)["volume_m3"].to_numpy(dtype=float),
+            fines["class_upper_m"].to_numpy(dtype=float), fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3)
 
 
 def check_event(event: fv.FieldEvent, sweep_dir: Path, histories: dict, replicates: int, draws: int) -> tuple:
