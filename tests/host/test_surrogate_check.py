@@ -52,6 +52,8 @@ def test_summary_lines_report_the_decisions_that_differ_and_the_redrawn_median()
     assert "first generation 70 against offline mean 69; final 80 (1 runs with a fragment broken again)" in lines[2]
     # members (1, 0): 31 pieces, (1, 1): 51 -> median 41; redrawn: 29 and 61 -> 45
     assert "full 41.0, first generation 36.0" in lines[3] and "45.0 / 45.0 / 45.0" in lines[3]
+    # run c ended by impact_over before the breakage offline: at its offline mean 20, members 50 and 51
+    assert "with the 1 runs the run end stopped before their breakage at their offline mean: median 50.5" in lines[4]
 
 
 def test_main_names_a_missing_input(tmp_path, capsys):

@@ -15,7 +15,9 @@ run's own strength, size law and t10 rule, and compared with what the run did:
   draws at the offline t10, ``breakage_plugin.sample_fragment_volumes`` as the callback calls it);
 * the ensemble median (members assembled as ``rockfrag validate`` does): full, first generation, and
   its 5 / 50 / 95 % points when every run's progeny is drawn again offline (same members, same
-  breakages): how far the full runs' median is from the criterion's by the progeny draws alone.
+  breakages): how far the full runs' median is from the criterion's by the progeny draws alone;
+  and the median with the runs that the ``impact_over`` run end stopped before a breakage the
+  offline criterion finds given their offline mean pieces (what that estimate costs).
 
 Nothing is run in YADE; ``--csv`` writes one row per run. docs/validation.md quotes its output.
 """
@@ -120,6 +122,9 @@ def summary_lines(df: pd.DataFrame, draws: np.ndarray) -> list:
     first = np.median(df.groupby(members)["pieces_first_generation"].sum())
     redraw = [np.median(df.assign(x=col).groupby(members)["x"].sum()) for col in draws.T]
     q = np.percentile(redraw, [5, 50, 95])
+    ended = df["offline_broke"] & ~df["full_broke"] & (df["end_reason"] == "impact_over")
+    mended = np.median(df.assign(x=df["pieces_final"].where(~ended, df["pieces_offline_mean"]))
+                       .groupby(members)["x"].sum())
     differ = df[df["full_broke"] != df["offline_broke"]]
     return [
         f"{df['event'].iloc[0]}: {len(df)} runs; broke in full runs {int(df['full_broke'].sum())}, offline "
@@ -133,6 +138,8 @@ def summary_lines(df: pd.DataFrame, draws: np.ndarray) -> list:
         f"  ensemble median of {df.groupby(members).ngroups} members: full {full:.1f}, first generation {first:.1f}; "
         f"progeny drawn again offline {q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} (5/50/95 %, {len(redraw)} draws), "
         f"full at or above in {np.mean(np.asarray(redraw) >= full):.0%}",
+        f"  with the {int(ended.sum())} runs the run end stopped before their breakage at their offline mean: "
+        f"median {mended:.1f}",
     ]
 
 
