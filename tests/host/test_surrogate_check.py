@@ -56,6 +56,10 @@ def test_summary_lines_report_the_decisions_that_differ_and_the_redrawn_median()
     assert "with the 1 runs the run end stopped before their breakage at their offline mean: median 50.5" in lines[4]
 
 
-def test_main_names_a_missing_input(tmp_path, capsys):
-    assert sc.main([str(tmp_path / "nowhere"), str(tmp_path)]) == 2
-    assert "validation.json not found" in capsys.readouterr().err
+def test_main_names_a_missing_input_or_a_bad_count(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        sc.main([str(tmp_path / "nowhere"), str(tmp_path)])
+    assert e.value.code == 2 and "nowhere/validation.json" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        sc.main([str(tmp_path), str(tmp_path), "--draws", "0"])
+    assert e.value.code == 2 and "--draws: must be >= 1, got '0'" in capsys.readouterr().err

@@ -143,21 +143,24 @@ def summary_lines(df: pd.DataFrame, draws: np.ndarray) -> list:
     ]
 
 
+def _at_least_one(text: str) -> int:
+    n = int(text)
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return n
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m workflows.studies.surrogate_check", description=__doc__.split("\n")[0])
-    ap.add_argument("validate_dir")
-    ap.add_argument("calibrate_field_dir")
-    ap.add_argument("--draws", type=int, default=200, help="offline progeny draws per run (default 200)")
+    ap.add_argument("validate_dir", type=Path)
+    ap.add_argument("calibrate_field_dir", type=Path)
+    ap.add_argument("--draws", type=_at_least_one, default=200, help="offline progeny draws per run (default 200)")
     ap.add_argument("--csv", default=None, help="write one row per run here")
     a = ap.parse_args(argv)
-    vdir, cdir = Path(a.validate_dir), Path(a.calibrate_field_dir)
-    for path in (vdir / "validation.json", cdir / "histories.csv"):
-        if not path.exists():
-            print(f"surrogate_check: error: {path} not found", file=sys.stderr)
-            return 2
-    if a.draws < 1:
-        print(f"surrogate_check: error: --draws must be >= 1, got {a.draws}", file=sys.stderr)
-        return 2
+    vdir, cdir = a.validate_dir, a.calibrate_field_dir
+    missing = [str(f) for f in (vdir / "validation.json", cdir / "histories.csv") if not f.is_file()]
+    if missing:
+        ap.error(f"{', '.join(missing)} not found (a rockfrag validate and a rockfrag calibrate-field directory)")
     meta = json.loads((vdir / "validation.json").read_text())
     records = records_from_histories(cdir / "histories.csv")
     known = fv.load_events()
