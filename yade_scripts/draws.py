@@ -12,6 +12,14 @@ A run draws from two streams: 0 for the shapes (block or particle, its orientati
   the accuracy study's paired comparisons and the calibration's parameter scans.
 * ``"paired"``: ``[seed, stream]``, every run with one seed draws the same numbers whatever
   its case.
+
+A run given its block's strength (``params["breakage"]["initial_strength"]`` u: the replicates of
+a stratified ensemble, ``rockfrag validate``) draws its breakage stream from ``[..., w]`` with
+w = floor(u 2^32): the replicates of a block share its shape and its motion up to the first
+breakage, but not the progeny, the Laguerre cells or the fragments' strengths, so an ensemble
+samples those too. Measured before (commit c886392's ensemble, docs/validation.md): with one
+breakage stream per block, a block's replicates broke into the same coarse progeny whatever
+their t10 (23 runs of one block at the 7th percentile of the sampler's counts on average).
 """
 from __future__ import annotations
 
@@ -34,6 +42,10 @@ def seed_sequence(params: dict, stream: int) -> list:
         if not key or any(k < 0 for k in key):
             raise ValueError(f"params['draws']['key'] must be non-negative ints for independent draws, got {key!r}")
         seq += key
+    if stream == BREAKAGE_STREAM:
+        u = (params.get("breakage") or {}).get("initial_strength")
+        if u is not None:
+            seq.append(int(float(u) * 2.0 ** 32))
     return seq
 
 

@@ -51,3 +51,16 @@ def test_drop_weight_case_key_and_bad_mode():
         RockfallSpec(lithology="limestone", block_size_m=1.0, height_m=10.0, draws="shared").validate()
     with pytest.raises(ValueError, match="mode"):
         seed_sequence({"seed": 1, "draws": {"mode": "shared"}}, 1)
+
+
+def test_a_given_initial_strength_keys_the_breakage_stream_but_not_the_shapes():
+    """The replicates of a stratified ensemble (rockfrag validate) share the block's shape and motion,
+    not its progeny: the given strength enters the breakage stream's seed only."""
+    a, b, none = _rf(initial_strength=0.25), _rf(initial_strength=0.2500001), _rf()
+    assert seed_sequence(a, BREAKAGE_STREAM) == seed_sequence(none, BREAKAGE_STREAM) + [2 ** 30]
+    assert seed_sequence(a, SHAPE_STREAM) == seed_sequence(b, SHAPE_STREAM) == seed_sequence(none, SHAPE_STREAM)
+    assert len({_first_strength(a), _first_strength(b), _first_strength(none)}) == 3
+    assert _first_strength(_rf(initial_strength=0.25)) == _first_strength(a)        # and repeats
+    # in paired mode too
+    p = _rf(draws="paired", initial_strength=0.5)
+    assert seed_sequence(p, BREAKAGE_STREAM) == [1, BREAKAGE_STREAM, 2 ** 31]

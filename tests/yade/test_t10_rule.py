@@ -8,6 +8,7 @@ strength; its t10 is A Pb under "pb" and A (Pb - u)/(1 - u) under "beyond_streng
 """
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -20,8 +21,8 @@ from workflows.scene.specs import RockfallSpec
 def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("t10rule")
     out = {}
-    for rule, u in (("pb", None), ("beyond_strength", None), ("given_0.05", 0.05), ("given_0.25", 0.25),
-                    ("record", 0.25)):
+    for rule, u in (("pb", None), ("beyond_strength", None), ("given_0.05", 0.05), ("given_0.0501", 0.0501),
+                    ("given_0.25", 0.25), ("record", 0.25)):
         spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
                             bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, size_law_d0_m=0.024,
                             t10_rule="pb" if rule == "pb" else "beyond_strength", initial_strength=u,
@@ -91,3 +92,16 @@ def test_same_decision_and_the_t10_of_each_rule(runs):
 def test_a_bad_t10_rule_is_refused_before_yade_starts():
     with pytest.raises(ValueError, match="t10_rule"):
         RockfallSpec("limestone", 0.3, 20.0, 1, t10_rule="tavares").validate()
+
+
+def test_replicates_share_the_motion_to_the_breakage_but_not_the_progeny(runs):
+    """Two given strengths that break the block on the same event (u = 0.05 and 0.0501, t10 0.2 % apart):
+    the same events up to the breakage (the shape stream is the block's), but each its own breakage
+    stream (yade_scripts/draws.py), so the progeny is a draw of its own; with one shared stream the two
+    progenies were nearly the same cells (common random numbers at nearly the same t10)."""
+    a, b = (pd.read_csv(runs[k] / "ledger.csv").iloc[0] for k in ("given_0.05", "given_0.0501"))
+    assert a["step"] == b["step"] and a["specific_energy_j_per_kg"] == b["specific_energy_j_per_kg"]
+    assert a["t10"] == pytest.approx(b["t10"], rel=5e-3)
+    va, vb = (pd.read_csv(runs[k] / "fragments.csv").query("generation == 1").volume_m3.sort_values().to_numpy()
+              for k in ("given_0.05", "given_0.0501"))
+    assert va.size != vb.size or not np.allclose(va, vb, rtol=0.05)

@@ -169,7 +169,7 @@ class BreakageCallback:
         given = b.get("initial_strength")
         if given is not None:
             # a stratified ensemble sets the initial body's strength (rockfrag validate --replicates); it is
-            # still drawn above, so every later draw of the run is the one it would have been
+            # still drawn above, from the run's breakage stream, which the given strength keys (draws.py)
             if not (0.0 <= float(given) < 1.0):
                 raise ValueError(f"params['breakage']['initial_strength'] must be in [0, 1), got {given!r}")
             for i in registry.ids():
