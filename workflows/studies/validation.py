@@ -74,8 +74,8 @@ DEFAULT_SEEDS = (1, 2, 3, 4, 5)
 #: runs are the first batch of any larger R and an ensemble can be extended without re-running
 LHS_STRATA = 20
 #: strength replicates per in-situ block: the ensemble median's 5-95 % sampling range is about
-#: +-25 % at R = 20 (the count tolerance itself), +-10 / 17 / 16 % at R = 40 and +-7 / 16 / 14 %
-#: at R = 60 (Els Omells / Vallirana / Lluca; offline, workflows/studies/ensemble_precision.py;
+#: +-25 % at R = 20 (the count tolerance itself), +-20 / 10 / 15 % at R = 40 and +-16 / 9 / 14 %
+#: at R = 60 (Vallirana / Els Omells / Lluca; offline, workflows/studies/ensemble_precision.py;
 #: docs/validation.md): 40 halves the spread of 20 at Els Omells for twice the runs, 60 buys
 #: little more at the other two for three times
 DEFAULT_REPLICATES = 40
@@ -167,7 +167,9 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
 
     Replicate-major: points ``[r * n, (r + 1) * n)`` are replicate r of the n blocks; with
     ``replicates`` > 1 each has its block's stratified strength (:func:`stratified_strengths`,
-    spec field ``initial_strength``) and otherwise the same run (seed, shape, bed).
+    spec field ``initial_strength``) and otherwise the same run (seed, shape, bed) up to the block's
+    breakage; the given strength keys the run's breakage stream, so each replicate draws its own
+    progeny (yade_scripts/draws.py).
 
     ``fidelity``: extra RockfallSpec fields for every block (overriding
     :data:`VALIDATION_FIDELITY`); breakage is always enabled.
