@@ -9,9 +9,9 @@ and every rock body is *done*:
   (r_b = d_eq / 2), is below ``rest_speed_m_per_s``; or
 * **cannot break any more** (breakage on): its next impact could not break it. The
   specific energy an impact stores is taken to be at most k e (an estimate, not a bound:
-  in the validation ensemble of commit c886392, 3 of 2,280 full runs ended by it during an
-  open impact that the same block's record run, which asks for strength 0, carried on to a
-  breaking energy; ``workflows/studies/surrogate_check.py``), with e = (kinetic energy, translation
+  7 of the validation ensemble's 4,560 full runs ended by it during an open impact that the
+  same block's record run, which asks for strength 0, carried on to a breaking energy;
+  ``workflows/studies/surrogate_check.py``, docs/validation.md), with e = (kinetic energy, translation
   and rotation) / m + g max(z - d_eq / 2 - z_top, 0) the body's mechanical energy per unit
   mass above the bed's top (a body in flight keeps it until it lands; one resting on the
   top has none to release) and k = ``energy_factor`` times

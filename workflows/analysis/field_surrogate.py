@@ -18,8 +18,8 @@ fragments are not broken again, and the Laguerre geometry, clipping and crushing
 replacement are not applied (the sampled volumes are taken as the fragments: the callback
 cuts cells of exactly those volumes). ``workflows/studies/surrogate_check.py`` pairs this
 criterion run by run with full runs (``rockfrag validate``): the same breakage decisions and
-t10 but where a full run ended early, first-generation pieces within a few per cent, and
-re-broken fragments adding pieces at Vallirana only (docs/validation.md).
+t10 but where a full run ended early, first-generation pieces within 1.3 %, and re-broken
+fragments adding at most 5 % of the pieces (docs/validation.md).
 
 Replicates use common random numbers: the strengths and progeny generators depend on the
 replicate and the block, not on the size law's parameter, so a parameter scan is smooth.
