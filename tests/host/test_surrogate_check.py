@@ -63,3 +63,8 @@ def test_main_names_a_missing_input_or_a_bad_count(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         sc.main([str(tmp_path), str(tmp_path), "--draws", "0"])
     assert e.value.code == 2 and "--draws: must be >= 1, got '0'" in capsys.readouterr().err
+    (tmp_path / "validation.json").write_text('{"events": ["omells"], "replicates": 1}')
+    (tmp_path / "histories.csv").write_text("event\n")
+    with pytest.raises(SystemExit) as e:
+        sc.main([str(tmp_path), str(tmp_path)])
+    assert e.value.code == 2 and "not a stratified ensemble (replicates 1)" in capsys.readouterr().err

@@ -162,6 +162,9 @@ def main(argv=None) -> int:
     if missing:
         ap.error(f"{', '.join(missing)} not found (a rockfrag validate and a rockfrag calibrate-field directory)")
     meta = json.loads((vdir / "validation.json").read_text())
+    if int(meta.get("replicates", 1)) < 2:
+        ap.error(f"{vdir} is not a stratified ensemble (replicates {meta.get('replicates')}): its runs drew their "
+                 "own strengths, which this check reads from initial_strength")
     records = records_from_histories(cdir / "histories.csv")
     known = fv.load_events()
     out = []
