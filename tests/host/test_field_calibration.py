@@ -177,3 +177,5 @@ def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(t
     out = capsys.readouterr().out
     assert "vallirana: d0 0.03 m, 1 IBSDs x R = 4 (stratified)" in out and "within 25 %" in out
     assert ep.main([str(tmp_path / "nowhere")]) == 2
+    assert ep.main([str(tmp_path), "--replicates", "30"]) == 2                   # not whole batches of 20
+    assert "multiple of 20" in capsys.readouterr().err

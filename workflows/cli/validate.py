@@ -45,7 +45,7 @@ def add_parser(subparsers):
 
 
 def main(args) -> int:
-    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS, LHS_STRATA, run_validation
+    from ..studies.validation import DEFAULT_REPLICATES, DEFAULT_SEEDS, check_replicates, run_validation
 
     events = events_from_args(args)
     if args.seed is not None and args.seeds is not None:
@@ -58,9 +58,8 @@ def main(args) -> int:
         seeds = list(DEFAULT_SEEDS)
     reps = DEFAULT_REPLICATES if args.replicates is None else _number("--replicates", args.replicates, 1, 1000,
                                                                       integer=True)
-    if reps > LHS_STRATA and reps % LHS_STRATA:
-        raise ValueError(f"--replicates above {LHS_STRATA} must be a multiple of {LHS_STRATA} (batches of "
-                         f"{LHS_STRATA} strata), got {args.replicates!r}")
+    if args.replicates is not None:
+        check_replicates(args.replicates, "--replicates")   # whole batches of the Latin hypercube
     timeout = _number("--timeout", args.timeout, 1e-3)
     fidelity = bed_fidelity_from_args(args)
     if args.fragment_representation:

@@ -25,7 +25,7 @@ from breakage_plugin import SizeLaw, load_material
 from ..analysis import field_validation as fv
 from ..analysis.field_surrogate import simulate_event
 from .t10_rule_offline import records_from_histories
-from .validation import stratified_strengths
+from .validation import check_replicates, stratified_strengths
 
 
 def ensemble_median(per_ibsd: list, mat, law, v_min_m3: float, min_fragment_fraction: float, replicates: int,
@@ -48,6 +48,11 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.replicates < 1 or a.trials < 1:
         print("error: --replicates and --trials must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        check_replicates(a.replicates, "--replicates")      # the validation's batches of strata
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     for f in ("histories.csv", "field_fit.json"):
         if not (a.dir / f).is_file():

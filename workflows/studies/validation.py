@@ -56,7 +56,7 @@ from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
 from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
 
-__all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "block_seed", "stratified_strengths",
+__all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "check_replicates", "block_seed", "stratified_strengths",
            "event_points", "event_sweep", "collect_blocks", "ensemble_row", "run_validation", "ValidationResult"]
 
 #: default fidelity of the validation runs (see the module docstring and docs/validation.md)
@@ -81,19 +81,29 @@ LHS_STRATA = 20
 DEFAULT_REPLICATES = 40
 
 
+def check_replicates(replicates, name: str = "replicates") -> int:
+    """``replicates`` as an int: at least 1, and above :data:`LHS_STRATA` a multiple of it (whole batches);
+    a ValueError naming ``name`` and the value otherwise."""
+    try:
+        r = int(replicates)
+    except (TypeError, ValueError):
+        r = 0
+    if r < 1 or r != float(replicates):
+        raise ValueError(f"{name} must be an integer >= 1, got {replicates!r}")
+    if r > LHS_STRATA and r % LHS_STRATA:
+        raise ValueError(f"{name} above {LHS_STRATA} must be a multiple of {LHS_STRATA} (batches of {LHS_STRATA} "
+                         f"strata), got {replicates!r}")
+    return r
+
+
 def stratified_strengths(seed: int, index: int, replicates: int):
     """Strengths u of the ``replicates`` runs of block ``index``: one uniform draw in each of R equal strata
     of [0, 1), in random order (Latin hypercube), from a generator of (seed, index); None for R = 1 (the
     run draws its own, as every run does). R above :data:`LHS_STRATA` must be a multiple of it and is
     that many strata per batch, batch b from a generator of (seed, index, b) (batch 0 is R = 20's)."""
-    r = int(replicates)
-    if r < 1:
-        raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
+    r = check_replicates(replicates)
     if r == 1:
         return None
-    if r > LHS_STRATA and r % LHS_STRATA:
-        raise ValueError(f"replicates above {LHS_STRATA} must be a multiple of {LHS_STRATA} "
-                         f"(batches of a replicated Latin hypercube), got {replicates!r}")
     out = []
     for b in range(max(1, r // LHS_STRATA)):
         n = min(r, LHS_STRATA)
@@ -388,8 +398,9 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
     if ibsd_csv is not None and len(events) != 1:
         raise ValueError("ibsd_csv (--ibsd) holds the blocks of one event: give exactly one event (--event)")
     seeds = _parse_seeds(seed, seeds)
-    if not (isinstance(replicates, int) and replicates >= 1):
+    if not isinstance(replicates, int):
         raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
+    check_replicates(replicates)
     plans = []
     for name in events:
         ev = known[name]
