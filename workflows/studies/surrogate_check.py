@@ -36,9 +36,8 @@ from breakage_plugin import as_material, as_size_law, breakage_t10, sample_fragm
 from ..analysis import field_validation as fv
 from ..analysis.field_surrogate import first_breakage
 from ..analysis.piece_counts import pieces_at_least
-from ..analysis.reading import read_fines, read_fragments
 from .t10_rule_offline import records_from_histories
-from .validation import stratified_strengths
+from .validation import read_block_result, stratified_strengths
 
 
 def first_generation(run_dir, density_kg_per_m3: float) -> tuple:
@@ -63,10 +62,9 @@ def first_generation(run_dir, density_kg_per_m3: float) -> tuple:
 
 
 def _final(run_dir, density_kg_per_m3: float) -> tuple:
-    """What ``rockfrag validate`` counts of a run (``validation.collect_blocks`` reads it the same way)."""
-    fines = read_fines(run_dir)
-    return (read_fragments(run_dir, density_kg_per_m3=density_kg_per_m3)["volume_m3"].to_numpy(dtype=float),
-            fines["class_upper_m"].to_numpy(dtype=float), fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3)
+    """What ``rockfrag validate`` counts of a run (``validation.read_block_result``)."""
+    b = read_block_result(run_dir, np.nan, density_kg_per_m3)
+    return b.fragment_volumes_m3, b.fines_class_upper_m, b.fines_class_volume_m3
 
 
 def check_event(event: fv.FieldEvent, sweep_dir: Path, histories: dict, replicates: int, draws: int) -> tuple:

@@ -57,7 +57,7 @@ from ..sweep.executors import LocalExecutor
 from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
 
 __all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "check_replicates", "block_seed", "stratified_strengths",
-           "event_points", "event_sweep", "collect_blocks", "ensemble_row", "run_validation", "ValidationResult"]
+           "event_points", "event_sweep", "collect_blocks", "read_block_result", "ensemble_row", "run_validation", "ValidationResult"]
 
 #: default fidelity of the validation runs (see the module docstring and docs/validation.md)
 VALIDATION_FIDELITY = {
@@ -259,13 +259,19 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
         if state != st.COMPLETED and not all_fines:
             out.append(fv.BlockResult(v0, np.empty(0), 0.0, str(run_dir), status=state))
             continue
-        fines = read_fines(run_dir)
-        vols = np.empty(0) if all_fines else read_fragments(run_dir)["volume_m3"].to_numpy(dtype=float)
-        out.append(fv.BlockResult(v0, vols,
-                                  float(fines["mass_kg"].sum()) / density_kg_per_m3, str(run_dir),
-                                  fines_class_upper_m=fines["class_upper_m"].to_numpy(dtype=float),
-                                  fines_class_volume_m3=fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3))
+        out.append(read_block_result(run_dir, v0, density_kg_per_m3, no_bodies=all_fines))
     return out
+
+
+def read_block_result(run_dir, initial_volume_m3: float, density_kg_per_m3: float,
+                      no_bodies: bool = False) -> fv.BlockResult:
+    """What a completed run's block became: its final bodies (fragments.csv) and fines by size class
+    (fines.csv), volumes from ``density_kg_per_m3``; ``no_bodies``: a block ground entirely into fines."""
+    fines = read_fines(run_dir)
+    vols = np.empty(0) if no_bodies else read_fragments(run_dir)["volume_m3"].to_numpy(dtype=float)
+    return fv.BlockResult(initial_volume_m3, vols, float(fines["mass_kg"].sum()) / density_kg_per_m3, str(run_dir),
+                          fines_class_upper_m=fines["class_upper_m"].to_numpy(dtype=float),
+                          fines_class_volume_m3=fines["mass_kg"].to_numpy(dtype=float) / density_kg_per_m3)
 
 
 #: validation.csv columns that an ensemble adds (after fv.VALIDATION_COLUMNS)
