@@ -15,6 +15,7 @@ from .geometry import (  # convex polyhedron helpers (Qhull)
 )
 from .laguerre import laguerre_cells  # power cells clipped to a convex parent (Eq. 11)
 from .fragmentation import Fragmentation, fragment_polyhedron, sample_points_in_parent  # seeds and weights
+from . import events  # stressing events of a body's contact history (any engine)
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
 __all__ += ["SIZE_LAWS", "SizeLaw", "as_size_law"]

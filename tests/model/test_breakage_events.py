@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from yade_scripts.breakage import clip
-from yade_scripts.breakage.events import (ContactSample, EventTracker, loading_power_w, point_velocity,
+from breakage_plugin.events import (ContactSample, EventTracker, loading_power_w, point_velocity,
                                           stiffness_share)
 
 

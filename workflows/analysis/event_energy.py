@@ -2,7 +2,7 @@
 
 E1 is the largest event of the original block (generation 0) under a rule; a run tracks the
 block with the rule breakage uses and with the other one beside it
-(``yade_scripts/breakage/events.py``), on the same contact samples, so the two are paired
+(``breakage_plugin/events.py``), on the same contact samples, so the two are paired
 exactly. E1 / (g h) is the share of the block's specific fall energy that reached it in
 its main event. Events closed because the block broke or the run ended are flagged
 (``truncated``).

@@ -33,7 +33,7 @@ SMALL_REPRESENTATIONS = ("sphere", "clump")
 EMIN_SCALINGS = ("vogel_peukert", "paper")
 #: the default size law of the breakage criterion (docs/breakage-model.md says why)
 DEFAULT_SIZE_LAW = "tavares"
-#: yade_scripts/breakage/events.py; "impact_within": the impact's events, a body broken within its
+#: breakage_plugin/events.py; "impact_within": the impact's events, a body broken within its
 #: open impact once the loading work so far breaks it (yade_scripts/breakage/callback.py)
 EVENT_RULES = ("impact", "first_drop", "impact_within")
 DRAW_MODES = ("independent", "paired")              # yade_scripts/draws.py

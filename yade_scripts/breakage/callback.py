@@ -41,7 +41,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 
 from .energy import (elastic_energy_j, interactions_of,
                      scene_kinetic_energy_j, vec, world_vertices)
-from .events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
+from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
 from .ledger import BreakageLedger
 from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
 
