@@ -1,4 +1,4 @@
-"""The record of a run's output tables that the completion marker carries (stdlib only, no yade).
+"""The record of a run's inputs and output tables that the completion marker carries (stdlib only, no yade).
 
 :func:`outputs_record` reads back, after the scene has written them, the tables of
 :data:`TABLES` found in the run directory and gives for each its sha256, its size in bytes,
@@ -10,6 +10,10 @@ both into ``completed.json``; the host recomputes them from the files
 what the scene wrote, naming the file and line. The record is made here, by the side that
 wrote the files, so that it holds for every way a scene is run (the host's launcher, the
 yade-batch driver, a scene re-run by hand) and cannot bless a file damaged after the run.
+
+:func:`inputs_record` does the same for the files the run read (:data:`INPUTS`: params.json,
+scene.py, bed.npz): their sha256 and bytes, and a copy of the params the scene loaded, so that
+the host refuses an analysis of a run whose params.json was edited after it, naming the field.
 """
 from __future__ import annotations
 
@@ -24,6 +28,44 @@ import os
 TABLES = ("fragments.csv", "energy.csv", "fines.csv", "ledger.csv", "events.csv", "event_rules.csv", "breakage.json")
 #: tables holding rock mass (a ``mass_kg`` column): their total is recorded
 MASS_TABLES = ("fragments.csv", "fines.csv")
+#: the inputs a run reads; each present one is recorded
+INPUTS = ("params.json", "scene.py", "bed.npz")
+#: what :func:`remember_read` saw: absolute path -> {sha256, bytes} of the file when it was read
+_READ = {}
+#: absolute path of a params.json -> the params parsed from it when it was read (a copy of its own)
+_PARAMS = {}
+
+
+def file_digest(data: bytes) -> dict:
+    """sha256 and size of ``data``."""
+    return {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+
+
+def remember_read(path: str, data: bytes) -> None:
+    """Note the digest of an input as it was read (``runtime.load_params``), so the record says
+    what the run read even if the file changed while it ran; a JSON input is kept parsed too."""
+    _READ[os.path.abspath(path)] = file_digest(data)
+    if path.endswith(".json"):
+        _PARAMS[os.path.abspath(path)] = json.loads(data.decode("utf-8"))
+
+
+def params_read(run_dir: str = ".") -> dict | None:
+    """The params loaded from ``run_dir``'s params.json (None when none was loaded)."""
+    return _PARAMS.get(os.path.abspath(os.path.join(run_dir, "params.json")))
+
+
+def inputs_record(run_dir: str = ".") -> dict:
+    """{input name: {sha256, bytes}} of every file of :data:`INPUTS` in ``run_dir`` (as read when
+    :func:`remember_read` saw it, else as it is now)."""
+    out = {}
+    for name in INPUTS:
+        path = os.path.abspath(os.path.join(run_dir, name))
+        if path in _READ:
+            out[name] = dict(_READ[path])
+        elif os.path.isfile(path):
+            with open(path, "rb") as fh:
+                out[name] = file_digest(fh.read())
+    return out
 
 
 def table_record(path: str) -> dict:

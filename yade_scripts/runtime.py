@@ -95,8 +95,11 @@ def fail_from_step(text: str) -> None:
 
 
 def load_params(path: str = "params.json") -> dict:
-    with open(path) as fh:
-        return json.load(fh)
+    """The params of the run; their digest is remembered for the completion record."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    output_record.remember_read(path, data)
+    return json.loads(data.decode("utf-8"))
 
 
 def versions() -> dict:
@@ -146,14 +149,17 @@ def check_state(O, registry, params: dict) -> None:
 
 def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=None) -> None:
     """Write the completion marker ``completed.json`` (last file a successful scene writes), with
-    the record of the tables written before it (``outputs``: sha256, bytes, rows, mass) and the
-    rock mass balance (``mass_balance``) of :mod:`yade_scripts.output_record`."""
+    the record of the tables written before it (``outputs``: sha256, bytes, rows, mass), of the
+    inputs the run read (``inputs``: params.json, scene.py, bed.npz; ``params``: the params it
+    loaded) and the rock mass balance (``mass_balance``) of :mod:`yade_scripts.output_record`."""
     O = O or yade.O
     d = {"status": "completed", "steps": O.iter, "sim_time_s": O.time, "dt_s": O.dt,
          "wall_s": time.time() - t_wall0, "cpu_s": time.process_time(), "threads": O.numThreads, "seed": params["seed"],
          "versions": versions(), "malloc_cache_off": malloc_cache_off()}
     d.update(extra or {})
     d["outputs"] = output_record.outputs_record(".")
+    d["inputs"] = output_record.inputs_record(".")
+    d["params"] = output_record.params_read(".") or params
     d["mass_balance"] = output_record.mass_balance(d["outputs"], params, ".")
     write_json_atomic("completed.json", d)
 

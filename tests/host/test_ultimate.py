@@ -39,9 +39,9 @@ def test_hardin_fu_is_the_default_and_bounds_br_where_the_model_fu_does_not(tmp_
     rd = tmp_path / "reground"
     write_run(rd, "limestone", 1.0, 50.0, 1, 1.0, ultimate="model")
     frags = pd.read_csv(rd / "fragments.csv")
-    d = 0.01                                      # m: D / 100
-    vol = math.pi / 6 * d ** 3
-    n = int(frags["volume_m3"].sum() / vol)
+    n = int(frags["volume_m3"].sum() / (math.pi / 6 * 0.01 ** 3))   # pieces of about D / 100
+    vol = frags["volume_m3"].sum() / n                              # the mass of the block, all of it
+    d = (6 * vol / math.pi) ** (1 / 3)
     frags = pd.DataFrame(dict(id=range(1, n + 1), parent_id=0, generation=2, volume_m3=vol,
                               mass_kg=vol * 2710.0, d_eq_m=d, x_m=0.0, y_m=0.0, z_m=0.0,
                               vx_m_per_s=0.0, vy_m_per_s=0.0, vz_m_per_s=0.0))

@@ -32,14 +32,15 @@ import pandas as pd
 from breakage_plugin import load_material
 
 from ..core.atomic_io import write_text_atomic
+from ..core.nodes import check_length, kind_of
 from ..core.physics import G_M_PER_S2, d_eq_from_volume
-from ..run.rundir import check_outputs, read_params, run_status
+from ..run.rundir import MASS_BALANCE_TOL, check_outputs, read_params, run_status
 from . import fits as F
 from .breakage_metrics import (length_ratio, normalised_breakage_index, potential_breakage, relative_breakage,
                                specific_impact_energy_j_per_kg)
 from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFAULT_N_GRID, DEFAULT_ULTIMATE,
                             ULTIMATES, RunDistributions, run_distributions)
-from .reading import density_from_params, read_fines, read_fragments
+from .reading import Inconsistent, density_from_params, read_fines, read_fragments
 
 __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
            "BREAKAGE_COLUMNS"]
@@ -108,23 +109,62 @@ def _warn(msg: str):
 
 
 def find_run_dirs(paths) -> list[Path]:
-    """Run directories (holding ``params.json``) among ``paths`` and below them, sorted, unique."""
+    """Run directories (holding ``params.json``) among ``paths`` and below them, sorted, unique.
+
+    A path given through a symbolic link is followed; below a path, links to directories are
+    followed too (each real directory once, so a link loop ends); a link to nothing or a loop met
+    on the way is said in a warning, never skipped in silence. A given path that is a broken
+    link, a loop or not a directory is refused."""
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     found = []
     for p in paths:
         p = Path(p)
-        if not p.exists():
+        check_length(p, "path")
+        kind = kind_of(p)
+        if kind is None:
             raise ValueError(f"path {str(p)!r} does not exist")
-        if not p.is_dir():
+        if kind in ("symbolic link to nothing", "symbolic link loop"):
+            raise ValueError(f"path {str(p)!r} is a {kind} (give run directories or their parents)")
+        if not kind.endswith("directory"):
             raise ValueError(f"path {str(p)!r} is not a directory (give run directories or their parents)")
         if (p / "params.json").is_file():
             found.append(p.resolve())
         else:
-            found.extend(q.parent.resolve() for q in p.rglob("params.json"))
+            found.extend(_walk_run_dirs(p))
     out = sorted(set(found))
     if not out:
         raise ValueError(f"no run directory (a directory with params.json) under {[str(p) for p in paths]}")
+    return out
+
+
+def _walk_run_dirs(top: Path) -> list[Path]:
+    """Directories holding params.json below ``top``, following links to directories (each real
+    directory once); broken links and loops are warned about."""
+    out, seen, todo = [], set(), [top]
+    while todo:
+        d = todo.pop()
+        try:
+            st = d.stat()
+        except OSError as exc:
+            _warn(f"not searched for runs: {d}: {exc.strerror}")
+            continue
+        if (st.st_dev, st.st_ino) in seen:
+            continue
+        seen.add((st.st_dev, st.st_ino))
+        if d != top and (d / "params.json").is_file():
+            out.append(d.resolve())
+        try:
+            entries = sorted(d.iterdir())
+        except OSError as exc:
+            _warn(f"not searched for runs: {d}: {exc.strerror}")
+            continue
+        for e in entries:
+            kind = kind_of(e)
+            if kind in ("symbolic link to nothing", "symbolic link loop"):
+                _warn(f"not followed: {e} is a {kind}")
+            elif kind is not None and kind.endswith("directory"):
+                todo.append(e)
     return out
 
 
@@ -252,6 +292,11 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
         h = float(v) ** 2 / (2.0 * G_M_PER_S2)
     h = float(h)
     total = float(mass.sum() + fines_mass)
+    rel = (total - m0) / m0 if m0 > 0 else float("nan")
+    if v0_source != "mass conservation (fragments + fines)" and not abs(rel) <= MASS_BALANCE_TOL:
+        raise Inconsistent(f"{run_dir}: fragments.csv + fines.csv hold {total:.10g} kg, the run started with "
+                           f"{m0:.10g} kg ({v0_source}): mass balance off by {rel:+.3g} (tolerance "
+                           f"{MASS_BALANCE_TOL:g})")
     row = dict(lithology=_lithology(params), D_m=D, h_m=h, l=length_ratio(h, D), Br=br, Bp=bp,
                eta=normalised_breakage_index(br, bp), n_fragments=int(len(frag)),
                largest_fragment_fraction=float(mass.max() / total) if mass.size else 0.0, fines_fraction=fines_mass / total,
@@ -259,7 +304,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                scene=_lookup(params, "scene", "kind"),
                energy_j_per_kg=specific_impact_energy_j_per_kg(h), d0_m=d0, d0_source=v0_source,
                d_min_m=dist.d_min_m, fractal_dimension=dist.fractal_dimension,
-               mass_balance_rel=(total - m0) / m0 if m0 > 0 else float("nan"),
+               mass_balance_rel=rel,
                e_min_ref_j_per_kg=_e_min_ref(params), ultimate=dist.ultimate)
     return row, dist
 
@@ -348,27 +393,16 @@ def tabulate(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) -
     run_dirs = find_run_dirs(paths)
     rows, dists, skipped, refused, warnings = [], [], [], [], []
     for rd in run_dirs:
-        status = run_status(rd)
-        if status != "completed":
-            reason = f"status {status!r}" if status is not None else "no run.json"
-            warnings.append(f"skipping run {rd}: {reason}")
-            skipped.append((_display_path(rd, out_dir), reason))
+        verdict, why, got = _one_run(rd, options, out_dir)
+        shown = _display_path(rd, out_dir)
+        if verdict == "ok":
+            rows.append(got[0])
+            dists.append(got)
             continue
-        bad = check_outputs(rd)
-        if bad:  # a completed run whose tables are not what the scene wrote: never analysed
-            warnings.append(f"refusing run: {rd}/{bad}")
-            skipped.append((_display_path(rd, out_dir), bad))
-            refused.append((_display_path(rd, out_dir), f"{rd}/{bad}"))
-            continue
-        try:
-            row, dist = analyze_run(rd, options, out_dir)
-        except (ValueError, KeyError, TypeError, OSError) as exc:  # one bad run must not stop the analysis
-            why = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
-            warnings.append(f"skipping run {rd}: {why}")
-            skipped.append((_display_path(rd, out_dir), why))
-            continue
-        rows.append(row)
-        dists.append((row, dist))
+        warnings.append(f"refusing run: {why}" if verdict == "refused" else f"skipping run {rd}: {why}")
+        skipped.append((shown, why.removeprefix(f"{rd}/") if verdict == "refused" else why))
+        if verdict == "refused":
+            refused.append((shown, why))
     if not rows:
         raise NothingAnalysed(run_dirs, warnings)
     for w in warnings:
@@ -382,6 +416,27 @@ def tabulate(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) -
     fits = json.loads(text)  # plain Python types, exactly what fits.json holds (NaN -> None)
     write_text_atomic(out_dir / "fits.json", text)
     return AnalysisResult(out_dir, breakage, fits, None, [], skipped, refused, dists)
+
+
+def _one_run(rd: Path, options: AnalysisOptions, out_dir):
+    """("ok", "", (row, dist)), ("skipped", reason, None) for a run that is not completed or cannot be
+    analysed, or ("refused", what is wrong, None) for a completed run whose outputs do not match
+    their record or are not consistent (d_eq against volume, mass balance): never analysed."""
+    try:
+        status = run_status(rd)
+    except ValueError as exc:
+        return "skipped", str(exc), None
+    if status != "completed":
+        return "skipped", (f"status {status!r}" if status is not None else "no run.json"), None
+    bad = check_outputs(rd)
+    if bad:  # a completed run whose tables are not what the scene wrote: never analysed
+        return "refused", f"{rd}/{bad}", None
+    try:
+        return "ok", "", analyze_run(rd, options, out_dir)
+    except Inconsistent as exc:
+        return "refused", str(exc), None
+    except (ValueError, KeyError, TypeError, OSError) as exc:  # one bad run must not stop the analysis
+        return "skipped", (str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"), None
 
 
 class NothingAnalysed(ValueError):

@@ -32,6 +32,7 @@ by the scenes with full precision) is preferred in a run directory.
 """
 from __future__ import annotations
 
+import io
 import math
 import os
 import re
@@ -46,12 +47,21 @@ from vtkmodules.vtkIOLegacy import vtkPolyDataReader, vtkUnstructuredGridReader
 from vtkmodules.vtkIOXML import vtkXMLPolyDataReader, vtkXMLUnstructuredGridReader
 
 from ..core.physics import d_eq_from_volume
+from ..core.tables import check_header
 from ..run.rundir import read_params
 
-__all__ = ["read_fragments", "read_vtk_bodies", "read_vtk_mesh", "read_pvd", "read_fines", "fines_mass_kg",
+__all__ = ["Inconsistent", "read_fragments", "read_vtk_bodies", "read_vtk_mesh", "read_pvd", "read_fines", "fines_mass_kg",
            "density_from_params"]
 
 ID_FIELDS = ("id", "body_id", "bodyId")
+#: largest |d_eq - (6 V / pi)^(1/3)| / d_eq accepted where a table carries both: the scenes write
+#: them with full precision (repr), VTK files written with %g carry 6 digits
+D_EQ_TOL = 1e-5
+
+
+class Inconsistent(ValueError):
+    """What was read contradicts itself (d_eq against volume, mass against the initial mass): the
+    run is refused, never analysed."""
 _COMPUTED = ("volume_m3", "d_eq_m", "x_m", "y_m", "z_m", "shape", "radius_m", "source_file")
 _XML_READERS = {".vtu": vtkXMLUnstructuredGridReader, ".vtp": vtkXMLPolyDataReader}
 _LEGACY_READERS = {"POLYDATA": vtkPolyDataReader, "UNSTRUCTURED_GRID": vtkUnstructuredGridReader}
@@ -314,6 +324,17 @@ def snapshot_time(times, time, source) -> float:
 
 
 # --------------------------------------------------------------------------- run directories
+def _read_run_csv(p: Path) -> pd.DataFrame:
+    """A table of a run directory; ValueError naming it when it is not a readable CSV or names a
+    column twice (a doubled ``volume_m3`` would be read as one of the two in silence)."""
+    try:
+        text = p.read_bytes().decode("utf-8")
+        check_header(text, str(p))
+        return pd.read_csv(io.StringIO(text))
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{p}: not a readable CSV: {exc}") from None
+
+
 def density_from_params(params: dict) -> float | None:
     """Rock density (kg/m3) from ``params["material"]["density_kg_per_m3"]`` (or a top-level key)."""
     mat = params.get("material")
@@ -334,7 +355,7 @@ def read_fines(run_dir) -> pd.DataFrame:
     p = Path(run_dir) / "fines.csv"
     if not p.exists():
         return pd.DataFrame({"class_upper_m": pd.Series(dtype=float), "mass_kg": pd.Series(dtype=float)})
-    df = pd.read_csv(p)
+    df = _read_run_csv(p)
     missing = {"class_upper_m", "mass_kg"} - set(df.columns)
     if missing:
         raise ValueError(f"{p}: missing column(s) {sorted(missing)} (have {list(df.columns)})")
@@ -351,7 +372,7 @@ def fines_mass_kg(run_dir, until_s=None) -> float:
     p = Path(run_dir) / "fines.csv"
     if not p.exists():
         return 0.0
-    df = pd.read_csv(p)
+    df = _read_run_csv(p)
     if "mass_kg" not in df.columns:
         raise ValueError(f"{p}: missing column 'mass_kg' (have {list(df.columns)})")
     if until_s is not None and "time_s" in df.columns:
@@ -397,6 +418,8 @@ def _finish(df: pd.DataFrame, density, source) -> pd.DataFrame:
         raise ValueError(f"{source}: body {df['id'].iloc[k] if 'id' in df else k} has volume_m3 {vol.iloc[k]!r}")
     if "d_eq_m" not in df.columns:
         df["d_eq_m"] = d_eq_from_volume(vol.to_numpy())
+    else:
+        _check_d_eq(df, vol.to_numpy(), source)
     if "mass_kg" not in df.columns:
         df["mass_kg"] = vol * density if density else np.nan
     elif density:
@@ -405,6 +428,18 @@ def _finish(df: pd.DataFrame, density, source) -> pd.DataFrame:
         df.insert(0, "id", np.arange(len(df)))
     front = ["id", "volume_m3", "mass_kg", "d_eq_m"]
     return df[front + [c for c in df.columns if c not in front]].reset_index(drop=True)
+
+
+def _check_d_eq(df: pd.DataFrame, vol: np.ndarray, source) -> None:
+    """Inconsistent naming the first row whose d_eq_m is not (6 V / pi)^(1/3) of its volume_m3."""
+    d = pd.to_numeric(df["d_eq_m"], errors="coerce").to_numpy(float)
+    want = d_eq_from_volume(vol)
+    bad = ~(np.abs(d - want) <= D_EQ_TOL * want)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        body = df["id"].iloc[k] if "id" in df else k
+        raise Inconsistent(f"{source}: row {k + 1} (body {body}): d_eq_m {d[k]!r} is not the equivalent diameter "
+                           f"of its volume_m3 {vol[k]!r} ((6 V / pi)^(1/3) = {want[k]!r}; tolerance {D_EQ_TOL:g})")
 
 
 def read_fragments(path, time=None, density_kg_per_m3=None) -> pd.DataFrame:
@@ -426,11 +461,7 @@ def read_fragments(path, time=None, density_kg_per_m3=None) -> pd.DataFrame:
         density = density_kg_per_m3 or density_from_params(read_params(p))
         csv = p / "fragments.csv"
         if csv.exists() and time is None:
-            try:
-                df = pd.read_csv(csv)
-            except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-                raise ValueError(f"{csv}: not a readable CSV: {exc}") from None
-            return _finish(df, density, csv)
+            return _finish(_read_run_csv(csv), density, csv)
         vtk_dir = p / "vtk" if (p / "vtk").is_dir() else p
         return _finish(_last_vtk_snapshot(vtk_dir, density, time), density, vtk_dir)
     if p.suffix.lower() == ".pvd":

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from .argtypes import integer
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("accuracy", help="error against run time of the fidelity knobs (accuracy.csv/png)",
@@ -19,9 +21,9 @@ def add_parser(subparsers):
                    help="only this reference scene (repeatable): limestone_D1_h10, hs_sandstone_D0.5_h100, "
                         "ls_sandstone_D2_h4")
     p.add_argument("--knob", action="append", default=None, metavar="NAME", help="only this knob (repeatable)")
-    p.add_argument("--seeds-reference", type=int, default=None, metavar="N",
+    p.add_argument("--seeds-reference", type=integer, default=None, metavar="N",
                    help="replicates at the reference setting (default 3)")
-    p.add_argument("--workers", type=int, default=None, metavar="N", help="local workers (default: one per core)")
+    p.add_argument("--workers", type=integer, default=None, metavar="N", help="local workers (default: one per core)")
     p.add_argument("--retry-failed", action="store_true", help="re-run points that failed before")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)
@@ -32,9 +34,13 @@ def main(args) -> int:
     from ..studies.accuracy import full_study, quick_study, restrict, run_accuracy
     from ..sweep.executors import make_executor
 
+    from ..scene.bounds import check_count
+
+    if args.seeds_reference is not None:
+        check_count("seeds_reference", args.seeds_reference, "--seeds-reference")
+    if args.workers is not None:
+        check_count("workers", args.workers, "--workers")
     study = restrict(quick_study() if args.quick else full_study(), args.scene, args.knob, args.seeds_reference)
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     res = run_accuracy(args.out, study, executor=make_executor(workers=args.workers),
                        retry_failed=args.retry_failed, progress=not args.no_progress)
     doc = res.summary

@@ -3,12 +3,14 @@ from __future__ import annotations
 
 import math
 
+from ..core.numbers import parse_float, parse_int
+
 
 def _positive_float(text: str) -> float:
     try:
-        v = float(text)
+        v = parse_float(text, None, finite=False)
     except ValueError:
-        raise ValueError(f"expected a number, got {text!r}") from None
+        raise ValueError(f"expected a decimal number (ASCII digits), got {str(text)[:40]!r}") from None
     if not (math.isfinite(v) and v > 0):
         raise ValueError(f"expected a finite number > 0, got {text!r}")
     return v
@@ -65,14 +67,15 @@ def add_parser(subparsers):
     return p
 
 
-def _int_at_least(name: str, text, minimum: int) -> int:
+def _count(name: str, text, bound: str) -> int:
+    """``text`` as an integer inside ``scene.bounds.COUNTS[bound]`` (read strictly), or ValueError naming ``name``."""
+    from ..scene.bounds import check_count
+
     try:
-        v = int(str(text))
+        v = parse_int(text, name)
     except ValueError:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {text!r}") from None
-    if v < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {text!r}")
-    return v
+        raise ValueError(f"{name} must be an integer, got {str(text)[:40]!r}") from None
+    return check_count(bound, v, name)
 
 
 def main(args) -> int:
@@ -89,16 +92,18 @@ def main(args) -> int:
             raise ValueError(f"--lithology must be one of {', '.join(rocks)} or 'all', got {lith!r}")
     sizes = None
     if args.particle_sizes:
+        _count("--particle-sizes (how many)", len(args.particle_sizes), "particle_sizes")
         sizes = []
         for t in args.particle_sizes:
             try:
                 sizes.append(_positive_float(t))
             except ValueError as exc:
                 raise ValueError(f"--particle-sizes: {exc}") from None
-    trials = _int_at_least("--trials", args.trials, 1)
-    levels = _int_at_least("--levels", args.levels, 1)
-    seed = _int_at_least("--seed", args.seed, 0)
-    workers = _int_at_least("--workers", args.workers, 1) if args.workers is not None else None
+    trials = _count("--trials", args.trials, "trials")
+    levels = _count("--levels", args.levels, "levels")
+    seed = _count("--seed", args.seed, "seed")
+    workers = _count("--workers", args.workers, "workers") if args.workers is not None else None
+    per_process = _count("--trials-per-process", args.trials_per_process, "trials_per_process")
     try:
         timeout = _positive_float(args.timeout)
     except ValueError as exc:
@@ -140,7 +145,7 @@ def main(args) -> int:
         liths, out, particle_sizes_m=sizes or [cal.DEFAULT_PARTICLE_SIZE_M], trials=trials, levels=levels,
         base_seed=seed, emin_scaling=args.emin_scaling, workers=workers, timeout_s=timeout, force=args.force,
         reference=fit["reference"] if fit else None, fragment_representation=args.fragment_representation,
-        max_chunk=_int_at_least("--trials-per-process", args.trials_per_process, 1),
+        max_chunk=per_process,
         max_time_s=max_time, min_fragment_fraction=mff,
     )
     for line in res.summary_lines():

@@ -53,8 +53,10 @@ def main(args) -> int:
     from ..studies.field_records import run_records
 
     events = events_from_args(args)
-    k = _number("--ibsd-seeds", args.ibsd_seeds, 1, 1000, integer=True)
-    reps = _number("--replicates", args.replicates, 1, 10**6, integer=True)
+    from ..scene.bounds import check_count
+
+    k = check_count("ibsd_seeds", _number("--ibsd-seeds", args.ibsd_seeds, 1, integer=True), "--ibsd-seeds")
+    reps = check_count("field_replicates", _number("--replicates", args.replicates, 1, integer=True), "--replicates")
     sn = _number("--count-sigma", args.count_sigma, 1e-6, 10) if args.count_sigma is not None else ff.COUNT_SIGMA
     sv = _number("--volume-sigma", args.volume_sigma, 1e-6, 10) if args.volume_sigma is not None else ff.VOLUME_SIGMA
     timeout = _number("--timeout", args.timeout, 1e-3)

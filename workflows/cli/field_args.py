@@ -3,37 +3,50 @@ from __future__ import annotations
 
 import math
 
+from ..core.numbers import parse_float, parse_int
+
 #: (option, lowest, highest) of the bed options, as RockfallSpec accepts them
 BED_OPTIONS = (("bed_size_ratio", 2.0, 50.0), ("bed_extent_factor", 1.0, 50.0), ("bed_depth_factor", 0.2, 20.0))
 
 
 def number(name, text, lo, hi=math.inf, integer=False):
-    """``text`` as a number in [lo, hi]; a ValueError naming the option and the value otherwise."""
+    """``text`` as a number in [lo, hi] (ASCII decimal digits only, ``core/numbers.py``); a ValueError
+    naming the option and the value otherwise."""
     try:
-        v = int(text) if integer else float(text)
+        v = parse_int(text, name) if integer else parse_float(text, name, finite=False)
     except ValueError:
-        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'}, got {text!r}") from None
-    if not (math.isfinite(v) and lo <= v <= hi):
-        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {text!r}")
+        raise ValueError(f"{name} must be {'an integer' if integer else 'a number'} (ASCII decimal digits), "
+                         f"got {str(text)[:40]!r}") from None
+    if not (abs(v) < 1e300 and math.isfinite(v) and lo <= v <= hi):
+        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {str(text)[:40]!r}")
     return v
 
 
 def seed_list(name, text) -> list:
-    """``1-5`` or ``1,3,7`` (or a mix, ``1-3,9``) as a list of distinct integers >= 0; a ValueError naming the option."""
+    """``1-5`` or ``1,3,7`` (or a mix, ``1-3,9``) as a list of distinct integers >= 0; a ValueError naming
+    the option. A range is measured before it is made: ``1-99999999999`` is refused, not built."""
+    from ..scene.bounds import COUNTS
+
+    most = COUNTS["validation_seeds"].hi
     out = []
     for part in str(text).split(","):
         part = part.strip()
         lo, sep, hi = part.partition("-")
         try:
-            vals = range(int(lo), int(hi) + 1) if sep else [int(part)]
+            a, b = (parse_int(lo, name), parse_int(hi, name)) if sep else (parse_int(part, name),) * 2
         except ValueError:
-            raise ValueError(f"{name} must be integers or ranges like 1-5, got {text!r}") from None
-        if sep and int(hi) < int(lo):
+            raise ValueError(f"{name} must be integers or ranges like 1-5, got {str(text)[:40]!r}") from None
+        if sep and b < a:
             raise ValueError(f"{name}: range {part!r} is empty")
-        out += list(vals)
+        if b - a + 1 + len(out) > most:
+            raise ValueError(f"{name} must be 1 to {most:,} integers >= 0 ({COUNTS['validation_seeds'].why}), "
+                             f"got {str(text)[:40]!r} ({b - a + 1 + len(out):,} seeds)")
+        out += list(range(a, b + 1))
     out = list(dict.fromkeys(out))
-    if not out or min(out) < 0 or len(out) > 1000:
-        raise ValueError(f"{name} must be 1 to 1000 integers >= 0, got {text!r}")
+    if not out or min(out) < 0 or len(out) > most:
+        raise ValueError(f"{name} must be 1 to {most:,} integers >= 0, got {str(text)[:40]!r}")
+    if max(out) > COUNTS["seed"].hi:
+        raise ValueError(f"{name}: a seed must be <= {COUNTS['seed'].hi:,} ({COUNTS['seed'].why}), got {max(out)}")
     return out
 
 

@@ -1,7 +1,17 @@
-"""The ``rockfrag`` command line: one parser, a sub-command per module of this folder."""
+"""The ``rockfrag`` command line: one parser, a sub-command per module of this folder.
+
+One error path for every command (:func:`main`): bad input (ValueError), an OS error (a full
+disk, a name too long, a path that cannot be read), a value too large or nested too deeply, and
+any other exception a user can provoke become one line naming the value, file or option, with
+exit code 2 and no traceback (``ROCKFRAG_TRACEBACK=1`` shows it). SIGTERM and SIGHUP stop a
+command as Ctrl-C does (``core/signals.py``): the engine it started is killed, its run marked
+interrupted, and the command exits with one line and 128 + the signal's number (130 for Ctrl-C).
+"""
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
 
 from .. import __version__
@@ -12,6 +22,19 @@ from . import accuracy, analyze, calibrate, calibrate_field, render, run, stabil
 COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability)
 #: commands whose ``--out`` names a file (every other command's ``--out`` is a directory)
 OUT_IS_FILE = ("render",)
+#: commands that start YADE, each with the test of its arguments saying whether this call does
+#: (``run`` checks in ``run/runner.run_scene``, after a completed run was found and kept)
+STARTS_ENGINE = {
+    "sweep": lambda a: not (a.list or a.export_yade_batch),
+    "study": lambda a: True,
+    "calibrate": lambda a: not a.no_campaign,
+    "validate": lambda a: True,
+    "calibrate-field": lambda a: not a.no_run,
+    "accuracy": lambda a: True,
+    "stability": lambda a: True,
+}
+#: the engine's command (``run/launcher.yade_command``)
+ENGINE = "yade"
 
 
 class Parser(argparse.ArgumentParser):
@@ -40,7 +63,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
+    try:
+        args, extra = parser.parse_known_args(argv)
+    except SystemExit as exc:   # --help, --version, or argparse's one-line error: its exit code
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if extra:   # named by the sub-command they were given to; options are never abbreviated
         prog = " ".join(["rockfrag"] + [x for x in (getattr(args, "command", None), getattr(args, "scene_kind", None))
                                         if x])
@@ -50,16 +76,53 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    try:
-        out = getattr(args, "out", None)
-        if out is not None:  # before any work: an --out that cannot be made is one line, not a traceback
-            from ..core.outpaths import usable_dir, usable_file
+    from ..core.signals import Interrupted, stop_on_signals
 
-            (usable_file if args.command in OUT_IS_FILE else usable_dir)(out, "--out")
-        return int(args.func(args) or 0)
+    try:
+        with stop_on_signals():
+            return _call(args)
+    except Interrupted as exc:
+        print(f"rockfrag {args.command}: {exc}; the runs it started are stopped and marked interrupted",
+              file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
-        print("rockfrag: interrupted", file=sys.stderr)
+        print(f"rockfrag {args.command}: interrupted", file=sys.stderr)
         return 130
-    except ValueError as exc:  # bad input: a clear one-line message, no traceback
-        print(f"rockfrag {args.command}: error: {exc}", file=sys.stderr)
+    except Exception as exc:  # noqa: BLE001 - every error a user can provoke: one line, no traceback
+        if os.environ.get("ROCKFRAG_TRACEBACK"):
+            raise
+        print(f"rockfrag {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
+
+
+def _call(args) -> int:
+    out = getattr(args, "out", None)
+    if out is not None:  # before any work: an --out that cannot be made is one line, not a traceback
+        from ..core.outpaths import usable_dir, usable_file
+
+        (usable_file if args.command in OUT_IS_FILE else usable_dir)(out, "--out")
+    starts = STARTS_ENGINE.get(args.command)
+    if starts is not None and starts(args) and shutil.which(ENGINE) is None:
+        raise ValueError(f"{ENGINE} is not on PATH, and this command runs it: install YADE (bash .ci/setup, or "
+                         "apt-get install yade) or put its directory on PATH")
+    return int(args.func(args) or 0)
+
+
+def one_line(exc: BaseException) -> str:
+    """The message of ``exc`` as one line naming what it can: the file of an OS error, the kind of
+    a value error Python raised (overflow, recursion, memory), the first line of anything else."""
+    if isinstance(exc, OSError):
+        where = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)
+        why = exc.strerror or str(exc) or type(exc).__name__
+        return f"{where}: {why}" if where else why
+    if isinstance(exc, RecursionError):
+        return f"input nested too deeply to be read ({exc})"
+    if isinstance(exc, OverflowError):
+        return f"a number too large for the computation ({exc})"
+    if isinstance(exc, MemoryError):
+        return "not enough memory for this input (a count or range far too large?)"
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else ""
+    if isinstance(exc, ValueError):
+        return first + (" (...)" if "\n" in text else "")
+    return f"{type(exc).__name__}: {first}" if first else type(exc).__name__

@@ -20,6 +20,9 @@ import math
 import sys
 import tomllib
 
+from ..core.numbers import is_decimal_text, parse_float
+from .argtypes import decimal, integer
+
 
 def _common(p: argparse.ArgumentParser, top: bool) -> None:
     d = (lambda v: v) if top else (lambda v: argparse.SUPPRESS)
@@ -28,7 +31,7 @@ def _common(p: argparse.ArgumentParser, top: bool) -> None:
     p.add_argument("--timeout", metavar="S", default=d(None),
                    help="kill YADE after S seconds of wall time (default: 3x the projected cost, at least 600 s; "
                         "'none': no limit)")
-    p.add_argument("--threads", type=int, default=d(1), help="YADE threads (-j), default 1")
+    p.add_argument("--threads", type=integer, default=d(1), help="YADE threads (-j), default 1")
     p.add_argument("--bed-cache", metavar="DIR", default=d(None), help="settled-bed cache (default ~/.cache/rockfrag/beds)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", default=d([]), dest="overrides",
                    help="set any other spec field (value parsed as TOML)")
@@ -50,16 +53,16 @@ def add_parser(subparsers) -> None:
     sub = p.add_subparsers(dest="scene_kind", metavar="SCENE")
     dw = sub.add_parser("drop-weight", help="88 mm steel ball onto one rock particle on a steel anvil")
     dw.add_argument("--lithology", required=True)
-    dw.add_argument("--particle-size", type=float, required=True, metavar="M", help="equivalent diameter (m)")
-    dw.add_argument("--velocity", type=float, required=True, metavar="M_PER_S", help="impact velocity (m/s)")
-    dw.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    dw.add_argument("--particle-size", type=decimal, required=True, metavar="M", help="equivalent diameter (m)")
+    dw.add_argument("--velocity", type=decimal, required=True, metavar="M_PER_S", help="impact velocity (m/s)")
+    dw.add_argument("--seed", type=integer, default=None, help="seed (default 0)")
     _breakage_switch(dw)
     _common(dw, top=False)
     rf = sub.add_parser("rockfall", help="a block of size D from height h onto a granular bed")
     rf.add_argument("--lithology", required=True)
-    rf.add_argument("--block-size", type=float, required=True, metavar="M", help="equivalent diameter D (m)")
-    rf.add_argument("--height", type=float, required=True, metavar="M", help="fall height h (m)")
-    rf.add_argument("--seed", type=int, default=None, help="seed (default 0)")
+    rf.add_argument("--block-size", type=decimal, required=True, metavar="M", help="equivalent diameter D (m)")
+    rf.add_argument("--height", type=decimal, required=True, metavar="M", help="fall height h (m)")
+    rf.add_argument("--seed", type=integer, default=None, help="seed (default 0)")
     _breakage_switch(rf)
     _common(rf, top=False)
     p.set_defaults(func=main)
@@ -69,6 +72,21 @@ def add_parser(subparsers) -> None:
 OPTION_OF = {"lithology": "--lithology", "seed": "--seed", "block_size_m": "--block-size", "height_m": "--height",
              "particle_size_m": "--particle-size", "velocity_m_per_s": "--velocity",
              "breakage_enabled": "--no-breakage"}
+
+
+def _set_value(name: str, value: str):
+    """The value of ``--set name=value``: TOML, with numbers only in ASCII decimal form (TOML's
+    ``1_000``, ``0x10``, ``0o7`` and ``0b1`` are refused); a bare word stays a string."""
+    try:
+        v = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return value  # a bare word: keep it as a string
+    except RecursionError:
+        raise ValueError(f"--set {name}=...: the value is nested too deeply to be read") from None
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and not is_decimal_text(value, isinstance(v, int)):
+        raise ValueError(f"--set {name}={value.strip()[:40]!r}: a number must be written in ASCII decimal digits "
+                         "(0-9, optionally '.' and 'e'; no '_', no hexadecimal, octal or binary)")
+    return v
 
 
 def _overrides(items) -> dict:
@@ -82,10 +100,7 @@ def _overrides(items) -> dict:
             raise ValueError(f"--set {name} is given twice ({name}={out[name]!r} and {item!r}): give it once")
         if name == "scene":
             raise ValueError("--set scene=...: the scene is the sub-command (or the scene file), not a field")
-        try:
-            out[name] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[name] = value  # a bare word: keep it as a string
+        out[name] = _set_value(name, value)
     return out
 
 
@@ -116,6 +131,11 @@ def spec_from_args(args):
     return _named(scene_from_dict, d, over, {k: OPTION_OF[k] for k in given if k in OPTION_OF})
 
 
+def _shown(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _named(build, d: dict, over: dict, options: dict):
     """``build(d)``, its ValueError prefixed with the option that gave the parameter it names."""
     try:
@@ -124,9 +144,9 @@ def _named(build, d: dict, over: dict, options: dict):
         keypath = getattr(exc, "keypath", ())
         first = keypath[-1] if keypath else str(exc).split(" ", 1)[0]
         if first in options:
-            raise ValueError(f"{options[first]} {d[first]!r}: {exc}") from None
+            raise ValueError(f"{options[first]} {_shown(d[first])}: {exc}") from None
         if first in over:
-            raise ValueError(f"--set {first}={d[first]!r}: {exc}") from None
+            raise ValueError(f"--set {first}={_shown(d[first])}: {exc}") from None
         raise
 
 
@@ -139,7 +159,7 @@ def time_limit_s(text, spec) -> float | None:
     if str(text).strip().lower() == "none":
         return None
     try:
-        v = float(text)
+        v = parse_float(text, "--timeout", finite=False)
     except ValueError:
         raise ValueError(f"--timeout must be a number of seconds or 'none', got {text!r}") from None
     if not (math.isfinite(v) and v > 0):
@@ -150,13 +170,12 @@ def time_limit_s(text, spec) -> float | None:
 def main(args) -> int:
     from ..core.outpaths import usable_dir
     from ..run.runner import run_scene
-    from ..scene.bounds import projected_cost
+    from ..scene.bounds import check_count, projected_cost
 
     spec = spec_from_args(args)
     if not args.out:
         raise ValueError("--out DIR is required")
-    if not isinstance(args.threads, int) or args.threads < 1:
-        raise ValueError(f"--threads must be an integer >= 1, got {args.threads!r}")
+    check_count("threads", args.threads, "--threads")
     timeout_s = time_limit_s(args.timeout, spec)
     if args.bed_cache is not None:
         usable_dir(args.bed_cache, "--bed-cache")

@@ -20,10 +20,14 @@ def add_executor_options(p, progress_help: str = "no progress bar") -> None:
 
 def executor_from_args(args):
     """The executor asked for (``workflows/sweep/executors.make_executor``), options checked first."""
+    from ..scene.bounds import check_count
     from ..sweep.executors import make_executor
 
-    workers = number("--workers", args.workers, 1, integer=True) if args.workers is not None else None
-    dask_local = number("--dask-local", args.dask_local, 1, integer=True) if args.dask_local is not None else None
+    workers = dask_local = None
+    if args.workers is not None:
+        workers = check_count("workers", number("--workers", args.workers, 1, integer=True), "--workers")
+    if args.dask_local is not None:
+        dask_local = check_count("workers", number("--dask-local", args.dask_local, 1, integer=True), "--dask-local")
     return make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
 
 

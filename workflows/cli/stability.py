@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from .argtypes import decimal, integer
+
 
 def add_parser(subparsers):
     p = subparsers.add_parser("stability", help="stability checks on stiff and extreme cases (stability.csv)",
@@ -16,15 +18,20 @@ def add_parser(subparsers):
     p.add_argument("--out", metavar="DIR", required=True, help="output directory (runs under DIR/runs)")
     p.add_argument("--quick", action="store_true", help="only the three cheapest cases")
     p.add_argument("--case", action="append", default=None, metavar="NAME", help="only this case (repeatable)")
-    p.add_argument("--workers", type=int, default=2, metavar="N", help="YADE processes at a time (default 2)")
-    p.add_argument("--timeout", type=float, default=1800.0, metavar="S", help="wall-time limit per case (s)")
+    p.add_argument("--workers", type=integer, default=2, metavar="N", help="YADE processes at a time (default 2)")
+    p.add_argument("--timeout", type=decimal, default=1800.0, metavar="S", help="wall-time limit per case (s)")
     p.add_argument("--force", action="store_true", help="re-run cases already run with the same inputs")
     p.set_defaults(func=main)
     return p
 
 
 def main(args) -> int:
+    from ..scene.bounds import check_count
     from ..studies.stability import default_cases, run_stability
+
+    check_count("workers", args.workers, "--workers")
+    if not args.timeout > 0:
+        raise ValueError(f"--timeout must be a number of seconds > 0, got {args.timeout!r}")
 
     cases = default_cases(quick=args.quick)
     if args.case:

@@ -51,7 +51,7 @@ def main(args) -> int:
     if args.seed is not None and args.seeds is not None:
         raise ValueError("give --seed or --seeds, not both")
     if args.seed is not None:
-        seeds = [_number("--seed", args.seed, 0, integer=True)]
+        seeds = [_number("--seed", args.seed, 0, 2 ** 63 - 1, integer=True)]
     elif args.seeds is not None:
         seeds = seed_list("--seeds", args.seeds)
     else:

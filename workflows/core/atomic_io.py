@@ -1,7 +1,10 @@
 """Atomic file writes: a temporary file in the target's directory, then ``os.replace``.
 
 A reader (or a crash) never sees a half-written result: the file is either the old one
-or the complete new one.
+or the complete new one. Only a regular file is ever replaced: a FIFO, a device node, a
+socket, a directory or a symbolic link at the target is refused (:class:`NotARegularFile`,
+a ValueError naming the path) before anything is written, and looked at again just before
+the rename (``core/nodes.py``).
 """
 from __future__ import annotations
 
@@ -10,6 +13,23 @@ import json
 import os
 import tempfile
 from pathlib import Path
+
+from .nodes import NotARegularFile, require_writable_target
+
+__all__ = ["NotARegularFile", "replace_into", "write_bytes_atomic", "write_csv_atomic", "write_json_atomic",
+           "write_text_atomic"]
+
+
+def replace_into(tmp, path) -> Path:
+    """``os.replace(tmp, path)`` once nothing but a regular file (or nothing) stands at ``path``;
+    else ``tmp`` is removed and NotARegularFile raised."""
+    try:
+        require_writable_target(path)
+    except NotARegularFile:
+        os.unlink(tmp)
+        raise
+    os.replace(tmp, path)
+    return Path(path)
 
 
 def write_text_atomic(path, text: str, mode: int | None = None) -> Path:
@@ -25,6 +45,7 @@ def write_bytes_atomic(path, data: bytes) -> Path:
 
 def _write_atomic(path, data, open_mode: str, mode: int | None) -> Path:
     path = Path(path)
+    require_writable_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -32,7 +53,7 @@ def _write_atomic(path, data, open_mode: str, mode: int | None) -> Path:
             fh.write(data)
         if mode is not None:
             os.chmod(tmp, mode)
-        os.replace(tmp, path)
+        replace_into(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

@@ -1,18 +1,19 @@
 """Input files: the one check that a path names a readable UTF-8 text file, its errors naming
-what the file is for (``what``) and the path."""
+what the file is for (``what``) and the path.
+
+Only a regular file (or a link to one) is opened: a FIFO would block the command for ever, a
+device would be read without end (``core/nodes.py``).
+"""
 from __future__ import annotations
 
-from pathlib import Path
+from .nodes import require_readable_file
 
 
 def read_input_text(path, what: str, kind: str) -> str:
     """The text of the ``kind`` file (e.g. "CSV", "TOML") at ``path``; ValueError naming
-    ``what`` and the path when it is a directory, absent, not UTF-8 or unreadable."""
-    p = Path(path)
-    if p.is_dir():
-        raise ValueError(f"{what} {str(path)!r} is a directory, not a {kind} file")
-    if not p.is_file():
-        raise ValueError(f"{what} {str(path)!r} does not exist")
+    ``what`` and the path when it is a directory, absent, not a regular file, not UTF-8 or
+    unreadable."""
+    p = require_readable_file(path, what, kind)
     try:
         return p.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:

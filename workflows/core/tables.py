@@ -5,6 +5,7 @@ a comment line; cells may have spaces after the comma.
 """
 from __future__ import annotations
 
+import csv
 import io
 
 import numpy as np
@@ -20,10 +21,24 @@ def show_cell(value) -> str:
     return repr(value)
 
 
+def check_header(text: str, src: str) -> None:
+    """ValueError naming ``src`` when the header line of CSV ``text`` (its first line that is not a
+    ``#`` comment) names a column twice: pandas would keep both, as ``name`` and ``name.1``, and a
+    reader would take one of them in silence."""
+    for line in text.splitlines():
+        if line.strip() and not line.lstrip().startswith("#"):
+            names = [c.strip() for c in next(csv.reader([line]))]
+            twice = sorted({c for c in names if names.count(c) > 1})
+            if twice:
+                raise ValueError(f"{src}: column {twice[0]!r} is given twice in the header; give each column once")
+            return
+
+
 def read_csv_table(path, what: str = "file") -> pd.DataFrame:
     """The CSV at ``path`` with stripped column names; ValueError (naming ``what`` and the
-    path) when it is absent, unreadable or has no data rows."""
+    path) when it is absent, unreadable, names a column twice or has no data rows."""
     text = read_input_text(path, what, "CSV")
+    check_header(text, f"{what} {str(path)!r}")
     try:
         df = pd.read_csv(io.StringIO(text), comment="#", skipinitialspace=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.atomic_io import replace_into
 from ..core.paths import REPO_ROOT
 from ..scene.scriptgen import bed_settle_script
 from .launcher import launch, log_tail, yade_command
@@ -85,8 +86,12 @@ def install_bed(bed: dict, material: dict, run_dir: Path, cache_dir: Path | None
     with np.load(ref) as z:
         xyzr = np.array(z["xyzr"]) * (bed["d_m"] / REFERENCE_D_M)
     tmp = Path(run_dir) / f".bed.npz.tmp{os.getpid()}.npz"
-    np.savez(tmp, xyzr=xyzr)
-    os.replace(tmp, Path(run_dir) / "bed.npz")
+    try:
+        np.savez(tmp, xyzr=xyzr)
+        replace_into(tmp, Path(run_dir) / "bed.npz")
+    finally:
+        if tmp.exists():   # a full disk: no half-written bed left beside the run's files
+            tmp.unlink()
     meta_file = Path(str(ref) + ".json")
     meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
     meta.update({"cache": str(ref.parent), "scale": bed["d_m"] / REFERENCE_D_M, "n_spheres": int(len(xyzr)),
@@ -168,26 +173,38 @@ def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cm
                 shutil.rmtree(old, ignore_errors=True)
             work = cache_dir / f"{key}.tmp-{os.getpid()}"
             work.mkdir()
-            if use_shipped and _install_shipped(key, work, repo_root):
-                if progress:
-                    progress(f"bed {key} from data/beds (shipped; cached in {cache_dir})")
-                os.replace(work, final)
-                return target
-            (work / "bed_params.json").write_text(json.dumps({"bed": bed, "material": material}, indent=2))
-            (work / "bed_settle.py").write_text(bed_settle_script(repo_root))
-            if progress:
-                progress(f"settling bed {key} (once; cached in {cache_dir})")
-            t0 = time.time()
-            res = launch(yade_command("bed_settle.py", 1, yade_cmd), work, work / "log.txt", env=env,
-                         progress=progress)
-            rc = res.exit_code
-            if rc != 0 or not (work / "bed.npz").is_file():
-                raise RuntimeError(f"bed settling failed (exit code {rc}); log {work / 'log.txt'}:\n"
-                                   f"{log_tail(work / 'log.txt')}")
-            meta = json.loads((work / "bed.npz.json").read_text())
-            meta["settle_wall_s"] = time.time() - t0
-            (work / "bed.npz.json").write_text(json.dumps(meta, indent=2))
-            os.replace(work, final)
-            return target
+            try:
+                return _fill(work, final, target, key, bed, material, cache_dir, yade_cmd, progress, repo_root, env,
+                             use_shipped)
+            except BaseException as exc:   # a full disk, an interrupt: no temporary folder left in the cache
+                if not isinstance(exc, RuntimeError):   # a failed settle keeps its log there (named in the error)
+                    shutil.rmtree(work, ignore_errors=True)
+                raise
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _fill(work: Path, final: Path, target: Path, key: str, bed: dict, material: dict, cache_dir: Path, yade_cmd,
+          progress, repo_root, env, use_shipped: bool) -> Path:
+    """Put the bed of ``key`` into the work directory (shipped, or settled by YADE) and rename it into place."""
+    if use_shipped and _install_shipped(key, work, repo_root):
+        if progress:
+            progress(f"bed {key} from data/beds (shipped; cached in {cache_dir})")
+        os.replace(work, final)
+        return target
+    (work / "bed_params.json").write_text(json.dumps({"bed": bed, "material": material}, indent=2))
+    (work / "bed_settle.py").write_text(bed_settle_script(repo_root))
+    if progress:
+        progress(f"settling bed {key} (once; cached in {cache_dir})")
+    t0 = time.time()
+    res = launch(yade_command("bed_settle.py", 1, yade_cmd), work, work / "log.txt", env=env,
+                 progress=progress)
+    rc = res.exit_code
+    if rc != 0 or not (work / "bed.npz").is_file():
+        raise RuntimeError(f"bed settling failed (exit code {rc}); log {work / 'log.txt'}:\n"
+                           f"{log_tail(work / 'log.txt')}")
+    meta = json.loads((work / "bed.npz.json").read_text())
+    meta["settle_wall_s"] = time.time() - t0
+    (work / "bed.npz.json").write_text(json.dumps(meta, indent=2))
+    os.replace(work, final)
+    return target

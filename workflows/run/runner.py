@@ -2,13 +2,16 @@
 
 A run counts as completed only if YADE exited with code 0 AND the scene wrote its
 completion marker (``run.rundir``). Re-running into a completed directory with the same
-inputs does nothing (``skipped``) unless ``force``; different inputs there are refused.
+inputs does nothing (``skipped``) unless ``force``; different inputs there are refused; a
+directory holding anything of anyone else's is refused before anything is written
+(``run.outdir``).
 """
 from __future__ import annotations
 
 import json
 import os
 import platform
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -21,8 +24,9 @@ from ..core.paths import REPO_ROOT
 from ..scene.scriptgen import scene_script
 from .bedcache import default_cache_dir, install_bed
 from .launcher import CRASH_SIGNALS, launch, yade_command, yade_env
-from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, RUN_OUTPUTS, SCENE_OUTPUTS, SCENE_PY,
-                     check_outputs, check_recorded_outputs, is_completed, read_run_json, write_run_json)
+from .outdir import claim, our_entries
+from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, SCENE_OUTPUTS, SCENE_PY, check_outputs,
+                     check_recorded_outputs, is_kept, read_marker, read_run_json, write_run_json)
 from .rundir import clear as _clear
 
 
@@ -83,13 +87,17 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
               crash_retries: int = 2, monitors=()) -> RunResult:
     """Run ``spec`` (a DropWeightSpec or RockfallSpec) in the run directory ``out_dir``.
 
-    Bad input raises ValueError before anything is written. ``progress`` (callable taking
-    one str) receives the scene's progress lines. ``timeout_s`` kills YADE (and records a
-    failed run) after that many seconds of wall time (per attempt). A YADE process that
-    dies on one of the launcher's ``CRASH_SIGNALS`` is relaunched up to ``crash_retries``
-    times; each crashed attempt's log is kept as ``log.crash-N.txt`` and listed under
-    ``crashes`` in run.json. ``monitors``: hooks for scene.py (``scene.scriptgen.scene_script``),
-    each with its ``config`` written to its ``config_file``. Returns a :class:`RunResult`.
+    Bad input raises ValueError before anything is written, and so does a directory that holds
+    anything of anyone else's (``run/outdir.claim``): a re-run replaces only the files of ours.
+    A completed run there is kept (``skipped``, same inputs) or refused (other inputs) unless
+    ``force``. ``progress`` (callable taking one str) receives the scene's progress lines.
+    ``timeout_s`` kills YADE (and records a failed run) after that many seconds of wall time (per
+    attempt). A YADE process that dies on one of the launcher's ``CRASH_SIGNALS`` is relaunched
+    up to ``crash_retries`` times; each crashed attempt's log is kept as ``log.crash-N.txt`` and
+    listed under ``crashes`` in run.json. An interrupt (Ctrl-C, SIGTERM, SIGHUP) kills YADE's
+    process group and leaves run.json "interrupted" before it propagates. ``monitors``: hooks
+    for scene.py (``scene.scriptgen.scene_script``), each with its ``config`` written to its
+    ``config_file``. Returns a :class:`RunResult`.
     """
     spec.validate()
     if not isinstance(threads, int) or threads < 1:
@@ -100,34 +108,71 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
         raise ValueError(f"crash_retries must be a non-negative integer, got {crash_retries!r}")
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
     params = spec.to_params(repo_root)
+    usable_dir(out_dir, "out_dir")   # links followed; a broken link, a loop, a name too long: one line
     run_dir = Path(out_dir).resolve()
-    if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"out_dir {str(run_dir)!r} exists and is not a directory")
-    if is_completed(run_dir) and not force:
-        old = read_run_json(run_dir) or {}
-        if old.get("spec") != spec.to_dict():
-            raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run with different inputs; "
-                             "use force (--force) to overwrite it or choose another directory")
-        bad = check_outputs(run_dir)
-        if bad:
-            raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run whose outputs do not match its "
-                             f"completion record: {run_dir / bad}; use force (--force) to run it again")
-        return RunResult("skipped", run_dir, old.get("exit_code"), 0.0, "already completed (use force to re-run)",
-                         old.get("steps"), old.get("sim_time_s"), old)
-    usable_dir(run_dir, "out_dir")
+    extra = tuple(m["config_file"] for m in monitors)
+    claim(run_dir, "out_dir", force=force, extra=extra, keep_check=False)
+    if not force and is_kept(run_dir):
+        return _kept(spec, run_dir)
     if spec.kind == "rockfall":   # the settled-bed cache: one line before anything is written
         usable_dir(bed_cache_dir if bed_cache_dir is not None else default_cache_dir(),
                    "bed cache" if bed_cache_dir is not None else "bed cache (ROCKFRAG_BED_CACHE or ~/.cache/rockfrag/beds)")
+    if shutil.which(yade_cmd) is None:
+        raise ValueError(f"yade_cmd {yade_cmd!r} is not on PATH: install YADE (bash .ci/setup, or apt-get install "
+                         "yade) or put its directory on PATH")
     run_dir.mkdir(parents=True, exist_ok=True)
-    _clear(run_dir, RUN_OUTPUTS + tuple(p.name for p in run_dir.glob("log.crash-*.txt")))
+    _clear(run_dir, our_entries(run_dir, extra))
 
     info = {"status": "running", "scene": spec.kind, "spec": spec.to_dict(), "seed": int(spec.seed),
             "threads": threads, "rockfrag_version": __version__, "git_commit": git_commit(repo_root),
-            "host": platform.node(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "exit_code": None,
-            "command": yade_command(SCENE_PY, threads, yade_cmd)}
+            "host": platform.node(), "pid": os.getpid(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "exit_code": None, "command": yade_command(SCENE_PY, threads, yade_cmd)}
+    if extra:
+        info["monitor_files"] = list(extra)
     t0 = time.time()
-    env = yade_env(threads)
     write_run_json(run_dir, info)
+    try:
+        return _prepare_and_run(spec, run_dir, params, info, t0, timeout_s, progress, yade_cmd, bed_cache_dir,
+                                repo_root, crash_retries, monitors, threads)
+    except BaseException as exc:   # an interrupt or an error after run.json said "running": never leave it so
+        _interrupted(run_dir, info, t0, exc)
+        raise
+
+
+def _kept(spec, run_dir: Path) -> RunResult:
+    """The completed run in ``run_dir``, kept: skipped when it has ``spec``'s inputs and its outputs
+    match their record; else ValueError saying why it is not replaced."""
+    old = read_run_json(run_dir)
+    if old is None:
+        raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run whose run.json cannot be read; use force "
+                         "(--force) to run it again or choose another directory")
+    if old.get("spec") != spec.to_dict():
+        raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run with different inputs; "
+                         "use force (--force) to overwrite it or choose another directory")
+    bad = check_outputs(run_dir)
+    if bad:
+        raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run whose outputs do not match its "
+                         f"completion record: {run_dir / bad}; use force (--force) to run it again")
+    return RunResult("skipped", run_dir, old.get("exit_code"), 0.0, "already completed (use force to re-run)",
+                     old.get("steps"), old.get("sim_time_s"), old)
+
+
+def _interrupted(run_dir: Path, info: dict, t0: float, exc: BaseException) -> None:
+    """Record in run.json that the run did not end: "interrupted" (by ``exc``'s signal or error)."""
+    info = dict(info)
+    info.update(status="interrupted", wall_s=time.time() - t0, finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+                message=(str(exc) or type(exc).__name__) if isinstance(exc, KeyboardInterrupt)
+                else f"{type(exc).__name__}: {exc}")
+    try:
+        write_run_json(run_dir, info)
+    except (OSError, ValueError):   # a full disk: the exception on its way says more than this record could
+        pass
+
+
+def _prepare_and_run(spec, run_dir: Path, params: dict, info: dict, t0: float, timeout_s, progress, yade_cmd,
+                     bed_cache_dir, repo_root, crash_retries: int, monitors, threads: int) -> RunResult:
+    """The run once run.json says "running": its inputs, then YADE (relaunched after a crash)."""
+    env = yade_env(threads)
     try:
         bed = prepare_run_dir(spec, run_dir, params, bed_cache_dir=bed_cache_dir, yade_cmd=yade_cmd,
                               progress=progress, repo_root=repo_root, env=env, monitors=monitors)
@@ -169,12 +214,7 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
     info["exit_code"] = rc
     info["wall_s"] = time.time() - t0
     info["finished_at"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    done = {}
-    if marker.is_file():
-        try:
-            done = json.loads(marker.read_text())
-        except json.JSONDecodeError:
-            done = {}
+    done = read_marker(run_dir) or {}   # absent, not JSON or not a JSON object: no marker
     bad = check_recorded_outputs(run_dir, done) if rc == 0 and done.get("status") == "completed" else None
     if bad and not message:
         message = f"invalid output: {bad}"
@@ -186,8 +226,9 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
         if not message:
             if failed.is_file():
                 try:
-                    message = json.loads(failed.read_text()).get("error", "scene failed")
-                except json.JSONDecodeError:
+                    err = json.loads(failed.read_text())
+                    message = str(err.get("error", "scene failed")) if isinstance(err, dict) else "scene failed"
+                except (OSError, ValueError):
                     message = "scene failed (unreadable failed.json)"
             elif rc == 0:
                 message = "YADE exited with code 0 but the scene wrote no completion marker"
@@ -200,7 +241,7 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
     for key in ("steps", "sim_time_s", "dt_s", "versions", "summary", "timestep", "loop", "cpu_s"):
         if key in done:
             info[key] = done[key]
-    if "versions" in done:
+    if isinstance(done.get("versions"), dict):
         info["yade_version"] = done["versions"].get("yade")
         info["numpy_version_in_yade"] = done["versions"].get("numpy")
     if "threads" in done:

@@ -1,9 +1,13 @@
-"""Physical bounds of the scene inputs, each with its reason, and the projected cost of a run.
+"""Physical bounds of the scene inputs, each with its reason, the bounds of every count and
+period, and the projected cost of a run.
 
-Every size, height and speed a spec accepts lies in a range of :data:`BOUNDS`; the reason
-stands beside each (docs/scenes.md, "Bounds", gives the numbers behind them). The specs
-(``scene/specs.py``) check their fields with :func:`check`, so the same message names the
-parameter wherever it came from (a CLI option, a scene or sweep file, an IBSD row).
+Every size, height and speed a spec accepts lies in a range of :data:`BOUNDS`; every count and
+period (seeds, record and breakage periods, threads, trials, bootstrap resamples, replicates,
+blocks) in a range of :data:`COUNTS`; the reason stands beside each (docs/scenes.md, "Bounds",
+gives the numbers behind them). The specs (``scene/specs.py``) check their fields with
+:func:`check` and :func:`check_count`, the commands their options with :func:`check_count`, so
+the same message names the parameter wherever it came from (a CLI option, a scene or sweep
+file, an IBSD row), before anything expensive starts.
 
 :func:`projected_cost` estimates, before YADE starts, how many bodies and steps a run will
 have and an upper bound of its wall time on this kind of machine; ``rockfrag run`` derives
@@ -22,6 +26,7 @@ cost t_poly each per step.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 
@@ -74,10 +79,76 @@ BOUNDS = {
                         "simulated seconds: a block has come to rest within 0.2 s in every run here; 10 s at "
                         "the default rockfall's 5e-6 s step is 2e6 steps", lo_open=True),
     "gravity_m_per_s2": Bound(0.0, 30.0, "from none to above Jupiter's 24.8 m/s2"),
+    "timestep_safety": Bound(0.01, 1.0,
+                             "fraction of the P-wave step: above 1 the step is unstable; dt and the run's steps "
+                             "follow it, and 0.01 already takes 30x the default 0.3's steps"),
+    "overlap_per_step_fraction": Bound(1e-4, 0.1,
+                                       "v dt / smallest body: 0.1 lets bodies overlap a tenth of a size per step; "
+                                       "1e-4 already takes 20x the default 0.002's steps"),
+    "size_law_d0_m": Bound(0.0, 100.0,
+                           "the size (m) above which the strength stops falling: 5x the largest block (20 m); "
+                           "beyond, every block follows the power law below d0, and at 1e308 (d0/d)^phi "
+                           "overflows to Emin = nan"),
     "volume_m3": Bound(math.pi / 6.0 * BLOCK_SIZE_MIN_M ** 3, math.pi / 6.0 * BLOCK_SIZE_MAX_M ** 3,
                        "an in-situ block is one rockfall run: its equivalent diameter must lie in block_size_m's "
                        f"range [{BLOCK_SIZE_MIN_M:g}, {BLOCK_SIZE_MAX_M:g}] m"),
 }
+
+#: the cores of this machine (the bound of --threads and --workers)
+CORES = os.cpu_count() or 1
+
+#: counts and periods (integers): name -> Bound, lo and hi included
+COUNTS = {
+    "seed": Bound(0, 2 ** 63 - 1, "seeds are 64-bit integers in params.json, the manifests and numpy's seed "
+                                  "sequences (TOML's integers are 64-bit too)"),
+    "bed_seed": Bound(0, 2 ** 63 - 1, "a 64-bit integer, as every seed"),
+    "record_period_steps": Bound(1, 10_000,
+                                 "energy.csv gets a row and the run-end check runs every period: the default "
+                                 "rockfall (1 m, h 10 m) takes 28,733 steps, so 10,000 leaves it three checks; "
+                                 "at 1e18 the end is never checked"),
+    "breakage_period_steps": Bound(1, 10_000,
+                                   "breakage is evaluated every period: an impact's contacts last about 20 "
+                                   "steps, and 10,000 is a third of the default rockfall's steps; at 2^63 "
+                                   "breakage is never evaluated"),
+    "post_separation_steps": Bound(1, 100_000, "steps after the ball leaves the particle: 100,000 is 50x a "
+                                               "drop-weight's impact"),
+    "threads": Bound(1, CORES, f"YADE's OpenMP threads: at most the {CORES} cores of this machine (more "
+                               "only share them)"),
+    "workers": Bound(1, 4 * CORES, f"YADE processes side by side: at most 4 per core ({4 * CORES} here); "
+                                   "each is a single-threaded YADE of a few hundred MB"),
+    "trials": Bound(1, 1000, "drop-weight trials per energy level: a trial takes about 4 s here, so 1,000 "
+                             "at the 5 default levels are 5 h per lithology and size"),
+    "levels": Bound(1, 100, "velocity levels between 1 and 2.5 m/s: 100 are 0.015 m/s apart"),
+    "trials_per_process": Bound(1, 1000, "trials sharing one YADE process"),
+    "particle_sizes": Bound(1, 100, "particle sizes of one campaign, each a full set of levels and trials"),
+    "n_boot": Bound(0, 100_000, "bootstrap resamples per fit: 1,000 (the default) take about 25 s for 192 "
+                                "runs here, 100,000 about 40 min"),
+    "field_replicates": Bound(1, 10_000, "replicates per IBSD and parameter value of calibrate-field: "
+                                         "200 take about 8 min here, 10,000 about 7 h"),
+    "validation_replicates": Bound(1, 1000, "strength replicates of every in-situ block: each is a rockfall run"),
+    "ibsd_seeds": Bound(1, 1000, "synthetic IBSD draws, each a full set of record runs"),
+    "validation_seeds": Bound(1, 1000, "IBSD seeds of the ensemble, each a full set of block runs"),
+    "ibsd_blocks": Bound(1, 10_000, "in-situ blocks of one IBSD: each is one rockfall run, and a sweep holds at "
+                                    "most 10,000 points"),
+    "seeds_reference": Bound(1, 100, "replicates at the reference setting of the accuracy study"),
+}
+
+
+def check_count(name: str, value, what: str | None = None) -> int:
+    """``value`` if it is an integer inside ``COUNTS[name]``; else ValueError naming ``what``
+    (default ``name``), the range and its reason. Never converts a float or a huge int."""
+    b = COUNTS[name]
+    what = what or name
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, float) and math.isfinite(value) and value == int(value):
+            value = int(value)
+        else:
+            raise ValueError(f"{what} must be an integer, got {value!r}")
+    if value < b.lo or value > b.hi:
+        shown = value if abs(value) < 10 ** 30 else f"an integer of {len(str(abs(value)))} digits"
+        raise ValueError(f"{what} must be >= {b.lo:,} and <= {b.hi:,} ({b.why}), got {shown}")
+    return value
+
 
 #: most bed spheres a rockfall may have (estimated by :func:`bed_sphere_count`): the paper's
 #: bed (D/10 spheres, 20 D wide, 2 D deep) holds about 900,000; settling one takes 20,400 steps
@@ -96,6 +167,8 @@ def check(name: str, value, bound: Bound | None = None, what: str | None = None)
     what = what or name
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{what} must be a number, got {value!r}")
+    if isinstance(value, int) and abs(value) > 2 ** 63 - 1:   # math.isfinite would overflow on it
+        raise ValueError(f"{what} must be a 64-bit number, got an integer of {len(str(abs(value)))} digits")
     if not math.isfinite(value):
         raise ValueError(f"{what} must be finite, got {value!r}")
     low = b.lo is not None and (value < b.lo or (b.lo_open and value == b.lo))
@@ -178,6 +251,9 @@ def projected_cost(spec) -> Cost:
     pwave = min(0.5 * d / c for d, c in sizes)
     v = spec.impact_velocity_m_per_s()
     dt = min(spec.timestep_safety * pwave, spec.overlap_per_step_fraction * d_min / v if v > 0 else math.inf)
+    if not (math.isfinite(dt) and dt > 0):   # the bounds of the spec keep it positive; never divide by it otherwise
+        raise ValueError(f"the projected time step of this scene is {dt!r} s: check timestep_safety and "
+                         "overlap_per_step_fraction")
     steps = int(math.ceil(max_time / dt))
     per_step = max(n / SLOWEST_BODY_STEPS_PER_S, SLOWEST_STEP_S)
     if spec.breakage_enabled:

@@ -50,10 +50,12 @@ COMMON_FIDELITY = ("timestep_safety", "overlap_per_step_fraction", "timestep_ove
 def _check_number(name, value, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{name} must be a number, got {value!r}")
-    if integer and int(value) != value:
-        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if isinstance(value, int) and abs(value) > 2 ** 63 - 1:   # math.isfinite would overflow on it
+        raise ValueError(f"{name} must be a 64-bit number, got an integer of {len(str(abs(value)))} digits")
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
     if lo is not None and (value < lo or (lo_open and value == lo)):
         raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value!r}")
     if hi is not None and (value > hi or (hi_open and value == hi)):
@@ -109,9 +111,9 @@ class _SceneSpec:
         """Raise ValueError naming the first bad parameter; returns self."""
         if not isinstance(self.lithology, str) or self.lithology not in known_materials("rock"):
             raise ValueError(f"lithology must be one of {', '.join(known_materials('rock'))}, got {self.lithology!r}")
-        _check_number("seed", self.seed, lo=0, integer=True)
-        _check_number("timestep_safety", self.timestep_safety, lo=0, hi=1.0, lo_open=True)
-        _check_number("overlap_per_step_fraction", self.overlap_per_step_fraction, lo=0, hi=0.1, lo_open=True)
+        bounds.check_count("seed", self.seed)
+        bounds.check("timestep_safety", self.timestep_safety)
+        bounds.check("overlap_per_step_fraction", self.overlap_per_step_fraction)
         _check_choice("timestep_overlap_speed", self.timestep_overlap_speed, OVERLAP_SPEEDS)
         _check_number("collider_verlet_dist", self.collider_verlet_dist, lo=-1.0, hi=1.0)
         if self.collider_verlet_dist == 0:
@@ -122,7 +124,7 @@ class _SceneSpec:
             bounds.check("min_fragment_size_m", self.min_fragment_size_m / self.rock_size_m(),
                          what=f"min_fragment_size_m / rock size ({self.min_fragment_size_m!r} / {self.rock_size_m()!r})",
                          bound=b)
-        _check_number("breakage_period_steps", self.breakage_period_steps, lo=1, integer=True)
+        bounds.check_count("breakage_period_steps", self.breakage_period_steps)
         _check_choice("fragment_representation", self.fragment_representation, REPRESENTATIONS)
         _check_number("polyhedron_above_fraction", self.polyhedron_above_fraction, lo=0, hi=1.0)
         _check_choice("small_fragment_representation", self.small_fragment_representation, SMALL_REPRESENTATIONS)
@@ -134,6 +136,8 @@ class _SceneSpec:
         for name in ("size_law_gamma", "size_law_d0_m", "size_law_phi"):
             if getattr(self, name) is not None:
                 _check_number(name, getattr(self, name), lo=0)
+        if self.size_law_d0_m is not None:
+            bounds.check("size_law_d0_m", self.size_law_d0_m)
         self.resolved_size_law()
         _check_choice("event_rule", self.event_rule, EVENT_RULES)
         _check_choice("t10_rule", self.t10_rule, T10_RULES)
@@ -148,7 +152,7 @@ class _SceneSpec:
         if self.max_time_s is not None:
             bounds.check("max_time_s", self.max_time_s)
         if self.record_period_steps is not None:
-            _check_number("record_period_steps", self.record_period_steps, lo=1, integer=True)
+            bounds.check_count("record_period_steps", self.record_period_steps)
         _check_number("vtk_frames", self.vtk_frames, lo=0, hi=10000, integer=True)
         _check_number("guard_speed_factor", self.guard_speed_factor, lo=1, lo_open=True)
         return self
@@ -256,7 +260,7 @@ class DropWeightSpec(_SceneSpec):
         _check_choice("impactor", self.impactor, ("ball", "none"))
         _check_choice("particle_shape", self.particle_shape, ("irregular", "cube"))
         _check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
-        _check_number("post_separation_steps", self.post_separation_steps, lo=1, integer=True)
+        bounds.check_count("post_separation_steps", self.post_separation_steps)
         return self
 
     def rock_size_m(self) -> float:
@@ -348,7 +352,7 @@ class RockfallSpec(_SceneSpec):
         _check_choice("bed_far_field", self.bed_far_field, ("omitted", "fixed"))
         _check_number("bed_free_zone_factor", self.bed_free_zone_factor, lo=1.0, hi=self.bed_extent_factor)
         _check_number("bed_polydispersity", self.bed_polydispersity, lo=0, hi=0.5)
-        _check_number("bed_seed", self.bed_seed, lo=0, integer=True)
+        bounds.check_count("bed_seed", self.bed_seed)
         _check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
         _check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
         _check_choice("end_criterion", self.end_criterion, END_CRITERIA)
@@ -481,6 +485,8 @@ def load_scene_file(path) -> object:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"scene file {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"scene file {str(path)!r}: arrays or tables nested too deeply to be read") from None
     try:
         return scene_from_dict(d)
     except SceneKeyError as exc:

@@ -51,6 +51,7 @@ from pathlib import Path
 
 from breakage_plugin.materials import known_materials
 
+from ..core.nodes import check_length, require_readable_file
 from ..core.toml_locate import format_path, locate
 from ..scene.specs import DropWeightSpec, RockfallSpec
 
@@ -289,6 +290,11 @@ def _read_grid_file(ctx, base_dir: Path, rel: str, kind: str) -> tuple[dict, "_C
     if p.is_dir():
         ctx.fail(key, f"{p} is a directory, not a grid file")
     try:
+        require_readable_file(p, "grid file", "grid")   # a FIFO would block the read for ever
+    except ValueError as exc:
+        if p.exists() or p.is_symlink():
+            ctx.fail(key, str(exc))
+    try:
         text = p.read_bytes().decode("utf-8")
     except FileNotFoundError:
         ctx.fail(key, f"file not found: {p}")
@@ -298,16 +304,24 @@ def _read_grid_file(ctx, base_dir: Path, rel: str, kind: str) -> tuple[dict, "_C
     except OSError as exc:
         ctx.fail(key, f"{p} cannot be read: {exc.strerror}")
     gctx = _Ctx(p, text)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"at line (\d+)", str(exc))
-        raise SweepFileError(f"not valid TOML: {exc}", path=p, line=int(m.group(1)) if m else None) from None
+    doc = _toml(text, p)
     allowed = {"lithologies", *SCENE_AXES[kind]}
     for k, v in doc.items():
         if k not in allowed:
             gctx.fail((k,), f"unknown key in a {kind} grid file; allowed: {', '.join(sorted(allowed))}")
     return doc, gctx
+
+
+def _toml(text: str, path) -> dict:
+    """The TOML document ``text``; SweepFileError naming the file (and line) when it is not TOML
+    or nests tables and arrays deeper than Python's parser can follow."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"at line (\d+)", str(exc))
+        raise SweepFileError(f"not valid TOML: {exc}", path=path, line=int(m.group(1)) if m else None) from None
+    except RecursionError:
+        raise SweepFileError("not readable: arrays or tables nested too deeply", path=path) from None
 
 
 def parse_sweep(text: str, path=None, *, check_specs: bool = True) -> Sweep:
@@ -318,15 +332,7 @@ def parse_sweep(text: str, path=None, *, check_specs: bool = True) -> Sweep:
     key of the sweep file that supplied the bad value.
     """
     ctx = _Ctx(path, text)
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        msg = str(exc)
-        line = None
-        m = re.search(r"at line (\d+)", msg)
-        if m:
-            line = int(m.group(1))
-        raise SweepFileError(f"not valid TOML: {msg}", path=path, line=line) from None
+    doc = _toml(text, path)
 
     for k in doc:
         if k not in _SECTIONS:
@@ -575,8 +581,11 @@ def _blame(message: str, sweep: Sweep, lith_i: int, ax: dict, seed_i: int, fid_s
 def load_sweep(path, *, check_specs: bool = True) -> Sweep:
     """Read and validate a sweep file (see :func:`parse_sweep`)."""
     p = Path(path)
+    check_length(p, "SWEEP_FILE")
     if p.is_dir():
         raise ValueError(f"SWEEP_FILE {str(p)!r} is a directory, not a sweep file")
+    if p.exists() or p.is_symlink():
+        require_readable_file(p, "SWEEP_FILE", "sweep")   # a FIFO, a device, a broken link: one line
     try:
         text = p.read_bytes().decode("utf-8")
     except FileNotFoundError:
