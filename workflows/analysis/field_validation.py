@@ -56,7 +56,7 @@ from ..core.atomic_io import write_text_atomic
 from ..core.physics import G_M_PER_S2, d_eq_from_volume
 from ..core.tables import fail_row, numeric_column, read_csv_table, require_columns
 from .piece_counts import largest_piece_m3, pieces_at_least
-from ..scene.bounds import BOUNDS
+from ..scene.bounds import BOUNDS, COUNTS
 
 
 __all__ = [
@@ -178,6 +178,9 @@ def read_ibsd_csv(path) -> np.ndarray:
     """
     src = str(Path(path))
     df = read_csv_table(path, "IBSD file")
+    most = COUNTS["ibsd_blocks"]
+    if len(df) > most.hi:   # before any work on them: each block is a run
+        raise ValueError(f"{src}: {len(df):,} blocks, more than {most.hi:,} ({most.why})")
     require_columns(df, ("volume_m3",), src)
     vol = numeric_column(df, "volume_m3", src)
     if (vol <= 0).any():

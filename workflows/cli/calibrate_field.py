@@ -73,6 +73,11 @@ def main(args) -> int:
                           min_fragment_fraction=mff, fidelity=fidelity)
     missing = [(n, ib.seed, b.index, b.status) for n, per in records.items() for ib, bl in per for b in bl
                if b.status != "completed"]
+    for name, per in records.items():   # the fit needs every event's record runs: say which are missing, once
+        if not any(b.status == "completed" for _, bl in per for b in bl):
+            how = ("--no-run uses the record runs already in --out: run without it first" if args.no_run
+                   else "see the warnings above")
+            raise ValueError(f"no completed record run of {name} under {args.out!r} ({how})")
     for m in missing:
         print(f"warning: record run of {m[0]} IBSD {m[1]} block {m[2]} is {m[3]}: left out of the fit")
     progress = None if args.no_progress else fc.main_progress

@@ -54,7 +54,7 @@ from ..run.rundir import read_run_json
 from ..sweep import state as st
 from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
-from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
+from ..sweep.sweepfile import MAX_POINTS, Sweep, SweepPoint, params_hash, run_name, spec_identity
 
 __all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "check_replicates", "block_seed", "stratified_strengths",
            "event_points", "event_sweep", "collect_blocks", "read_block_result", "ensemble_row", "run_validation", "ValidationResult"]
@@ -162,11 +162,14 @@ def _distinct_sizes(d: np.ndarray) -> np.ndarray:
     """Block sizes made distinct (equal ones nudged by one ulp each): run names must differ."""
     out = np.array(d, dtype=float)
     seen = set()
-    for i, v in enumerate(out):
+    start = {}   # value -> where its search for a free size resumes (every size below is taken): linear, not O(n^2)
+    for i, v0 in enumerate(out):
+        v = start.get(v0, v0)
         while v in seen:
             v = float(np.nextafter(v, math.inf))
         out[i] = v
         seen.add(v)
+        start[v0] = v
     return out
 
 
@@ -413,6 +416,10 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
         members = []   # (seed, replicate, ibsd, points)
         for s in seeds:
             ibsd = fv.ibsd_for_event(ev, ibsd_csv, seed=s, **(ibsd_rule or {}))
+            n_runs = len(ibsd.volumes_m3) * replicates * len(seeds)
+            if n_runs > MAX_POINTS:   # before a point is planned: each is a run of its own
+                raise ValueError(f"{name}: {len(ibsd.volumes_m3):,} blocks x {len(seeds)} seed(s) x {replicates} "
+                                 f"replicate(s) = {n_runs:,} runs, more than a sweep's {MAX_POINTS:,} points")
             pts = event_points(ev, ibsd, seed=s, bed=bed, timeout_s=timeout_s, fidelity=fidelity,
                                min_fragment_fraction=min_fragment_fraction, replicates=replicates)
             n = len(pts) // replicates
