@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - every error a user can provoke: one line, no traceback
         if os.environ.get("ROCKFRAG_TRACEBACK"):
             raise
-        print(f"rockfrag {args.command}: error: {one_line(exc)}", file=sys.stderr)
+        print(f"rockfrag {args.command}: error: {one_line(exc, getattr(args, 'out', None))}", file=sys.stderr)
         return 2
 
 
@@ -101,6 +101,8 @@ def _call(args) -> int:
         from ..core.outpaths import usable_dir, usable_file
 
         (usable_file if args.command in OUT_IS_FILE else usable_dir)(out, "--out")
+        if args.command not in OUT_IS_FILE:
+            _no_special_entries(out)
     starts = STARTS_ENGINE.get(args.command)
     if starts is not None and starts(args) and shutil.which(ENGINE) is None:
         raise ValueError(f"{ENGINE} is not on PATH, and this command runs it: install YADE (bash .ci/setup, or "
@@ -108,12 +110,29 @@ def _call(args) -> int:
     return int(args.func(args) or 0)
 
 
-def one_line(exc: BaseException) -> str:
-    """The message of ``exc`` as one line naming what it can: the file of an OS error, the kind of
-    a value error Python raised (overflow, recursion, memory), the first line of anything else."""
+def _no_special_entries(out) -> None:
+    """ValueError when the --out directory holds a FIFO, a device, a socket or a broken link: a
+    command's outputs are regular files, and none is ever written over anything else (checked
+    here, before any work, for every command; ``core/atomic_io.py`` checks each write again)."""
+    from ..core.nodes import an, special_entries
+
+    if os.path.isdir(out):
+        found = special_entries(out)
+        if found:
+            name, kind = found[0]
+            raise ValueError(f"--out {str(out)!r} holds {name!r}, {an(kind)}: a command writes regular files only, "
+                             "and never over anything else; remove it or give another directory")
+
+
+def one_line(exc: BaseException, out=None) -> str:
+    """The message of ``exc`` as one line naming what it can: the file of an OS error (or, for one
+    without a file, the --out it was writing under), the kind of a value error Python raised
+    (overflow, recursion, memory), the first line of anything else."""
     if isinstance(exc, OSError):
         where = " -> ".join(repr(str(f)) for f in (exc.filename, exc.filename2) if f is not None)
         why = exc.strerror or str(exc) or type(exc).__name__
+        if not where and out is not None:
+            return f"{why} (writing under --out {str(out)!r})"
         return f"{where}: {why}" if where else why
     if isinstance(exc, RecursionError):
         return f"input nested too deeply to be read ({exc})"

@@ -54,6 +54,12 @@ def _write_atomic(path, data, open_mode: str, mode: int | None) -> Path:
         if mode is not None:
             os.chmod(tmp, mode)
         replace_into(tmp, path)
+    except OSError as exc:   # a full disk: the error names the file that was being written
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
+        raise
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

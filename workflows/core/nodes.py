@@ -18,6 +18,8 @@ from pathlib import Path
 
 #: the kernel's and the devices' directories: nothing is ever written under them
 SYSTEM_DIRS = ("/dev", "/proc", "/sys")
+#: a directory under them meant for users' files (shared-memory scratch)
+SCRATCH_DIR = "/dev/shm"
 #: fall-back limits when ``os.pathconf`` cannot say (Linux's)
 NAME_MAX = 255
 PATH_MAX = 4096
@@ -98,6 +100,8 @@ def check_length(path, what: str) -> None:
 def under_system_dir(path) -> str | None:
     """The system directory (:data:`SYSTEM_DIRS`) ``path`` lies in once its links are resolved, or None."""
     real = os.path.realpath(nearest_existing(Path(path) / "x"))
+    if real == SCRATCH_DIR or real.startswith(SCRATCH_DIR + "/"):
+        return None
     return next((d for d in SYSTEM_DIRS if real == d or real.startswith(d + "/")), None)
 
 
@@ -108,6 +112,21 @@ def require_writable_target(path, what: str = "") -> None:
     if kind is not None and kind != "regular file":
         label = f"{what} {str(path)!r}" if what else str(path)
         raise NotARegularFile(f"{label} is {an(kind)}, not a regular file: nothing is written over it")
+
+
+def special_entries(directory) -> list[tuple[str, str]]:
+    """(name, kind) of the entries of ``directory`` that are neither regular files nor directories
+    (nor links to them): FIFOs, devices, sockets, links to those, broken links and loops."""
+    out = []
+    try:
+        names = sorted(os.listdir(directory))
+    except OSError:
+        return out
+    for name in names:
+        kind = kind_of(os.path.join(directory, name))
+        if kind is not None and not kind.endswith(("regular file", "directory")):
+            out.append((name, kind))
+    return out
 
 
 def require_readable_file(path, what: str, kind_name: str) -> Path:

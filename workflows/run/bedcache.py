@@ -179,6 +179,8 @@ def ensure_bed(bed: dict, material: dict, cache_dir: Path | None = None, yade_cm
             except BaseException as exc:   # a full disk, an interrupt: no temporary folder left in the cache
                 if not isinstance(exc, RuntimeError):   # a failed settle keeps its log there (named in the error)
                     shutil.rmtree(work, ignore_errors=True)
+                if isinstance(exc, OSError) and exc.filename is None:   # a full disk: say where
+                    raise OSError(exc.errno, exc.strerror, str(work)) from None
                 raise
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)

@@ -12,6 +12,7 @@ import json
 import os
 import platform
 import shutil
+import signal
 import subprocess
 import time
 from dataclasses import dataclass, field
@@ -24,6 +25,9 @@ from ..core.paths import REPO_ROOT
 from ..scene.scriptgen import scene_script
 from .bedcache import default_cache_dir, install_bed
 from .launcher import CRASH_SIGNALS, launch, yade_command, yade_env
+
+#: YADE's exit on these signals means it was stopped from outside (a stopped sweep, a user), not a failure
+STOP_SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
 from .outdir import claim, our_entries
 from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, SCENE_OUTPUTS, SCENE_PY, check_outputs,
                      check_recorded_outputs, is_kept, read_marker, read_run_json, write_run_json)
@@ -158,9 +162,10 @@ def _kept(spec, run_dir: Path) -> RunResult:
 
 
 def _interrupted(run_dir: Path, info: dict, t0: float, exc: BaseException) -> None:
-    """Record in run.json that the run did not end: "interrupted" (by ``exc``'s signal or error)."""
+    """Record in run.json that the run did not end: "interrupted" by a signal (Ctrl-C, SIGTERM,
+    SIGHUP), or "failed" with ``exc`` (a full disk, say)."""
     info = dict(info)
-    info.update(status="interrupted", wall_s=time.time() - t0, finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    info.update(status="interrupted" if isinstance(exc, KeyboardInterrupt) else "failed", wall_s=time.time() - t0, finished_at=time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                 message=(str(exc) or type(exc).__name__) if isinstance(exc, KeyboardInterrupt)
                 else f"{type(exc).__name__}: {exc}")
     try:
@@ -221,6 +226,11 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
     if rc == 0 and done.get("status") == "completed" and not message:
         status = "completed"
         message = "completed"
+    elif rc is not None and -rc in STOP_SIGNALS and not message:   # killed from outside (a stopped sweep):
+        status = "interrupted"                                     # it did not end, and may run again
+        message = f"YADE was stopped by {signal.Signals(-rc).name} from outside this run"
+        if marker.is_file():
+            marker.unlink()
     else:
         status = "failed"
         if not message:

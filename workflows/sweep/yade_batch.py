@@ -32,8 +32,10 @@ from pathlib import Path
 
 from .. import __version__
 from ..core.atomic_io import write_text_atomic
+from ..core.nodes import require_writable_target
 from ..core.paths import REPO_ROOT
 from ..run import rundir
+from ..run.outdir import claim, our_entries
 from ..run.runner import prepare_run_dir as prepare_inputs
 from . import state as st
 from .sweepfile import SCENE_AXES, Sweep
@@ -165,9 +167,14 @@ def table_text(sweep: Sweep, table_dir: Path, out_dir: Path) -> str:
 
 
 def prepare_run_dir(point, run_dir: Path, bed_cache_dir=None) -> None:
-    """Clear ``run_dir`` and write params.json and scene.py (and bed.npz for a rockfall), as the runner does."""
+    """Clear our files of ``run_dir`` and write params.json and scene.py (and bed.npz for a rockfall), as
+    the runner does. A completed run there is kept (the driver skips it); a directory holding anything
+    of anyone else's is refused (``run/outdir.claim``)."""
+    if rundir.is_kept(run_dir):
+        return
+    claim(run_dir, "--out")
     run_dir.mkdir(parents=True, exist_ok=True)
-    rundir.clear(run_dir, rundir.RUN_OUTPUTS)
+    rundir.clear(run_dir, our_entries(run_dir))
     prepare_inputs(point.make_spec(), run_dir, bed_cache_dir=bed_cache_dir, repo_root=REPO_ROOT)
 
 
@@ -179,12 +186,20 @@ def export_yade_batch(sweep: Sweep, table_path, out_dir, bed_cache_dir=None) -> 
         raise ValueError(f"export_yade_batch: {str(table_path)!r} is a directory; give a file name")
     if table_path.suffix == ".py":
         raise ValueError(f"export_yade_batch: yade-batch needs a table name not ending in .py, got {str(table_path)!r}")
-    table_path.parent.mkdir(parents=True, exist_ok=True)
+    for target in (table_path, table_path.parent / DRIVER_NAME, out_dir / "sweep.toml"):
+        require_writable_target(target)   # before any run directory is prepared: only regular files replaced
+    todo = []
     for p in sweep.points():
         state, _ = st.point_state(out_dir, p.name)
         if state == st.COMPLETED or state == st.RUNNING:
             continue  # never touch a completed run or one running now
-        prepare_run_dir(p, st.runs_dir(out_dir) / p.name, bed_cache_dir)
+        run_dir = st.runs_dir(out_dir) / p.name
+        if not rundir.is_kept(run_dir):
+            claim(run_dir, "--out")   # every directory checked before the first is written
+        todo.append((p, run_dir))
+    table_path.parent.mkdir(parents=True, exist_ok=True)
+    for p, run_dir in todo:
+        prepare_run_dir(p, run_dir, bed_cache_dir)
     if sweep.source_text:
         write_text_atomic(out_dir / "sweep.toml", sweep.source_text)
     write_text_atomic(table_path, table_text(sweep, table_path.parent, out_dir))
