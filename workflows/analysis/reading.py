@@ -438,8 +438,9 @@ def _check_d_eq(df: pd.DataFrame, vol: np.ndarray, source) -> None:
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         body = df["id"].iloc[k] if "id" in df else k
-        raise Inconsistent(f"{source}: row {k + 1} (body {body}): d_eq_m {d[k]!r} is not the equivalent diameter "
-                           f"of its volume_m3 {vol[k]!r} ((6 V / pi)^(1/3) = {want[k]!r}; tolerance {D_EQ_TOL:g})")
+        raise Inconsistent(f"{source}: row {k + 1} (body {body}): d_eq_m {float(d[k])!r} is not the equivalent "
+                           f"diameter of its volume_m3 {float(vol[k])!r} ((6 V / pi)^(1/3) = {float(want[k])!r}; "
+                           f"tolerance {D_EQ_TOL:g})")
 
 
 def read_fragments(path, time=None, density_kg_per_m3=None) -> pd.DataFrame:

@@ -19,6 +19,7 @@ import argparse
 import math
 import sys
 import tomllib
+from pathlib import Path
 
 from ..core.numbers import is_decimal_text, parse_float
 from .argtypes import decimal, integer
@@ -169,6 +170,8 @@ def time_limit_s(text, spec) -> float | None:
 
 def main(args) -> int:
     from ..core.outpaths import usable_dir
+    from ..run.outdir import claim
+    from ..run.rundir import is_kept
     from ..run.runner import run_scene
     from ..scene.bounds import check_count, projected_cost
 
@@ -179,11 +182,14 @@ def main(args) -> int:
     timeout_s = time_limit_s(args.timeout, spec)
     if args.bed_cache is not None:
         usable_dir(args.bed_cache, "--bed-cache")
+    run_dir = Path(args.out).resolve()
+    claim(run_dir, "--out", force=args.force, keep_check=False)   # before the projection is shown
+    kept = not args.force and is_kept(run_dir)                    # skipped or refused by run_scene, at once
 
     def progress(line: str) -> None:
         print(f"[{spec.kind}] {line}", file=sys.stderr, flush=True)
 
-    if not args.quiet:
+    if not args.quiet and not kept:
         limit = f"{timeout_s:.0f} s" if timeout_s is not None else "none"
         progress(f"projected: {projected_cost(spec).describe()}; time limit {limit} (--timeout)")
     try:

@@ -27,6 +27,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..core.atomic_io import write_text_atomic
+from ..core.signals import Interrupted
 from ..run.rundir import check_outputs, read_run_json
 from ..run.runner import run_scene
 from . import state as st
@@ -34,8 +35,8 @@ from .executors import LocalExecutor
 from .sweepfile import Sweep, SweepPoint
 
 
-class SweepInterrupted(KeyboardInterrupt):
-    """The sweep got SIGTERM/SIGINT; in-flight points are left as interrupted."""
+class SweepInterrupted(Interrupted):
+    """The sweep got SIGTERM/SIGINT (``signum``); in-flight points are left as interrupted."""
 
 
 def run_point(task: dict, sweep_dir: str, stop_event: threading.Event | None = None) -> dict:
@@ -193,7 +194,7 @@ class _Signals:
 
     @staticmethod
     def _raise(signum, frame):
-        raise SweepInterrupted(f"signal {signum}")
+        raise SweepInterrupted(signum)
 
     def __exit__(self, *exc):
         for sig, h in self.old.items():

@@ -43,8 +43,21 @@ def kill_descendants() -> int:
                 k.kill()
         except (ProcessLookupError, PermissionError, psutil.Error):
             pass
-    psutil.wait_procs(kids, timeout=5)
+    # wait until they are dead, without reaping them (psutil.wait_procs would: a killed YADE's own Popen
+    # then finds no child to wait for and reports exit code 0, and its run is booked "failed", not "interrupted")
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and any(_alive(k) for k in kids):
+        time.sleep(0.05)
     return len(kids)
+
+
+def _alive(proc) -> bool:
+    import psutil
+
+    try:
+        return proc.status() != psutil.STATUS_ZOMBIE
+    except psutil.Error:
+        return False
 
 
 class LocalExecutor:
