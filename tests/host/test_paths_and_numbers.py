@@ -155,3 +155,26 @@ def test_the_first_difference_of_two_params():
     assert rundir.first_difference({**a, "material": {"density_kg_per_m3": 1.0}}, a)[0] == "material.density_kg_per_m3"
     assert rundir.first_difference({**a, "seeds": [1, 3]}, a)[0] == "seeds[1]"
     assert rundir.first_difference({**a, "extra": 1}, a)[0] == "extra"
+
+
+def test_a_run_going_on_is_never_cleared(tmp_path):
+    """run.json "running" with a live rockfrag process of this host: refused, even with force; once the
+    process is gone, the directory is ours again."""
+    import platform
+    import subprocess
+    import sys
+
+    run = tmp_path / "run"
+    run.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", "rockfrag"])
+    while b"rockfrag" not in open(f"/proc/{proc.pid}/cmdline", "rb").read():   # until its exec is done
+        pass
+    try:
+        (run / "run.json").write_text(json.dumps({"status": "running", "rockfrag_version": "0.1",
+                                                  "host": platform.node(), "pid": proc.pid}))
+        with pytest.raises(ValueError, match=f"a run is going on there now \\(process {proc.pid}"):
+            outdir.claim(run, force=True)
+    finally:
+        proc.kill()
+        proc.wait()
+    outdir.claim(run, force=True)

@@ -7,6 +7,7 @@ directory before a run is prepared there and refuses, in one line naming what is
   run.json of ours (a user's folder, ``--out .`` in a project);
 * a name of ours that is not what we write there (a FIFO, a device, a socket or a symbolic link
   as params.json; a file or a link as vtk/), since removing or replacing it would destroy it;
+* a run going on there now (run.json "running", its process alive on this host), even with ``force``;
 * a kept run ("completed" or "cut", ``rundir.is_kept``), unless ``force``.
 
 What it accepts is an empty or absent directory, or one of our run directories (our run.json, or
@@ -16,6 +17,7 @@ nothing else is touched.
 from __future__ import annotations
 
 import os
+import platform
 import re
 import stat
 from pathlib import Path
@@ -54,6 +56,22 @@ def _wrong_kind(path: Path) -> str | None:
     if not want_dir and stat.S_ISREG(st.st_mode):
         return None
     return an(kind_of(path) or "special file")
+
+
+def _live_run(run_dir: Path) -> int | None:
+    """The pid of another live rockfrag process that is running a run in ``run_dir`` (run.json says
+    "running" with this host and a pid whose command line is rockfrag's), else None."""
+    info = read_run_json(run_dir) or {}
+    pid = info.get("pid")
+    if info.get("status") != "running" or info.get("host") != platform.node() or not isinstance(pid, int) \
+            or pid == os.getpid():
+        return None
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as fh:
+            cmdline = fh.read()
+    except OSError:
+        return None
+    return pid if (b"rockfrag" in cmdline or b"workflows" in cmdline) else None
 
 
 def our_entries(run_dir, extra=()) -> list[str]:
@@ -95,6 +113,10 @@ def claim(run_dir, option: str = "out_dir", force: bool = False, extra=(), keep_
             if wrong:
                 raise ValueError(f"{option} {str(run_dir)!r}: its {n!r} is {wrong}, not what a run writes there: "
                                  "nothing was written (remove it, or give another directory)")
+    live = _live_run(run_dir)
+    if live:
+        raise ValueError(f"{option} {str(run_dir)!r}: a run is going on there now (process {live} on this host, "
+                         "run.json says running): wait for it, or give another directory")
     if keep_check and not force and is_kept(run_dir):
         raise ValueError(f"{option} {str(run_dir)!r} holds a completed run: use force (--force) to run it again "
                          "(its outputs are replaced) or choose another directory")
