@@ -163,12 +163,13 @@ def test_a_run_going_on_is_never_cleared(tmp_path):
     import platform
     import subprocess
     import sys
+    import time
 
     run = tmp_path / "run"
     run.mkdir()
     proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", "rockfrag"])
     while b"rockfrag" not in open(f"/proc/{proc.pid}/cmdline", "rb").read():   # until its exec is done
-        pass
+        time.sleep(0.01)
     try:
         (run / "run.json").write_text(json.dumps({"status": "running", "rockfrag_version": "0.1",
                                                   "host": platform.node(), "pid": proc.pid}))

@@ -376,7 +376,7 @@ NEW_CASES = _number_cases() + [
     C("dw-breakage-2e63", "period", DW1 + ["--set", "breakage_period_steps=9223372036854775807"],
       "breakage_period_steps must be"),
     C("dw-post-separation-1e18", "period", DW1 + ["--set", "post_separation_steps=1000000000000000000"],
-      "post_separation_steps must be >= 1 and <= 100,000"),
+      "post_separation_steps must be >= 1 and <= 1,000,000,000"),
     C("scene-record-1e18", "period", ["run", "--scene", "{t}/scene_record_1e18.toml", "--out", "{t}/o"],
       "scene_record_1e18.toml:5:", "record_period_steps must be"),
     C("sweep-record-1e18", "period", ["sweep", "{t}/sw_record_1e18.toml", "--out", "{t}/s"],

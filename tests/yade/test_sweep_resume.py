@@ -106,7 +106,7 @@ def test_killed_sweep_resumes_without_repeating_completed_runs(tmp_path):
     _wait_for_lock(out, set(names) - set(first))  # the next point is in flight
     proc.send_signal(signal.SIGTERM)
     text = proc.communicate(timeout=60)[0]
-    assert proc.returncode == 130, text
+    assert proc.returncode == 128 + signal.SIGTERM, text   # 143: stopped by SIGTERM (docs/architecture.md)
     _no_processes_left(out, names)  # the in-flight YADE process was killed with the sweep
     rows = _points_csv(out)
     assert [n for n in names if rows[n]["status"] == "completed"] == first, (first, rows, text)

@@ -110,8 +110,8 @@ COUNTS = {
                                    "breakage is evaluated every period: an impact's contacts last about 20 "
                                    "steps, and 10,000 is a third of the default rockfall's steps; at 2^63 "
                                    "breakage is never evaluated"),
-    "post_separation_steps": Bound(1, 100_000, "steps after the ball leaves the particle: 100,000 is 50x a "
-                                               "drop-weight's impact"),
+    "post_separation_steps": Bound(1, 10 ** 9, "steps after the ball leaves the particle; the run ends at "
+                                               "max_time_s anyway, and 1e9 steps are 10 s at a 1e-8 s step"),
     "threads": Bound(1, CORES, f"YADE's OpenMP threads: at most the {CORES} cores of this machine (more "
                                "only share them)"),
     "workers": Bound(1, 4 * CORES, f"YADE processes side by side: at most 4 per core ({4 * CORES} here); "
