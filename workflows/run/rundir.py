@@ -336,7 +336,7 @@ def initial_rock_mass_kg(run_dir, params: dict | None = None) -> float | None:
     vols = params.get("initial_volumes_m3")
     if isinstance(vols, list) and vols and all(_is_number(v) for v in vols) and _is_number(rho):
         return float(rho) * math.fsum(float(v) for v in vols)
-    size = params.get("block_size_m", params.get("particle_size_m"))
+    size = next((params[k] for k in ("rock_size_m", "block_size_m", "particle_size_m") if k in params), None)
     if not (_is_number(size) and _is_number(rho)):
         return None
     return float(rho) * math.pi / 6.0 * float(size) ** 3
