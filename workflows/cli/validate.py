@@ -56,8 +56,10 @@ def main(args) -> int:
         seeds = seed_list("--seeds", args.seeds)
     else:
         seeds = list(DEFAULT_SEEDS)
-    reps = DEFAULT_REPLICATES if args.replicates is None else _number("--replicates", args.replicates, 1, 1000,
-                                                                      integer=True)
+    from ..scene.bounds import check_count
+
+    reps = DEFAULT_REPLICATES if args.replicates is None else check_count(
+        "validation_replicates", _number("--replicates", args.replicates, 1, integer=True), "--replicates")
     if args.replicates is not None:
         check_replicates(args.replicates, "--replicates")   # whole batches of the Latin hypercube
     timeout = _number("--timeout", args.timeout, 1e-3)

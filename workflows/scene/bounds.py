@@ -112,6 +112,12 @@ COUNTS = {
                                    "breakage is never evaluated"),
     "post_separation_steps": Bound(1, 10 ** 9, "steps after the ball leaves the particle; the run ends at "
                                                "max_time_s anyway, and 1e9 steps are 10 s at a 1e-8 s step"),
+    "vtk_frames": Bound(0, 10_000, "VTK snapshots over the run, each a file of every body: 10,000 files per run"),
+    "end_checks": Bound(1, 1000, "consecutive run-end checks that must agree: 1,000 are 50,000 steps at the "
+                                 "rockfall's default record period"),
+    "shape_n_vertices": Bound(8, 500, "points of a rock's hull: 8 make a closed body with a volume; every contact "
+                                      "of two polyhedra intersects their hulls at each step"),
+    "clump_max_spheres": Bound(1, 7, "contact spheres of a clump fragment: the clump layout places at most 7"),
     "threads": Bound(1, CORES, f"YADE's OpenMP threads: at most the {CORES} cores of this machine (more "
                                "only share them)"),
     "workers": Bound(1, 4 * CORES, f"YADE processes side by side: at most 4 per core ({4 * CORES} here); "

@@ -128,7 +128,7 @@ class _SceneSpec:
         _check_choice("fragment_representation", self.fragment_representation, REPRESENTATIONS)
         _check_number("polyhedron_above_fraction", self.polyhedron_above_fraction, lo=0, hi=1.0)
         _check_choice("small_fragment_representation", self.small_fragment_representation, SMALL_REPRESENTATIONS)
-        _check_number("clump_max_spheres", self.clump_max_spheres, lo=1, hi=7, integer=True)
+        bounds.check_count("clump_max_spheres", self.clump_max_spheres)
         _check_number("fragment_volume_tol", self.fragment_volume_tol, lo=0, hi=0.5, lo_open=True)
         if not isinstance(self.breakage_enabled, bool):
             raise ValueError(f"breakage_enabled must be true or false, got {self.breakage_enabled!r}")
@@ -147,13 +147,13 @@ class _SceneSpec:
             _check_number("initial_strength", self.initial_strength, lo=0, hi=1.0, hi_open=True)
         _check_choice("draws", self.draws, DRAW_MODES)
         bounds.check("gravity_m_per_s2", self.gravity_m_per_s2)
-        _check_number("shape_n_vertices", self.shape_n_vertices, lo=8, hi=500, integer=True)
+        bounds.check_count("shape_n_vertices", self.shape_n_vertices)
         _check_number("shape_roughness", self.shape_roughness, lo=0, hi=0.9)
         if self.max_time_s is not None:
             bounds.check("max_time_s", self.max_time_s)
         if self.record_period_steps is not None:
             bounds.check_count("record_period_steps", self.record_period_steps)
-        _check_number("vtk_frames", self.vtk_frames, lo=0, hi=10000, integer=True)
+        bounds.check_count("vtk_frames", self.vtk_frames)
         _check_number("guard_speed_factor", self.guard_speed_factor, lo=1, lo_open=True)
         return self
 
@@ -357,7 +357,7 @@ class RockfallSpec(_SceneSpec):
         _check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
         _check_choice("end_criterion", self.end_criterion, END_CRITERIA)
         _check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
-        _check_number("end_checks", self.end_checks, lo=1, hi=1000, integer=True)
+        bounds.check_count("end_checks", self.end_checks)
         _check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
         _check_number("end_peak_fraction", self.end_peak_fraction, lo=0, hi=1.0, lo_open=True)
         return self
