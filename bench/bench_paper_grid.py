@@ -50,7 +50,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from workflows.studies.accuracy import measure  # noqa: E402
+from workflows.analysis.run_measures import measure  # noqa: E402
 from workflows.run.rundir import read_run_json  # noqa: E402
 from workflows.run.runner import run_scene  # noqa: E402
 from workflows.scene.specs import RockfallSpec  # noqa: E402

@@ -27,7 +27,7 @@ sys.path.insert(0, str(REPO))
 
 from workflows.analysis.analyze import AnalysisOptions, analyze_run  # noqa: E402
 from workflows.run.rundir import read_run_json  # noqa: E402
-from workflows.studies.accuracy import first_block_event_energy  # noqa: E402
+from workflows.analysis.run_measures import first_block_event_energy  # noqa: E402
 
 KEY = ("lithology", "block_size_m", "height_m", "seed")
 

@@ -8,14 +8,34 @@ from .criterion import (  # breakage criterion (paper Eqs. 6-9), damage, strengt
     DEFAULT_T10_RULE, EMIN_SCALINGS, FIELD_T10_RULE, T10_RULES, DamageHistory, StressOutcome, accumulate_damage, breakage_probability, breakage_t10,
     damage_after_event, excess_probability, excess_t10, min_specific_energy, stressing_outcome, t10,
 )
-from .progeny import tn, progeny_passing, progeny_table, tail_exponent, ultimate_passing  # t_n family (Eq. 10)
-from .sampling import FragmentSample, sample_fragment_volumes  # fragment volumes from the progeny curve
-from .geometry import (  # convex polyhedron helpers (Qhull)
-    check_convex_polyhedron, polyhedron_centroid, polyhedron_halfspaces, polyhedron_volume, shrink_about_centroid,
-)
-from .laguerre import laguerre_cells  # power cells clipped to a convex parent (Eq. 11)
-from .fragmentation import Fragmentation, fragment_polyhedron, sample_points_in_parent  # seeds and weights
 from . import events  # stressing events of a body's contact history (any engine)
+
+#: the names of the modules that need scipy, imported on first use (``rockfrag --help`` and the
+#: scene specs need none of them): name -> its module
+_LAZY = {
+    **dict.fromkeys(("tn", "progeny_passing", "progeny_table", "tail_exponent", "ultimate_passing"), "progeny"),
+    **dict.fromkeys(("FragmentSample", "sample_fragment_volumes"), "sampling"),  # fragment volumes, progeny curve
+    **dict.fromkeys(("check_convex_polyhedron", "polyhedron_centroid", "polyhedron_halfspaces", "polyhedron_volume",
+                     "shrink_about_centroid"), "geometry"),  # convex polyhedron helpers (Qhull)
+    "laguerre_cells": "laguerre",  # power cells clipped to a convex parent (Eq. 11)
+    **dict.fromkeys(("Fragmentation", "fragment_polyhedron", "sample_points_in_parent"), "fragmentation"),
+}
+_LAZY_MODULES = ("progeny", "sampling", "geometry", "laguerre", "fragmentation", "validation")
+
+
+def __getattr__(name):
+    """The names of :data:`_LAZY` and those modules themselves, imported when first asked for."""
+    import importlib
+
+    if name in _LAZY_MODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 
 __all__ = ["TN_SIZES", "Material", "as_material", "data_dir", "known_materials", "load_material"]
 __all__ += ["SIZE_LAWS", "SizeLaw", "as_size_law"]

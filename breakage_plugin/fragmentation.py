@@ -162,6 +162,8 @@ def _newton_step(jac, resid):
     return dw - dw.mean()
 
 
+# longer than 80 lines: argument checks and the one-fragment case (35 lines), then one damped Newton iteration on
+# the weights whose line search and acceptance test share its state; split, each piece would pass all of it
 def fragment_polyhedron(parent_vertices, target_volumes_m3, contact_point, rng, tol=1e-3, max_iter=50):
     """Power-cell fragments of a convex parent with volumes following ``target_volumes_m3`` (paper Eq. 11).
 

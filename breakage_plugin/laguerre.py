@@ -139,6 +139,8 @@ def _chebyshev(hs: np.ndarray):
     return np.asarray(res.x[:3]), float(res.x[3])
 
 
+# longer than 80 lines: one clipping pass over the generators whose steps (coincident generators,
+# candidate neighbours, half-space clip, areas, early rejection) share a dozen arrays of the loop
 def _power_cells(parent: _Parent, x, w, want_areas=False, hints=None, neighbour_hints=None, min_volume=None):
     """Power cells of generators ``x`` (n, 3) with weights ``w`` (n,), normalized coordinates.
 

@@ -1,6 +1,6 @@
 """Lithology parameters from ``data/materials.toml`` (the paper's Tables 2 and 3).
 
-Pure standard library: runs on Debian's Python inside YADE and on the host.
+Standard library (and numpy through the size laws): runs on Debian's Python inside YADE and on the host.
 The table is found at ``$ROCKFRAG_DATA/materials.toml`` if that variable is set,
 else at ``<repository>/data/materials.toml`` (the package is installed editable).
 """
@@ -9,8 +9,10 @@ from __future__ import annotations
 import math
 import os
 import tomllib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, make_dataclass
 from pathlib import Path
+
+from .size_law import MATERIAL_FIELDS
 
 #: the n of the t_n family tabulated in Table 3 (fraction passing d_parent / n)
 TN_SIZES = (1.2, 1.5, 2.0, 4.0, 25.0, 50.0, 75.0)
@@ -25,15 +27,8 @@ def data_dir() -> Path:
 
 
 @dataclass(frozen=True)
-class Material:
-    """One lithology (or the steel impactor). SI units throughout.
-
-    Breakage fields (d_ref_m ... tn_alpha_beta) are None for the impactor.
-    ``tn_alpha_beta`` maps n -> (alpha_n, beta_n) of paper Eq. 10. ``size_law_*`` are the
-    per-lithology parameters of the size laws (``size_law.py``: gamma of "power", d0 and
-    phi of "tavares"); ``provenance`` maps a field name to where its value comes from
-    (command, commit, date, interval), as written in ``data/materials.toml``.
-    """
+class _MaterialTable:
+    """The fields of a lithology before the size laws' (see :class:`Material`)."""
 
     name: str
     kind: str
@@ -48,10 +43,6 @@ class Material:
     selection_s_kg_per_j: float | None = None
     t10_max: float | None = None
     tn_alpha_beta: dict = field(default_factory=dict)
-    size_law_gamma: float | None = None
-    size_law_d0_m: float | None = None
-    size_law_phi: float | None = None
-    provenance: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dict (tn keys as strings), inverse of :meth:`from_dict`."""
@@ -64,6 +55,21 @@ class Material:
         d = dict(d)
         d["tn_alpha_beta"] = {float(n): (float(a), float(b)) for n, (a, b) in d.get("tn_alpha_beta", {}).items()}
         return cls(**d)
+
+
+_MATERIAL_DOC = """One lithology (or the steel impactor). SI units throughout.
+
+    Breakage fields (d_ref_m ... tn_alpha_beta) are None for the impactor; ``tn_alpha_beta``
+    maps n -> (alpha_n, beta_n) of paper Eq. 10. Then one field ``size_law_<p>`` per parameter p
+    of the size laws (the registry of ``size_law.py`` declares them: gamma of "power", d0_m and
+    phi of "tavares"), None when the lithology has no value; ``provenance`` maps a field name to
+    where its value comes from (command, date, interval), as written in ``data/materials.toml``.
+    """
+Material = make_dataclass(
+    "Material", [(f, float | None, field(default=None)) for f in MATERIAL_FIELDS.values()]
+    + [("provenance", dict, field(default_factory=dict))],
+    bases=(_MaterialTable,), frozen=True,
+    namespace={"__module__": __name__, "__doc__": _MATERIAL_DOC})
 
 
 _TABLES: dict = {}  # (path, mtime_ns, size) -> parsed table: a sweep loads materials per point
@@ -128,7 +134,7 @@ def _validate(m: Material) -> None:
         missing = [n for n in TN_SIZES if n not in m.tn_alpha_beta]
         if missing:
             raise ValueError(f"material {m.name!r}: tn_alpha_beta lacks n = {missing}")
-        for key in ("size_law_gamma", "size_law_d0_m", "size_law_phi"):
+        for key in MATERIAL_FIELDS.values():
             v = getattr(m, key)
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
                                   or not math.isfinite(v) or v < 0):

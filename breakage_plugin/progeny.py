@@ -64,8 +64,9 @@ def tn(t10, material) -> dict:
     itself); values t_n = betainc(alpha_n, beta_n, t10), float for a scalar
     t10, else arrays of t10's shape. Raw Eq. 10 values: no monotonicity
     enforcement here (see :func:`progeny_table`).
-    Example (limestone, t10 = 0.2): t_1.2 = 0.975, t_1.5 = 0.904, t_2 = 0.789,
-    t_4 = 0.452, t_25 = 0.083, t_50 = 0.034, t_75 = 0.017.
+
+    >>> {n: round(v, 3) for n, v in tn(0.2, "limestone").items()}
+    {1.2: 0.975, 1.5: 0.904, 2.0: 0.789, 4.0: 0.452, 10.0: 0.2, 25.0: 0.083, 50.0: 0.034, 75.0: 0.017}
     """
     mat = rock_material(material)
     t = np.asarray(check_fraction("t10", t10), dtype=float)
@@ -79,7 +80,10 @@ def tail_exponent(material) -> float:
     """Exponent m of the tail F = t75 * (75 x)^m below d/75 (see the module docstring).
 
     m = ln(t50(A) / t75(A)) / ln(75/50) with A = t10_max, after the running-minimum
-    enforcement. Table 3 gives hs_sandstone 0.966, limestone 0.963, ls_sandstone 0.442.
+    enforcement. Table 3 gives:
+
+    >>> [round(tail_exponent(m), 3) for m in ("hs_sandstone", "limestone", "ls_sandstone")]
+    [0.966, 0.963, 0.442]
     """
     mat = rock_material(material)
     knots = _knot_values(np.asarray(mat.t10_max, dtype=float), mat)
@@ -158,7 +162,11 @@ def ultimate_passing(sizes_m, parent_sizes_m, parent_masses_kg, material):
     masses m_i), F from :func:`progeny_passing`. It is the finest progeny the breakage model
     gives a parent in one breakage; used as Fu in the relative breakage Br (Einav 2007) it
     bounds the progeny of a single breakage (Br <= 1 for it), unlike a fractal Fu, which the
-    model's progeny at t10 = A exceeds near the top sizes (F(D/2) = 0.99 against 0.71).
+    model's progeny at t10 = A exceeds near the top sizes: at D/2, 0.99 of a limestone block
+    passes, against (1/2)^0.5 = 0.71 for the fractal Fu of dimension 2.5.
+
+    >>> round(float(ultimate_passing([0.5], [1.0], [1.0], "limestone")[0]), 2)
+    0.99
     """
     mat = rock_material(material)
     d = np.asarray(check_finite_nonneg("sizes_m", sizes_m), dtype=float)

@@ -241,6 +241,7 @@ def _fines_classes(fines, upper, f):
     return upper, vols
 
 
+# longer than 80 lines: 25 of them argument checks and docstring; the draw is one pass over the size classes
 def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
                             class_ratio: float = 2.0 ** 0.25, max_fragments: int = 100_000,
                             n_fines_classes: int = 12, fines_class_ratio: float = 2.0) -> FragmentSample:

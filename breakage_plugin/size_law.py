@@ -23,74 +23,172 @@ hold at the reference size whatever the law; for the last three, g(d) Emin(d) = 
 so a fresh particle's Pb = 1 - exp[-S (g(d) E - Emin,ref)] depends on the size only
 through g(d) E. The parameters (gamma, d0, phi) are per lithology in
 ``data/materials.toml`` (with their provenance) and can be overridden per run.
+
+The laws are one registry (:data:`LAWS`): each is declared once, below, as a :class:`LawKind`
+with its parameters (their ranges; each parameter ``p`` is the material field and the spec
+field ``size_law_<p>``), its g(d) and Emin(d), and the family the field calibration fits
+(``workflows/analysis/field_fit.py``), if any. A new law is one :func:`register` call here
+plus its values in ``data/materials.toml``.
+
+>>> law = SizeLaw("tavares", d0_m=0.1, phi=1.0)
+>>> round(float(law.size_factor(0.003, 0.003)), 12)        # g(dref) = 1 for every law
+1.0
+>>> round(float(law.size_factor(1.0, 0.003)), 3)          # (1 + d0/dref) / (1 + d0/d) = 34.33 / 1.1
+31.212
+>>> round(float(law.size_factor(100.0, 0.003)), 3)        # far above d0: towards 1 + d0/dref = 34.33
+34.299
+>>> law.to_dict()
+{'name': 'tavares', 'd0_m': 0.1, 'phi': 1.0}
 """
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
-SIZE_LAWS = ("vogel_peukert", "paper", "power", "tavares")
-#: parameters each law needs (all others must be None)
-LAW_PARAMETERS = {"vogel_peukert": (), "paper": (), "power": ("gamma",), "tavares": ("d0_m", "phi")}
-#: the material field that holds each parameter's per-lithology value
-MATERIAL_FIELDS = {"gamma": "size_law_gamma", "d0_m": "size_law_d0_m", "phi": "size_law_phi"}
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of a size law: its name in params.json, its closed range (``lo_open``: lo excluded)."""
+
+    name: str
+    lo: float
+    hi: float
+    why: str
+    lo_open: bool = False
+
+    @property
+    def material_field(self) -> str:
+        """The field of the lithology (data/materials.toml) and of a spec that holds its value."""
+        return "size_law_" + self.name
+
+    def check(self, law: str, value) -> None:
+        if value is None or isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ValueError(f"size law {law!r} needs a finite {self.name}, got {value!r}")
+        if value < self.lo or (self.lo_open and value == self.lo) or value > self.hi:
+            lo = f"({self.lo:g}" if self.lo_open else f"[{self.lo:g}"
+            raise ValueError(f"size law {law!r}: {self.name} must lie in {lo}, {self.hi:g}], got {value!r}")
 
 
 @dataclass(frozen=True)
+class FitFamily:
+    """The field-scale parameter a law's family is fitted by (rockfrag calibrate-field) and its grid."""
+
+    parameter: str
+    grid: tuple
+    log_scale: bool
+    fixed: dict = field(default_factory=dict)   # the law's other parameters, held at these values
+
+
+@dataclass(frozen=True)
+class LawKind:
+    """One size law: g(d) = ``size_factor(law, d, dref)`` and Emin(d) (default Emin,ref / g)."""
+
+    name: str
+    parameters: tuple
+    size_factor: Callable
+    min_energy: Callable | None = None     # (law, d, dref, Emin,ref) -> Emin(d); None: Emin,ref / g(d)
+    fit: FitFamily | None = None
+
+
+LAWS: dict = {}
+
+
+def register(kind: LawKind) -> LawKind:
+    if kind.name in LAWS:
+        raise ValueError(f"size law {kind.name!r} is registered twice")
+    LAWS[kind.name] = kind
+    return kind
+
+
+def _tavares_factor(law, d, d_ref):
+    if law.d0_m == 0.0:
+        return np.ones_like(d / d_ref)
+    return (1.0 + (law.d0_m / d_ref) ** law.phi) / (1.0 + (law.d0_m / d) ** law.phi)
+
+
+register(LawKind("vogel_peukert", (), lambda law, d, d_ref: d / d_ref))
+register(LawKind("paper", (), lambda law, d, d_ref: d / d_ref,
+                 min_energy=lambda law, d, d_ref, e_ref: e_ref * (d / d_ref)))
+register(LawKind("power", (Parameter("gamma", 0.0, 3.0, "exponent of d/dref"),),
+                 lambda law, d, d_ref: (d / d_ref) ** law.gamma,
+                 fit=FitFamily("gamma", tuple(float(x) for x in np.linspace(0.0, 1.2, 61)), False)))
+register(LawKind("tavares", (Parameter("d0_m", 0.0, math.inf, "size above which the strength stops falling (m)"),
+                             Parameter("phi", 0.0, 3.0, "exponent below d0", lo_open=True)),
+                 _tavares_factor,
+                 fit=FitFamily("d0_m", tuple(float(x) for x in np.geomspace(3e-3, 3.0, 61)), True, {"phi": 1.0})))
+
+SIZE_LAWS = tuple(LAWS)
+#: parameters each law needs (all others must be None)
+LAW_PARAMETERS = {k.name: tuple(p.name for p in k.parameters) for k in LAWS.values()}
+#: every parameter of every law, in declaration order
+PARAMETERS = {p.name: p for k in LAWS.values() for p in k.parameters}
+#: the material (and spec) field that holds each parameter's per-lithology value
+MATERIAL_FIELDS = {name: p.material_field for name, p in PARAMETERS.items()}
+
+
 class SizeLaw:
-    """One size law with its parameters (see the module docstring). Sizes in m."""
+    """One size law with its parameters (see the module docstring), e.g. ``SizeLaw("power", gamma=0.5)``.
 
-    name: str = "vogel_peukert"
-    gamma: float | None = None     # "power": exponent of d/dref
-    d0_m: float | None = None      # "tavares": size above which the strength stops falling (m)
-    phi: float | None = None       # "tavares": exponent below d0
+    A parameter another law needs may be given as None (ignored); sizes in m.
+    """
 
-    def __post_init__(self):
-        if self.name not in SIZE_LAWS:
-            raise ValueError(f"size law must be one of {SIZE_LAWS}, got {self.name!r}")
-        for p in LAW_PARAMETERS[self.name]:
-            v = getattr(self, p)
-            if v is None or isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"size law {self.name!r} needs a finite {p}, got {v!r}")
-        if self.name == "power" and not 0.0 <= self.gamma <= 3.0:
-            raise ValueError(f"size law 'power': gamma must lie in [0, 3], got {self.gamma!r}")
-        if self.name == "tavares":
-            if not self.d0_m >= 0.0:
-                raise ValueError(f"size law 'tavares': d0_m must be >= 0, got {self.d0_m!r}")
-            if not 0.0 < self.phi <= 3.0:
-                raise ValueError(f"size law 'tavares': phi must lie in (0, 3], got {self.phi!r}")
+    __slots__ = ("name", "_values")
+
+    def __init__(self, name: str = "vogel_peukert", **values):
+        if name not in LAWS:
+            raise ValueError(f"size law must be one of {SIZE_LAWS}, got {name!r}")
+        unknown = sorted(k for k, v in values.items() if k not in PARAMETERS or (v is not None and k not in
+                                                                                  LAW_PARAMETERS[name]))
+        if unknown:
+            raise ValueError(f"unknown size law parameter(s) {unknown} for {name!r}")
+        for p in LAWS[name].parameters:
+            p.check(name, values.get(p.name))
+        object.__setattr__(self, "name", name)
+        object.__setattr__(self, "_values", tuple((p.name, values[p.name]) for p in LAWS[name].parameters))
+
+    def __getattr__(self, key):
+        if key in PARAMETERS:
+            return dict(object.__getattribute__(self, "_values")).get(key)
+        raise AttributeError(key)
+
+    def __setattr__(self, key, value):
+        raise AttributeError("a SizeLaw is frozen")
+
+    def __eq__(self, other):
+        return isinstance(other, SizeLaw) and (self.name, self._values) == (other.name, other._values)
+
+    def __hash__(self):
+        return hash((self.name, self._values))
+
+    def __repr__(self):
+        return f"SizeLaw({self.name!r}" + "".join(f", {k}={v!r}" for k, v in self._values) + ")"
 
     def size_factor(self, d_m, d_ref_m: float):
         """g(d): the factor of S in Eqs. 6 and 9 (1 at d = dref). Broadcasts over d_m."""
         d = np.asarray(d_m, dtype=float)
-        r = d / d_ref_m
-        if self.name in ("vogel_peukert", "paper"):
-            return r
-        if self.name == "power":
-            return r ** self.gamma
-        if self.d0_m == 0.0:
-            return np.ones_like(r)
-        return (1.0 + (self.d0_m / d_ref_m) ** self.phi) / (1.0 + (self.d0_m / d) ** self.phi)
+        return LAWS[self.name].size_factor(self, d, d_ref_m)
 
     def min_energy(self, d_m, d_ref_m: float, e_min_ref_j_per_kg: float):
         """Emin(d) in J/kg (Emin,ref at d = dref). Broadcasts over d_m."""
-        if self.name == "paper":
-            return e_min_ref_j_per_kg * (np.asarray(d_m, dtype=float) / d_ref_m)
+        own = LAWS[self.name].min_energy
+        if own is not None:
+            return own(self, np.asarray(d_m, dtype=float), d_ref_m, e_min_ref_j_per_kg)
         return e_min_ref_j_per_kg / self.size_factor(d_m, d_ref_m)
 
     def to_dict(self) -> dict:
         """JSON-ready dict with only the law's own parameters (inverse of :func:`as_size_law`)."""
-        return {k: v for k, v in asdict(self).items() if k == "name" or k in LAW_PARAMETERS[self.name]}
+        return {"name": self.name, **dict(self._values)}
 
 
 def as_size_law(law, material=None) -> SizeLaw:
     """A :class:`SizeLaw` from a SizeLaw, a law name or a dict (e.g. params.json).
 
-    Parameters the law needs and ``law`` does not give come from ``material``
-    (``size_law_gamma``, ``size_law_d0_m``, ``size_law_phi``); a missing one raises a
-    ValueError naming the law, the parameter and the material.
+    Parameters the law needs and ``law`` does not give come from ``material`` (its
+    ``size_law_<parameter>`` fields); a missing one raises a ValueError naming the law, the
+    parameter and the material.
     """
     if isinstance(law, SizeLaw):
         return law
@@ -102,10 +200,10 @@ def as_size_law(law, material=None) -> SizeLaw:
             raise ValueError(f"a size law dict needs a 'name', got {law!r}")
     else:
         raise ValueError(f"size law must be a name, a dict or a SizeLaw, got {type(law).__name__}")
-    name = d["name"]
-    if name not in SIZE_LAWS:
+    name = d.pop("name")
+    if name not in LAWS:
         raise ValueError(f"size law must be one of {SIZE_LAWS}, got {name!r}")
-    unknown = sorted(set(d) - {"name", "gamma", "d0_m", "phi"})
+    unknown = sorted(set(d) - set(PARAMETERS))
     if unknown:
         raise ValueError(f"unknown size law parameter(s) {unknown} for {name!r}")
     for p in LAW_PARAMETERS[name]:
@@ -115,5 +213,4 @@ def as_size_law(law, material=None) -> SizeLaw:
                 who = f"material {material.name!r}" if material is not None else "no material given"
                 raise ValueError(f"size law {name!r} needs {p} ({MATERIAL_FIELDS[p]}): not given and {who} has none")
             d[p] = float(v)
-    return SizeLaw(**{k: (d.get(k) if k == "name" or k in LAW_PARAMETERS[name] else None)
-                      for k in ("name", "gamma", "d0_m", "phi")})
+    return SizeLaw(name, **{p: d[p] for p in LAW_PARAMETERS[name]})

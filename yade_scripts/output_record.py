@@ -91,14 +91,15 @@ def outputs_record(run_dir: str = ".") -> dict:
 def initial_rock_mass_kg(params: dict, run_dir: str = ".") -> tuple[float | None, str]:
     """(mass, source) of the rock the run started with: ``breakage.json``'s initial_rock_mass_kg
     (the breakage callback's registry total) when present, else density x pi/6 x size^3 of the
-    run's one rock body (block or particle: the scenes scale its shape to that exact volume)."""
+    run's one rock body (``rock_size_m`` of any scene kind; block or particle: the scenes scale its
+    shape to that exact volume)."""
     bj = os.path.join(run_dir, "breakage.json")
     if os.path.isfile(bj):
         with open(bj) as fh:
             m0 = json.load(fh).get("initial_rock_mass_kg")
         if m0 is not None:
             return float(m0), "breakage.json initial_rock_mass_kg"
-    size = params.get("block_size_m", params.get("particle_size_m"))
+    size = params.get("rock_size_m", params.get("block_size_m", params.get("particle_size_m")))
     rho = (params.get("material") or {}).get("density_kg_per_m3")
     if size is None or rho is None:
         return None, "unknown"

@@ -35,6 +35,10 @@ import math
 import yade
 from yade.wrapper import Polyhedra, Sphere
 
+#: the speeds of the overlap bound (params["fidelity"]["overlap_speed"]; the host's copy is
+#: workflows/scene/spec_base.py OVERLAP_SPEEDS, tied by tests/host/test_vocabularies.py)
+OVERLAP_SPEEDS = ("impact", "current")
+
 
 def body_size_and_wave_speed(b, params: dict, registry) -> tuple[float, float]:
     """(equivalent diameter d (m), P-wave speed sqrt(E/rho) (m/s)) of one body."""
@@ -86,7 +90,10 @@ def timestep_terms(O, params: dict, registry) -> dict:
     rocks = _scan((O.bodies[i] for i in registry.ids()), params, registry, rocks=True)
     pwave, d_min = min(others[0], rocks[0]), min(others[1], rocks[1])
     v = v_impact = float(params.get("impact_velocity_m_per_s", 0.0))
-    if fid.get("overlap_speed", "impact") == "current" and O.iter > 0:
+    speed = fid.get("overlap_speed", OVERLAP_SPEEDS[0])
+    if speed not in OVERLAP_SPEEDS:
+        raise ValueError(f"params['fidelity']['overlap_speed'] must be one of {OVERLAP_SPEEDS}, got {speed!r}")
+    if speed == "current" and O.iter > 0:
         v = min(v_impact, _current_speed(O))
     overlap = fid["overlap_per_step_fraction"] * d_min / v if v > 0 else math.inf
     return {"pwave_step_s": pwave, "safety": fid["timestep_safety"], "d_min_m": d_min, "overlap_speed_m_per_s": v,

@@ -5,7 +5,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from workflows.studies.accuracy import (MIN_NOISE_BR, SCENES, d50_m, knob_summary, noise_floor, quick_study, recommend,
+from workflows.analysis.run_measures import d50_m
+from workflows.studies.accuracy import (MIN_NOISE_BR, SCENES, knob_summary, noise_floor, quick_study, recommend,
                                 restrict, settings, setting_fields)
 from workflows.analysis.distributions import RunDistributions
 

@@ -13,6 +13,7 @@ import pytest
 
 import breakage_plugin as bp
 from workflows.analysis import calibration_fit as cf
+from workflows.analysis import calibration_outputs as co
 
 LIMESTONE = bp.load_material("limestone")
 TRUE_S, TRUE_EMIN, TRUE_A = 0.05, 20.0, 0.45
@@ -105,15 +106,15 @@ def test_reference_files_roundtrip_and_material_toml(tmp_path):
     back = cf.read_reference_pb(ref, particle_size_m=D_M)
     np.testing.assert_array_equal(back.breaks, data.breaks)
     fit = cf.fit_pb(back, LIMESTONE)
-    mat = cf.calibrated_material(LIMESTONE, fit, name="my_limestone")
-    out = cf.write_material_toml(tmp_path / "material.toml", mat, fit, base_name="limestone")
+    mat = co.calibrated_material(LIMESTONE, fit, name="my_limestone")
+    out = co.write_material_toml(tmp_path / "material.toml", mat, fit, base_name="limestone")
     loaded = bp.load_material("my_limestone", path=out)
     assert loaded.selection_s_kg_per_j == pytest.approx(fit.s_kg_per_j)
     assert loaded.e_min_ref_j_per_kg == pytest.approx(fit.e_min_ref_j_per_kg)
     assert loaded.tn_alpha_beta == LIMESTONE.tn_alpha_beta
     assert loaded.young_pa == LIMESTONE.young_pa
     with pytest.raises(ValueError, match="refusing"):
-        cf.write_material_toml(bp.data_dir() / "materials.toml", mat)
+        co.write_material_toml(bp.data_dir() / "materials.toml", mat)
 
 
 @pytest.mark.parametrize(

@@ -140,18 +140,20 @@ def test_t10_rule_offline_refits_from_a_calibration_directory(tmp_path, capsys):
     rec = tro.records_from_histories(tmp_path / "histories.csv")
     assert [len(b) for _, b in rec["vallirana"]] == [2]
     np.testing.assert_allclose(rec["vallirana"][0][1][0].energies_j_per_kg, [7.28, 0.32])
-    assert tro.main([str(tmp_path), "--replicates", "2", "--csv", str(tmp_path / "t.csv")]) == 0
+    from workflows.cli import main as cli_main
+
+    assert cli_main(["t10-rule-offline", str(tmp_path), "--replicates", "2", "--csv", str(tmp_path / "t.csv")]) == 0
     t = pd.read_csv(tmp_path / "t.csv")
     assert set(t.t10_rule) == {"pb", "beyond_strength"} and set(t.event) == {"vallirana"}
     assert "beyond_strength" in capsys.readouterr().out
-    assert tro.main([str(tmp_path / "nowhere")]) == 2
+    assert cli_main(["t10-rule-offline", str(tmp_path / "nowhere")]) == 2
 
 
 def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(tmp_path, capsys):
     import json
 
     import pandas as pd
-    from workflows.studies import ensemble_precision as ep
+    from workflows.cli import main as cli_main
     from workflows.studies.validation import stratified_strengths
 
     u = stratified_strengths(3, 1, 20)
@@ -173,9 +175,9 @@ def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(t
                  ).to_csv(tmp_path / "histories.csv", index=False)
     (tmp_path / "field_fit.json").write_text(json.dumps({"settings": {"t10_rule": "beyond_strength", "min_fragment_fraction": 0.25}, "fits": {
         "tavares": {"per_event": {"vallirana": {"value": 0.03}}}}}))
-    assert ep.main([str(tmp_path), "--replicates", "4", "--trials", "3"]) == 0
+    assert cli_main(["ensemble-precision", str(tmp_path), "--replicates", "4", "--trials", "3"]) == 0
     out = capsys.readouterr().out
     assert "vallirana: d0 0.03 m, 1 IBSDs x R = 4 (stratified)" in out and "within 25 %" in out
-    assert ep.main([str(tmp_path / "nowhere")]) == 2
-    assert ep.main([str(tmp_path), "--replicates", "30"]) == 2                   # not whole batches of 20
+    assert cli_main(["ensemble-precision", str(tmp_path / "nowhere")]) == 2
+    assert cli_main(["ensemble-precision", str(tmp_path), "--replicates", "30"]) == 2   # not whole batches of 20
     assert "multiple of 20" in capsys.readouterr().err

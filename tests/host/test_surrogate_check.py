@@ -56,15 +56,14 @@ def test_summary_lines_report_the_decisions_that_differ_and_the_redrawn_median()
     assert "with the 1 runs the run end stopped before their breakage at their offline mean: median 50.5" in lines[4]
 
 
-def test_main_names_a_missing_input_or_a_bad_count(tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        sc.main([str(tmp_path / "nowhere"), str(tmp_path)])
-    assert e.value.code == 2 and "nowhere/validation.json" in capsys.readouterr().err
-    with pytest.raises(SystemExit) as e:
-        sc.main([str(tmp_path), str(tmp_path), "--draws", "0"])
-    assert e.value.code == 2 and "--draws: must be >= 1, got '0'" in capsys.readouterr().err
+def test_the_command_names_a_missing_input_or_a_bad_count(tmp_path, capsys):
+    from workflows.cli import main as cli_main
+
+    assert cli_main(["surrogate-check", str(tmp_path / "nowhere"), str(tmp_path)]) == 2
+    assert "nowhere/validation.json" in capsys.readouterr().err
+    assert cli_main(["surrogate-check", str(tmp_path), str(tmp_path), "--draws", "0"]) == 2
+    assert "--draws must be >= 1, got 0" in capsys.readouterr().err
     (tmp_path / "validation.json").write_text('{"events": ["omells"], "replicates": 1}')
     (tmp_path / "histories.csv").write_text("event\n")
-    with pytest.raises(SystemExit) as e:
-        sc.main([str(tmp_path), str(tmp_path)])
-    assert e.value.code == 2 and "not a stratified ensemble (replicates 1)" in capsys.readouterr().err
+    assert cli_main(["surrogate-check", str(tmp_path), str(tmp_path)]) == 2
+    assert "not a stratified ensemble (replicates 1)" in capsys.readouterr().err

@@ -280,7 +280,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                              material=_rock_material(params) if options.ultimate == "model" else None)
     br = relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
     bp = potential_breakage(dist.sizes_m, dist.F0, dist.Fu)
-    D = _lookup(params, "block_size_m", "particle_size_m", "D_m")
+    D = _lookup(params, "rock_size_m", "block_size_m", "particle_size_m", "D_m")
     if D is None:  # no nominal size recorded: use the block's equivalent diameter
         D = d0
     D = float(D)

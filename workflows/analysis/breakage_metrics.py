@@ -12,6 +12,14 @@ stated with any Bp or eta.
 
 Normalised breakage index (paper, text before Eq. 13): eta = Br / [1 - exp(-Bp)].
 Length ratio: l = h / D.
+
+>>> d = np.geomspace(1e-3, 1.0, 2001)         # dm = 1 mm to dM = 1 m
+>>> F0 = (d >= 1.0).astype(float)              # one block of 1 m
+>>> Fu = np.ones_like(d)                       # Hardin's Fu: everything finer than dm
+>>> relative_breakage(d, F0, F0, Fu), relative_breakage(d, F0, Fu, Fu)   # unbroken, ground to Fu
+(0.0, 1.0)
+>>> round(normalised_breakage_index(0.25, 6.9078), 4)   # Bp = ln(dM/dm) = 6.9078: eta = Br / (1 - 1e-3)
+0.2503
 """
 from __future__ import annotations
 

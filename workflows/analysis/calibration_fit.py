@@ -10,18 +10,15 @@ and outputs: docs/calibration.md.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from scipy import optimize, stats
 
 import breakage_plugin as bp
-from breakage_plugin import Material, as_material
+from breakage_plugin import Material, SizeLaw, as_material
 
-from ..core.atomic_io import write_text_atomic
 from ..core.tables import fail_row, numeric_column, read_csv_table, require_columns
 
 
@@ -36,10 +33,6 @@ __all__ = [
     "pb_negative_log_likelihood",
     "fit_pb",
     "fit_t10_max",
-    "calibrated_material",
-    "material_toml",
-    "write_material_toml",
-    "write_fit_json",
 ]
 
 #: chi-square quantile for a 95% profile-likelihood interval with one parameter
@@ -247,14 +240,61 @@ def _log_bounds(data: PbData, material: Material, emin_scaling: str):
     """Search box in (ln S, ln Emin,ref): wide enough for any sensible data set."""
     ratio = data.particle_size_m / material.d_ref_m
     e = data.specific_energy_j_per_kg
-    # Emin(d) = Emin,ref * g(d): bounds on Emin,ref that map Emin(d) to [1e-3 min E, 10 max E]
-    g = 1.0 / ratio if emin_scaling == "vogel_peukert" else ratio
+    # Emin(d) = Emin,ref * g(d), g from the size law: bounds on Emin,ref that map Emin(d) to [1e-3 min E, 10 max E]
+    g = np.asarray(SizeLaw(emin_scaling).min_energy(data.particle_size_m, material.d_ref_m, 1.0))
     lo_emin = 1e-3 * float(np.min(e / g))
     hi_emin = 10.0 * float(np.max(e / g))
     # S * ratio * E spans [1e-4, 1e3] over the data
     lo_s = 1e-4 / float(np.max(ratio * e))
     hi_s = 1e3 / float(np.min(ratio * e))
     return np.log([lo_s, hi_s]), np.log([lo_emin, hi_emin])
+
+
+def _multistart(nll, gs, ge, starts: int = 5):
+    """Nelder-Mead from the ``starts`` best points of the grid ``gs`` x ``ge``; the best result."""
+    vals = np.array([[nll((a, b)) for b in ge] for a in gs])
+    best = None
+    for flat in np.argsort(vals, axis=None)[:starts]:
+        i, j = np.unravel_index(flat, vals.shape)
+        res = optimize.minimize(nll, x0=[gs[i], ge[j]], method="Nelder-Mead",
+                                options=dict(xatol=1e-7, fatol=1e-10, maxiter=4000))
+        if best is None or res.fun < best.fun:
+            best = res
+    return best
+
+
+def _profile_interval(profile, x_hat, lo, hi, label, nll_hat, warnings) -> tuple:
+    """The 95% profile-likelihood interval (exp of its ends) of a parameter on the log scale.
+
+    Walks outwards from ``x_hat`` until 2 (profile - nll_hat) exceeds the chi-square quantile,
+    then brackets and root-finds; an end not found before the search bound ``lo`` / ``hi`` is
+    open (0 or inf) and says so in ``warnings``.
+    """
+    def excess(x):
+        return 2.0 * (profile(x) - nll_hat) - _CHI2_95
+    out = []
+    for bound, sign in ((lo, -1), (hi, +1)):
+        x_prev = x_hat
+        found = None
+        for step in np.geomspace(1e-3, abs(bound - x_hat) + 1e-12, 40):
+            x = x_hat + sign * step
+            if (sign < 0 and x <= bound) or (sign > 0 and x >= bound):
+                break
+            if excess(x) > 0:
+                found = x
+                break
+            x_prev = x
+        if found is None:
+            warnings.append(f"{label}: 95% interval open towards the search bound ({math.exp(bound):.3g})")
+            out.append(0.0 if sign < 0 else math.inf)
+            continue
+        a, b = sorted((x_prev, found))
+        try:
+            root = optimize.brentq(excess, a, b, xtol=1e-9) if excess(a) * excess(b) < 0 else found
+        except ValueError:
+            root = found
+        out.append(math.exp(root))
+    return tuple(out)
 
 
 def fit_pb(data: PbData, material, emin_scaling: str = "vogel_peukert", grid: int = 41) -> PbFit:
@@ -285,15 +325,7 @@ def fit_pb(data: PbData, material, emin_scaling: str = "vogel_peukert", grid: in
 
     gs = np.linspace(ls_lo, ls_hi, grid)
     ge = np.linspace(le_lo, le_hi, grid)
-    vals = np.array([[nll((a, b)) for b in ge] for a in gs])
-    order = np.argsort(vals, axis=None)[:5]
-    best = None
-    for flat in order:
-        i, j = np.unravel_index(flat, vals.shape)
-        res = optimize.minimize(nll, x0=[gs[i], ge[j]], method="Nelder-Mead",
-                                options=dict(xatol=1e-7, fatol=1e-10, maxiter=4000))
-        if best is None or res.fun < best.fun:
-            best = res
+    best = _multistart(nll, gs, ge)
     ls_hat, le_hat = best.x
     nll_hat = float(best.fun)
     warnings = []
@@ -315,36 +347,8 @@ def fit_pb(data: PbData, material, emin_scaling: str = "vogel_peukert", grid: in
                                      options=dict(xatol=1e-9))
         return min(float(r.fun), float(v[j]))
 
-    def interval(profile, x_hat, lo, hi, label):
-        def excess(x):
-            return 2.0 * (profile(x) - nll_hat) - _CHI2_95
-        out = []
-        for bound, sign in ((lo, -1), (hi, +1)):
-            # walk outwards until the profile exceeds the threshold, then bracket and root-find
-            x_prev = x_hat
-            found = None
-            for step in np.geomspace(1e-3, abs(bound - x_hat) + 1e-12, 40):
-                x = x_hat + sign * step
-                if (sign < 0 and x <= bound) or (sign > 0 and x >= bound):
-                    break
-                if excess(x) > 0:
-                    found = x
-                    break
-                x_prev = x
-            if found is None:
-                warnings.append(f"{label}: 95% interval open towards the search bound ({math.exp(bound):.3g})")
-                out.append(0.0 if sign < 0 else math.inf)
-                continue
-            a, b = sorted((x_prev, found))
-            try:
-                root = optimize.brentq(excess, a, b, xtol=1e-9) if excess(a) * excess(b) < 0 else found
-            except ValueError:
-                root = found
-            out.append(math.exp(root))
-        return tuple(out)
-
-    s_int = interval(profile_s, ls_hat, ls_lo, ls_hi, "S")
-    e_int = interval(profile_emin, le_hat, le_lo, le_hi, "Emin,ref")
+    s_int = _profile_interval(profile_s, ls_hat, ls_lo, ls_hi, "S", nll_hat, warnings)
+    e_int = _profile_interval(profile_emin, le_hat, le_lo, le_hi, "Emin,ref", nll_hat, warnings)
     for label, x, lo, hi in (("S", ls_hat, ls_lo, ls_hi), ("Emin,ref", le_hat, le_lo, le_hi)):
         if min(x - lo, hi - x) < 1e-3 * (hi - lo):
             warnings.append(f"{label}: the maximum-likelihood estimate lies on the search bound; not identified")
@@ -439,98 +443,3 @@ def fit_t10_max(psd: PsdData, material, s_kg_per_j: float | None = None,
         particle_size_m=psd.particle_size_m, rms_residual=math.sqrt(rss / n_pts), n_points=n_pts,
         warnings=warnings,
     )
-
-
-# --------------------------------------------------------------------------- outputs
-def calibrated_material(material, pb_fit: PbFit | None = None, a_fit: AFit | None = None,
-                        name: str | None = None) -> Material:
-    """The base material with the fitted S, Emin,ref and A put in (other fields unchanged)."""
-    material = as_material(material)
-    out = _with_params(
-        material,
-        s=pb_fit.s_kg_per_j if pb_fit else None,
-        emin_ref=pb_fit.e_min_ref_j_per_kg if pb_fit else None,
-        a=a_fit.t10_max if a_fit else None,
-        name=name or f"{material.name}_calibrated",
-    )
-    return dataclasses.replace(out, label=f"{material.label}, calibrated by rockfrag calibrate")
-
-
-def _fmt(x) -> str:
-    if isinstance(x, bool):
-        return "true" if x else "false"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    if isinstance(x, (float, np.floating)):
-        return repr(float(x))
-    return json.dumps(str(x))
-
-
-def material_toml(mat: Material, pb_fit: PbFit | None = None, a_fit: AFit | None = None,
-                  base_name: str | None = None) -> str:
-    """A TOML table for ``mat`` in the schema of ``data/materials.toml`` (intervals as comments).
-
-    The result loads with ``breakage_plugin.load_material(name, path=<file>)``.
-    """
-    lines = [
-        f"# Calibrated by `rockfrag calibrate` from {base_name or mat.name}; NOT part of data/materials.toml.",
-        "# To use it, copy this table into data/materials.toml (or load it with",
-        "# breakage_plugin.load_material(name, path=this_file)).",
-    ]
-    if pb_fit:
-        lines.append(f"# S, Emin,ref: {pb_fit.method}; Emin scaling {pb_fit.emin_scaling!r};"
-                     f" {pb_fit.n_levels} levels, {pb_fit.n_trials} trials.")
-    if a_fit:
-        lines.append(f"# A: {a_fit.method}; at {a_fit.specific_energy_j_per_kg:g} J/kg, d = {a_fit.particle_size_m:g} m.")
-    lines.append(f"[{mat.name}]")
-    comments = {}
-    if pb_fit:
-        comments["selection_s_kg_per_j"] = "fitted; 95%% interval [%.4g, %.4g]" % pb_fit.s_interval
-        comments["e_min_ref_j_per_kg"] = "fitted; 95%% interval [%.4g, %.4g]" % pb_fit.e_min_ref_interval
-    if a_fit:
-        comments["t10_max"] = "fitted; 95%% interval [%.4g, %.4g]" % a_fit.t10_max_interval
-    for key in ("kind", "label", "young_pa", "poisson", "density_kg_per_m3", "friction_static",
-                "restitution", "d_ref_m", "e_min_ref_j_per_kg", "selection_s_kg_per_j", "t10_max"):
-        v = getattr(mat, key)
-        if v is None:
-            continue
-        c = comments.get(key, f"from {base_name or mat.name}")
-        lines.append(f"{key} = {_fmt(v)}  # {c}")
-    lines.append(f"[{mat.name}.tn_alpha_beta]  # from {base_name or mat.name} (not fitted)")
-    for n in sorted(mat.tn_alpha_beta):
-        a, b = mat.tn_alpha_beta[n]
-        lines.append(f"\"{n:g}\" = [{float(a)!r}, {float(b)!r}]")
-    return "\n".join(lines) + "\n"
-
-
-def write_material_toml(path, mat: Material, pb_fit=None, a_fit=None, base_name=None) -> Path:
-    """Write :func:`material_toml` atomically to ``path`` (refuses data/materials.toml itself)."""
-    path = Path(path)
-    if path.resolve() == (bp.data_dir() / "materials.toml").resolve():
-        raise ValueError(f"refusing to overwrite the project's material table {str(path)!r}; "
-                         "write beside the results and copy the table by hand")
-    write_text_atomic(path, material_toml(mat, pb_fit, a_fit, base_name))
-    return path
-
-
-def _json_safe(x):
-    """Strict JSON: non-finite floats become the strings "inf", "-inf", "nan"; numpy scalars become Python."""
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else str(x)
-    return x
-
-
-def write_fit_json(path, pb_fit: PbFit | None, a_fit: AFit | None, extra: dict | None = None) -> Path:
-    """Write the fit results (estimates, intervals, methods, warnings) as JSON, atomically."""
-    out = dict(extra or {})
-    out["pb_fit"] = pb_fit.to_dict() if pb_fit else None
-    out["a_fit"] = a_fit.to_dict() if a_fit else None
-    write_text_atomic(Path(path), json.dumps(_json_safe(out), indent=2) + "\n")
-    return Path(path)

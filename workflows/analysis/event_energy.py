@@ -7,20 +7,18 @@ exactly. E1 / (g h) is the share of the block's specific fall energy that reache
 its main event. Events closed because the block broke or the run ended are flagged
 (``truncated``).
 
-    .venv/bin/python -m workflows.analysis.event_energy RUNS_DIR [--out table.csv]
+    rockfrag event-energy RUNS_DIR [--out table.csv]
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import pandas as pd
 
 from ..core.physics import G_M_PER_S2
-__all__ = ["intact_event_energies", "event_energy_table", "main"]
+__all__ = ["intact_event_energies", "event_energy_table", "summary_lines"]
 
 
 def intact_event_energies(run_dir) -> dict:
@@ -59,21 +57,10 @@ def event_energy_table(run_dirs) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m workflows.analysis.event_energy", description=__doc__.splitlines()[0])
-    ap.add_argument("runs_dir", help="a directory of run directories (a sweep's runs/)")
-    ap.add_argument("--out", default=None, help="write the table as CSV here")
-    a = ap.parse_args(argv)
-    df = event_energy_table([p for p in Path(a.runs_dir).iterdir() if p.is_dir()])
-    if a.out:
-        df.to_csv(a.out, index=False)
+def summary_lines(df: pd.DataFrame) -> list:
+    """The table's E1 / (g h) columns per run and, per column, median and range."""
     cols = [c for c in df.columns if c.endswith("_over_gh")]
-    print(df[["lithology", "block_size_m", "height_m", "seed"] + cols].to_string(index=False))
-    if len(df):
-        for c in cols:
-            print(f"{c}: median {df[c].median():.4f}, range {df[c].min():.4f} - {df[c].max():.4f}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    lines = [df[["lithology", "block_size_m", "height_m", "seed"] + cols].to_string(index=False)] if len(df) else []
+    for c in cols:
+        lines.append(f"{c}: median {df[c].median():.4f}, range {df[c].min():.4f} - {df[c].max():.4f}")
+    return lines

@@ -44,11 +44,14 @@ import numpy as np
 import pandas as pd
 
 from breakage_plugin import FIELD_T10_RULE, SizeLaw, load_material
+from breakage_plugin.size_law import LAWS
+
+from ..scene.spec_base import DEFAULT_SIZE_LAW
 
 from . import field_validation as fv
 from .field_surrogate import EventOutcomes, simulate_event
 
-__all__ = ["FAMILIES", "FIXED_LAWS", "COUNT_SIGMA", "VOLUME_SIGMA", "DEFAULT_IBSD_SEEDS", "CHI2_1_95", "Family", "event_loglik",
+__all__ = ["FAMILIES", "DEFAULT_FAMILIES", "FIXED_LAWS", "COUNT_SIGMA", "VOLUME_SIGMA", "DEFAULT_IBSD_SEEDS", "CHI2_1_95", "Family", "event_loglik",
            "profile_interval", "FieldFit", "fit_field"]
 
 #: observation error of a field count (log scale): Table 1's two counts of Vallirana, ln(63 / 57)
@@ -57,8 +60,9 @@ COUNT_SIGMA = math.log(63.0 / 57.0)
 #: tape-measured axes of +-8% each (3 x 0.08 ~ 0.25); not given by the paper
 VOLUME_SIGMA = 0.25
 DEFAULT_IBSD_SEEDS = (1, 2, 3, 4, 5)
-#: size laws without a field parameter, predicted in the held-out table beside the fitted families
-FIXED_LAWS = ("paper", "vogel_peukert")
+#: size laws without a field parameter (breakage_plugin/size_law.py: no ``fit``), in name order, predicted
+#: in the held-out table beside the fitted families
+FIXED_LAWS = tuple(sorted(name for name, law in LAWS.items() if law.fit is None))
 DEFAULT_REPLICATES = 200      # per IBSD draw and parameter value
 CHI2_1_95 = 3.841458820694124
 
@@ -77,10 +81,11 @@ class Family:
         return SizeLaw(self.law, **{self.parameter: float(value)}, **self.fixed)
 
 
-FAMILIES = {
-    "tavares": Family("tavares", "d0_m", tuple(float(x) for x in np.geomspace(3e-3, 3.0, 61)), True, {"phi": 1.0}),
-    "power": Family("power", "gamma", tuple(float(x) for x in np.linspace(0.0, 1.2, 61)), False),
-}
+#: the families the field calibration fits: every size law with a ``fit`` (breakage_plugin/size_law.py)
+FAMILIES = {name: Family(name, law.fit.parameter, law.fit.grid, law.fit.log_scale, dict(law.fit.fixed))
+            for name, law in LAWS.items() if law.fit is not None}
+#: the families fitted when none are named: the scenes' default size law's first, then the others
+DEFAULT_FAMILIES = tuple(sorted(FAMILIES, key=lambda name: name != DEFAULT_SIZE_LAW))
 
 
 def event_loglik(out: EventOutcomes, n_obs: float, v_obs_m3: float, sigma_n: float = COUNT_SIGMA,
@@ -161,7 +166,7 @@ class FieldFit:
     outcomes: dict = field(default_factory=dict)   # (family, value, event) -> EventOutcomes (kept for figures)
 
 
-def fit_field(records: dict, families=("tavares", "power"), n_replicates: int = DEFAULT_REPLICATES,
+def fit_field(records: dict, families=DEFAULT_FAMILIES, n_replicates: int = DEFAULT_REPLICATES,
               sigma_n: float = COUNT_SIGMA, sigma_v: float = VOLUME_SIGMA, seed: int = 1,
               min_fragment_fraction: float = 0.25, progress=None, t10_rule: str = FIELD_T10_RULE,
               fixed_laws=FIXED_LAWS) -> FieldFit:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 from .argtypes import integer
+from .run_options import add_engine_option, engine_from_args
 
 
 def add_parser(subparsers):
@@ -26,6 +27,7 @@ def add_parser(subparsers):
     p.add_argument("--workers", type=integer, default=None, metavar="N", help="local workers (default: one per core)")
     p.add_argument("--retry-failed", action="store_true", help="re-run points that failed before")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_engine_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -42,7 +44,7 @@ def main(args) -> int:
         check_count("workers", args.workers, "--workers")
     study = restrict(quick_study() if args.quick else full_study(), args.scene, args.knob, args.seeds_reference)
     res = run_accuracy(args.out, study, executor=make_executor(workers=args.workers),
-                       retry_failed=args.retry_failed, progress=not args.no_progress)
+                       retry_failed=args.retry_failed, progress=not args.no_progress, engine=engine_from_args(args))
     doc = res.summary
     print(f"accuracy ({study.name}): {doc['n_runs']} runs, {doc['n_failed']} failed")
     for sc, f in doc["noise_floor"].items():

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from ..core.numbers import parse_float, parse_int
+from .run_options import add_engine_option, engine_from_args
 
 
 def _positive_float(text: str) -> float:
@@ -17,6 +18,8 @@ def _positive_float(text: str) -> float:
 
 
 def add_parser(subparsers):
+    from breakage_plugin.criterion import DEFAULT_EMIN_SCALING, EMIN_SCALINGS
+
     p = subparsers.add_parser(
         "calibrate",
         help="drop-weight campaign (Pb against specific energy, size distribution at 3 J) and fits",
@@ -44,7 +47,7 @@ def add_parser(subparsers):
     p.add_argument("--levels", default="4", metavar="N",
                    help="velocity levels evenly spaced over 1..2.5 m/s (default 4), plus the 3 J level")
     p.add_argument("--seed", default="1", metavar="S", help="base seed of the trials' shapes and draws (default 1)")
-    p.add_argument("--emin-scaling", choices=("vogel_peukert", "paper"), default="vogel_peukert",
+    p.add_argument("--emin-scaling", choices=EMIN_SCALINGS, default=DEFAULT_EMIN_SCALING,
                    help="size scaling of Emin (default vogel_peukert; see docs/breakage-model.md)")
     p.add_argument("--fragment-representation", choices=("sphere", "polyhedron"), default="sphere",
                    help="fragments as equal-volume spheres (default: the outcome of the first breakage is the "
@@ -63,6 +66,7 @@ def add_parser(subparsers):
                    help="only fit --reference (no YADE runs)")
     p.add_argument("--force", action="store_true", help="re-run trials that are already complete")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    add_engine_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -78,12 +82,22 @@ def _count(name: str, text, bound: str) -> int:
     return check_count(bound, v, name)
 
 
+def _check_campaign_engine(engine: str | None) -> None:
+    """The campaign runs many trials in one YADE process per chunk (yade_scripts/drop_weight_campaign.py)."""
+    from ..run.engines import YADE
+
+    if engine not in (None, YADE.name):
+        raise ValueError(f"--engine {engine}: the drop-weight campaign runs in {YADE.name} only (its trials share one "
+                         "YADE process per chunk, yade_scripts/drop_weight_campaign.py)")
+
+
 def main(args) -> int:
     from pathlib import Path
 
     import breakage_plugin as bp
 
     from ..studies import calibration as cal
+    from ..studies import calibration_reference as ref
 
     rocks = bp.known_materials()
     liths = rocks if args.lithology == ["all"] else list(dict.fromkeys(args.lithology))
@@ -129,14 +143,15 @@ def main(args) -> int:
     if args.no_campaign and not args.reference:
         raise ValueError("--no-campaign needs --reference (there is nothing else to do)")
     out = Path(args.out)
+    _check_campaign_engine(engine_from_args(args))
 
     fit = None
     if args.reference:
         ref_size = sizes[0] if sizes and len(sizes) == 1 else None
-        fit = cal.fit_reference(liths[0], out, args.reference, args.reference_psd, particle_size_m=ref_size,
+        fit = ref.fit_reference(liths[0], out, args.reference, args.reference_psd, particle_size_m=ref_size,
                                 psd_energy_j_per_kg=psd_energy, emin_scaling=args.emin_scaling)
         print(f"fit of paper Eqs. 6-10 to {args.reference} (base lithology {liths[0]}):")
-        for line in cal.fit_summary_lines(fit):
+        for line in ref.fit_summary_lines(fit):
             print("  " + line)
     if args.no_campaign:
         return 0

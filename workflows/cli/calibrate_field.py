@@ -6,7 +6,7 @@ import sys
 
 from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
                          number as _number)
-from .run_options import add_executor_options, executor_from_args
+from .run_options import add_engine_option, add_executor_options, engine_fields, executor_from_args
 
 
 def add_parser(subparsers):
@@ -26,11 +26,12 @@ def add_parser(subparsers):
                    help="vallirana, omells or lluca (repeatable; default: all three)")
     p.add_argument("--ibsd", metavar="CSV", default=None, help="in-situ block volumes (volume_m3) of one --event")
     p.add_argument("--ibsd-seeds", default="5", metavar="K", help="synthetic IBSD draws, seeds 1..K (default 5)")
-    p.add_argument("--family", action="append", default=None, choices=("tavares", "power"),
-                   help="size-law family to fit (repeatable; default both)")
-    p.add_argument("--t10-rule", choices=("beyond_strength", "pb"), default=None,
-                   help="t10 of a breaking block in the offline criterion (default: the rockfall scene's, "
-                        "beyond_strength; pb is the paper's t10 = A Pb)")
+    p.add_argument("--family", action="append", default=None, metavar="LAW",
+                   help="size-law family to fit (repeatable): a size law with a field parameter, "
+                        "breakage_plugin/size_law.py (default: all of them, tavares and power)")
+    p.add_argument("--t10-rule", default=None, metavar="RULE",
+                   help="t10 of a breaking block in the offline criterion: beyond_strength (default: the rockfall "
+                        "scene's) or pb (the paper's t10 = A Pb)")
     p.add_argument("--replicates", default="200", metavar="R", help="replicates per IBSD and parameter value")
     p.add_argument("--count-sigma", default=None, metavar="S", help="log observation error of a count (default ln(63/57))")
     p.add_argument("--volume-sigma", default=None, metavar="S", help="log observation error of the largest volume (0.25)")
@@ -40,13 +41,14 @@ def add_parser(subparsers):
     p.add_argument("--no-run", action="store_true", help="use the record runs already in DIR, run nothing")
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one record run (s)")
     add_executor_options(p, progress_help="no progress lines")
+    add_engine_option(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory (records and results)")
     p.set_defaults(func=main)
     return p
 
 
 def main(args) -> int:
-    from breakage_plugin import FIELD_T10_RULE
+    from breakage_plugin import FIELD_T10_RULE, T10_RULES
 
     from ..analysis import field_fit as ff
     from ..studies import field_calibration as fc
@@ -60,8 +62,13 @@ def main(args) -> int:
     sn = _number("--count-sigma", args.count_sigma, 1e-6, 10) if args.count_sigma is not None else ff.COUNT_SIGMA
     sv = _number("--volume-sigma", args.volume_sigma, 1e-6, 10) if args.volume_sigma is not None else ff.VOLUME_SIGMA
     timeout = _number("--timeout", args.timeout, 1e-3)
-    families = tuple(dict.fromkeys(args.family)) if args.family else ("tavares", "power")
-    fidelity = bed_fidelity_from_args(args)
+    families = tuple(dict.fromkeys(args.family)) if args.family else ff.DEFAULT_FAMILIES
+    for fam in families:
+        if fam not in ff.FAMILIES:
+            raise ValueError(f"--family must be one of {', '.join(ff.FAMILIES)}, got {fam!r}")
+    if args.t10_rule is not None and args.t10_rule not in T10_RULES:
+        raise ValueError(f"--t10-rule must be one of {', '.join(T10_RULES)}, got {args.t10_rule!r}")
+    fidelity = {**bed_fidelity_from_args(args), **engine_fields(args)}
     rule = args.t10_rule or FIELD_T10_RULE
     fidelity["t10_rule"] = rule   # the record runs break nothing; their params.json say which rule the fit used
     mff = min_fragment_fraction_from_args(args)

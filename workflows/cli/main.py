@@ -15,13 +15,15 @@ import shutil
 import sys
 
 from .. import __version__
-from . import accuracy, analyze, calibrate, calibrate_field, render, run, stability, study, sweep, validate
+from . import (accuracy, analyze, calibrate, calibrate_field, ensemble_precision, event_energy, render, run, stability,
+               study, surrogate_check, sweep, t10_rule_offline, validate)
 
 #: the sub-commands, in the order ``--help`` shows them; each module exposes ``add_parser(subparsers)``,
 #: whose parser sets ``func`` (called with the parsed args, returning an exit code)
-COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability)
+COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability,
+            surrogate_check, ensemble_precision, t10_rule_offline, event_energy)
 #: commands whose ``--out`` names a file (every other command's ``--out`` is a directory)
-OUT_IS_FILE = ("render",)
+OUT_IS_FILE = ("render", "event-energy")
 #: commands that start YADE, each with the test of its arguments saying whether this call does
 #: (``run`` checks in ``run/runner.run_scene``, after a completed run was found and kept)
 STARTS_ENGINE = {
@@ -33,8 +35,6 @@ STARTS_ENGINE = {
     "accuracy": lambda a: True,
     "stability": lambda a: True,
 }
-#: the engine's command (``run/launcher.yade_command``)
-ENGINE = "yade"
 
 
 class Parser(argparse.ArgumentParser):
@@ -104,10 +104,20 @@ def _call(args) -> int:
         if args.command not in OUT_IS_FILE:
             _no_special_entries(out)
     starts = STARTS_ENGINE.get(args.command)
-    if starts is not None and starts(args) and shutil.which(ENGINE) is None:
-        raise ValueError(f"{ENGINE} is not on PATH, and this command runs it: install YADE (bash .ci/setup, or "
-                         "apt-get install yade) or put its directory on PATH")
+    if starts is not None and starts(args):
+        program = _engine_program(args)
+        if shutil.which(program) is None:
+            raise ValueError(f"{program} is not on PATH, and this command runs it: install it (YADE: bash .ci/setup, "
+                             "or apt-get install yade) or put its directory on PATH")
     return int(args.func(args) or 0)
+
+
+def _engine_program(args) -> str:
+    """The program of the engine this call runs: its --engine's (workflows/run/engines.py), else YADE's."""
+    from ..run import engines
+    from .run_options import engine_from_args
+
+    return engines.get(engine_from_args(args) or engines.YADE.name).executable
 
 
 def _no_special_entries(out) -> None:

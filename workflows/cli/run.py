@@ -1,10 +1,10 @@
-"""``rockfrag run``: run one scene (drop-weight test or rockfall) into a run directory.
+"""``rockfrag run``: run one scene (of a scene kind, workflows/scene/kinds/) into a run directory.
 
     rockfrag run drop-weight --lithology limestone --particle-size 0.02 --velocity 2.5 --seed 1 --out DIR
     rockfrag run rockfall --lithology limestone --block-size 1.0 --height 10 --seed 1 --out DIR
     rockfrag run --scene FILE.toml --out DIR
 
-Breakage is on in the ``drop-weight`` and ``rockfall`` sub-commands (``--no-breakage`` for
+Each scene kind is a sub-command with its own options. Breakage is on in them (``--no-breakage`` for
 the elastic checks); a ``--scene`` file says itself (``breakage_enabled``, default off).
 Any other spec field can be set with ``--set name=value`` (repeatable; the value is read
 as TOML, e.g. ``--set bed_far_field='"fixed"'`` or ``--set timestep_safety=0.2``).
@@ -39,6 +39,8 @@ def _common(p: argparse.ArgumentParser, top: bool) -> None:
     p.add_argument("--quiet", action="store_true", default=d(False), help="no progress lines")
     p.add_argument("--no-figures", action="store_true", default=d(False),
                    help="no pictures (figures/initial.png, final.png) of the completed run")
+    p.add_argument("--engine", default=d(None), metavar="NAME",
+                   help="the engine that runs the scene (workflows/run/engines.py; default: the spec's, yade)")
 
 
 def _breakage_switch(p: argparse.ArgumentParser) -> None:
@@ -47,32 +49,29 @@ def _breakage_switch(p: argparse.ArgumentParser) -> None:
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("run", help="run one scene (drop-weight or rockfall) into a run directory",
+    from ..scene import kind as kinds
+
+    p = subparsers.add_parser("run", help="run one scene (of a registered scene kind) into a run directory",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scene", metavar="FILE", dest="scene_file", help="TOML scene file (instead of a sub-command)")
     _common(p, top=True)
     sub = p.add_subparsers(dest="scene_kind", metavar="SCENE")
-    dw = sub.add_parser("drop-weight", help="88 mm steel ball onto one rock particle on a steel anvil")
-    dw.add_argument("--lithology", required=True)
-    dw.add_argument("--particle-size", type=decimal, required=True, metavar="M", help="equivalent diameter (m)")
-    dw.add_argument("--velocity", type=decimal, required=True, metavar="M_PER_S", help="impact velocity (m/s)")
-    dw.add_argument("--seed", type=integer, default=None, help="seed (default 0)")
-    _breakage_switch(dw)
-    _common(dw, top=False)
-    rf = sub.add_parser("rockfall", help="a block of size D from height h onto a granular bed")
-    rf.add_argument("--lithology", required=True)
-    rf.add_argument("--block-size", type=decimal, required=True, metavar="M", help="equivalent diameter D (m)")
-    rf.add_argument("--height", type=decimal, required=True, metavar="M", help="fall height h (m)")
-    rf.add_argument("--seed", type=integer, default=None, help="seed (default 0)")
-    _breakage_switch(rf)
-    _common(rf, top=False)
+    for k in kinds.all_kinds():   # one sub-command per scene kind (workflows/scene/kinds/)
+        kp = sub.add_parser(k.name, help=k.help)
+        kp.add_argument("--lithology", required=True)
+        for o in k.options:
+            kp.add_argument(o.flag, dest=o.field, type=integer if o.integer else decimal, required=True, metavar=o.metavar,
+                            help=o.help)
+        kp.add_argument("--seed", type=integer, default=None, help="seed (default 0)")
+        _breakage_switch(kp)
+        _common(kp, top=False)
     p.set_defaults(func=main)
 
 
-#: spec field -> the sub-command option that sets it (a --set of it is refused: one value per field)
-OPTION_OF = {"lithology": "--lithology", "seed": "--seed", "block_size_m": "--block-size", "height_m": "--height",
-             "particle_size_m": "--particle-size", "velocity_m_per_s": "--velocity",
-             "breakage_enabled": "--no-breakage"}
+def option_of(kind) -> dict:
+    """Spec field -> the sub-command option that sets it (a --set of it is refused: one value per field)."""
+    return {"lithology": "--lithology", "seed": "--seed", "breakage_enabled": "--no-breakage",
+            **{o.field: o.flag for o in kind.options}}
 
 
 def _set_value(name: str, value: str):
@@ -107,29 +106,35 @@ def _overrides(items) -> dict:
 
 def spec_from_args(args):
     """The validated spec the arguments describe (an error names the option that gave the bad value)."""
+    from ..scene import kind as kinds
     from ..scene.specs import load_scene_file, scene_from_dict
 
+    from .run_options import engine_from_args
+
     over = _overrides(args.overrides)
+    engine = engine_from_args(args)
+    if engine is not None:
+        if "engine" in over:
+            raise ValueError(f"--set engine conflicts with --engine {engine}: give one of them")
+        over["engine"] = engine
     if args.scene_file:
         if args.scene_kind:
             raise ValueError("give either --scene FILE or a scene sub-command, not both")
         spec = load_scene_file(args.scene_file)
         return _named(scene_from_dict, {**spec.to_dict(), **over}, over, {}) if over else spec
-    if args.scene_kind == "drop-weight":
-        d = {"scene": "drop-weight", "lithology": args.lithology, "particle_size_m": args.particle_size,
-             "velocity_m_per_s": args.velocity, "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
-    elif args.scene_kind == "rockfall":
-        d = {"scene": "rockfall", "lithology": args.lithology, "block_size_m": args.block_size,
-             "height_m": args.height, "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
-    else:
-        raise ValueError("give a scene: rockfrag run drop-weight|rockfall ... or rockfrag run --scene FILE")
+    if not args.scene_kind:
+        raise ValueError(f"give a scene: rockfrag run {'|'.join(kinds.names())} ... or rockfrag run --scene FILE")
+    kind = kinds.get(args.scene_kind)
+    d = {"scene": kind.name, "lithology": args.lithology, **{o.field: getattr(args, o.field) for o in kind.options},
+         "seed": 0 if args.seed is None else args.seed, "breakage_enabled": args.breakage}
     # options given on the command line (seed and breakage have defaults: given only when named)
+    options = option_of(kind)
     given = {k for k in d if (k != "seed" or args.seed is not None) and (k != "breakage_enabled" or not args.breakage)}
     for name in over:
         if name in given:
-            raise ValueError(f"--set {name} conflicts with {OPTION_OF[name]} (which sets {name}): give one of them")
+            raise ValueError(f"--set {name} conflicts with {options[name]} (which sets {name}): give one of them")
     d.update(over)
-    return _named(scene_from_dict, d, over, {k: OPTION_OF[k] for k in given if k in OPTION_OF})
+    return _named(scene_from_dict, d, over, {k: options[k] for k in given if k in options})
 
 
 def _shown(v) -> str:

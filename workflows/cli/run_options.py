@@ -1,8 +1,9 @@
-"""Options shared by the commands that run many scenes (sweep, study, validate, calibrate-field).
+"""Options shared by the commands that run scenes (run, sweep, study, validate, calibrate-field, ...).
 
-Where the runs go (``--workers`` local YADE processes, or ``--scheduler`` / ``--dask-local``
-for Dask), whether progress is shown, and whether each completed run gets its pictures
-(``--no-figures``). Values are checked here, in one line naming the option.
+Which engine runs them (``--engine``, every command that runs scenes), where the runs go
+(``--workers`` local processes, or ``--scheduler`` / ``--dask-local`` for Dask), whether
+progress is shown, and whether each completed run gets its pictures (``--no-figures``).
+Values are checked here, in one line naming the option.
 """
 from __future__ import annotations
 
@@ -29,6 +30,30 @@ def executor_from_args(args):
     if args.dask_local is not None:
         dask_local = check_count("workers", number("--dask-local", args.dask_local, 1, integer=True), "--dask-local")
     return make_executor(workers=workers, scheduler=args.scheduler, dask_local=dask_local)
+
+
+def add_engine_option(p) -> None:
+    """--engine NAME: the engine of every run (checked against workflows/run/engines.py when used)."""
+    p.add_argument("--engine", default=None, metavar="NAME",
+                   help="engine of the runs, one of workflows/run/engines.py (default: the scene's, yade)")
+
+
+def engine_from_args(args) -> str | None:
+    """The --engine asked for (checked against the registry), or None when not given."""
+    from ..run import engines
+
+    if getattr(args, "engine", None) is None:
+        return None
+    try:
+        return engines.get(args.engine).name
+    except ValueError as exc:
+        raise ValueError(f"--engine: {exc}") from None
+
+
+def engine_fields(args) -> dict:
+    """``{"engine": NAME}`` for a study's fidelity when --engine was given, else ``{}``."""
+    engine = engine_from_args(args)
+    return {} if engine is None else {"engine": engine}
 
 
 def add_figures_option(p) -> None:

@@ -8,6 +8,9 @@ stopped by a guard: it counts as passed when it is. Exit code 0 when every check
 from __future__ import annotations
 
 import argparse
+import dataclasses
+
+from .run_options import add_engine_option, engine_from_args
 
 from .argtypes import decimal, integer
 
@@ -21,6 +24,7 @@ def add_parser(subparsers):
     p.add_argument("--workers", type=integer, default=2, metavar="N", help="YADE processes at a time (default 2)")
     p.add_argument("--timeout", type=decimal, default=1800.0, metavar="S", help="wall-time limit per case (s)")
     p.add_argument("--force", action="store_true", help="re-run cases already run with the same inputs")
+    add_engine_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -40,6 +44,9 @@ def main(args) -> int:
         if bad:
             raise ValueError(f"--case must be one of {', '.join(known)}, got {bad[0]!r}")
         cases = [known[n] for n in args.case]
+    engine = engine_from_args(args)
+    if engine is not None:
+        cases = [dataclasses.replace(c, spec=c.spec.replace(engine=engine)) for c in cases]
     res = run_stability(args.out, cases, workers=args.workers, timeout_s=args.timeout, force=args.force)
     width = max(len(r["case"]) for r in res.rows)
     for r in res.rows:

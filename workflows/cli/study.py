@@ -1,7 +1,8 @@
 """``rockfrag study [--out DIR] [--preset quick|paper]``: the main job (sweep, analysis, report)."""
 from __future__ import annotations
 
-from .run_options import add_executor_options, add_figures_option, executor_from_args, figure_writer_from_args
+from .run_options import (add_engine_option, add_executor_options, add_figures_option, engine_from_args,
+                          executor_from_args, figure_writer_from_args)
 
 
 def add_parser(subparsers):
@@ -19,6 +20,7 @@ def add_parser(subparsers):
     p.add_argument("--retry-failed", action="store_true", help="also re-run points that failed before")
     add_executor_options(p)
     add_figures_option(p)
+    add_engine_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -30,7 +32,7 @@ def main(args) -> int:
     figures = figure_writer_from_args(args)
     try:
         res = run_study(args.out, preset=args.preset, executor=executor, retry_failed=args.retry_failed,
-                        progress=not args.no_progress, after_run=figures)
+                        progress=not args.no_progress, after_run=figures, engine=engine_from_args(args))
     finally:
         if figures is not None:
             figures.close()

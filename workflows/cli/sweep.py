@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import sys
 
-from .run_options import add_executor_options, add_figures_option, executor_from_args, figure_writer_from_args
+from .run_options import (add_engine_option, add_executor_options, add_figures_option, engine_from_args,
+                          executor_from_args, figure_writer_from_args)
 
 
 def add_parser(subparsers):
@@ -26,6 +27,7 @@ def add_parser(subparsers):
                         "prepares the run directories under --out, runs nothing")
     p.add_argument("--list", action="store_true", help="check the file, list the points and their state, run nothing")
     add_figures_option(p)
+    add_engine_option(p)
     p.set_defaults(func=main)
     return p
 
@@ -33,7 +35,7 @@ def add_parser(subparsers):
 def main(args) -> int:
     from ..sweep.sweepfile import load_sweep
 
-    sweep = load_sweep(args.sweep_file)
+    sweep = load_sweep(args.sweep_file, engine=engine_from_args(args))
     if args.export_yade_batch:
         from ..sweep.yade_batch import export_yade_batch
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from .field_args import (add_bed_options, bed_fidelity_from_args, events_from_args, min_fragment_fraction_from_args,
                          number as _number, seed_list)
-from .run_options import add_executor_options, executor_from_args
+from .run_options import add_engine_option, add_executor_options, engine_fields, executor_from_args
 
 
 def add_parser(subparsers):
@@ -39,6 +39,7 @@ def add_parser(subparsers):
     p.add_argument("--timeout", default="7200", metavar="S", help="wall-time limit of one block's run (s)")
     p.add_argument("--retry-failed", action="store_true", help="re-run blocks whose run failed before")
     add_executor_options(p)
+    add_engine_option(p)
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.set_defaults(func=main)
     return p
@@ -63,7 +64,7 @@ def main(args) -> int:
     if args.replicates is not None:
         check_replicates(args.replicates, "--replicates")   # whole batches of the Latin hypercube
     timeout = _number("--timeout", args.timeout, 1e-3)
-    fidelity = bed_fidelity_from_args(args)
+    fidelity = {**bed_fidelity_from_args(args), **engine_fields(args)}
     if args.fragment_representation:
         fidelity["fragment_representation"] = args.fragment_representation
     executor = executor_from_args(args)

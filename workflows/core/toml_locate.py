@@ -86,6 +86,15 @@ def _depth_change(s: str) -> int:
     return d
 
 
+def _assignment(s: str, i: int):
+    """(key parts, index of its "=") of the ``key = value`` starting at ``s[i]``, or None when none does."""
+    got = _read_key(s, i)
+    if not got:
+        return None
+    parts, j = got
+    return (parts, j) if j < len(s) and s[j] == "=" else None
+
+
 def _inline_keys(s: str, prefix: tuple, line: int, out: dict) -> None:
     """Record the keys of a one-line inline table value ``{ a = 1, b.c = 2 }``."""
     i = s.find("{")
@@ -93,12 +102,10 @@ def _inline_keys(s: str, prefix: tuple, line: int, out: dict) -> None:
         return
     i += 1
     while i < len(s):
-        got = _read_key(s, i)
+        got = _assignment(s, i)
         if got is None:
             return
         parts, j = got
-        if j >= len(s) or s[j] != "=":
-            return
         path = prefix + tuple(parts)
         out.setdefault(path, line)
         # skip the value up to the next top-level comma or the closing brace
@@ -164,12 +171,10 @@ def key_lines(text: str) -> dict[tuple, int]:
                 table = parts
                 out.setdefault(table, lineno)
             continue
-        got = _read_key(line, 0)
-        if not got:
+        got = _assignment(line, 0)
+        if got is None:
             continue
         parts, j = got
-        if j >= len(line) or line[j] != "=":
-            continue
         path = table + tuple(parts)
         out.setdefault(path, lineno)
         value = line[j + 1:]
@@ -196,7 +201,11 @@ def locate(text: str, path) -> int | None:
 
 
 def format_path(path) -> str:
-    """``("override", 1, "match", "seed")`` -> ``override[1].match.seed``."""
+    """A key path as the TOML file writes it.
+
+    >>> format_path(("override", 1, "match", "seed"))
+    'override[1].match.seed'
+    """
     s = ""
     for p in path:
         if isinstance(p, int):

@@ -14,6 +14,17 @@ import breakage_plugin as bp
 from .canvas import pyplot, save_figure
 
 
+def _log_panel(ax, ylim, xlabel: str, ylabel: str, title: str) -> None:
+    """A panel of the figure: log x axis, a fraction on y, its labels, grid and legend."""
+    ax.set_xscale("log")
+    ax.set_ylim(*ylim)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+
+
 def plot_calibration(pb: pd.DataFrame, psd: pd.DataFrame, out_base, reference: pd.DataFrame | None = None,
                      emin_scaling: str = "vogel_peukert", psd_energy_j: float = 3.0) -> list:
     """The calibration figure (like the paper's Fig. 4), ``out_base``.png and .svg.
@@ -45,13 +56,8 @@ def plot_calibration(pb: pd.DataFrame, psd: pd.DataFrame, out_base, reference: p
     if reference is not None and len(reference):
         ax.plot(reference["specific_energy_j_per_kg"], reference["breaks"] / reference["trials"], "ks",
                 mfc="none", ms=7, label="reference data (user file)")
-    ax.set_xscale("log")
-    ax.set_ylim(-0.03, 1.03)
-    ax.set_xlabel("specific impact energy E (J/kg), ball energy / particle mass")
-    ax.set_ylabel("breakage probability Pb (–)")
-    ax.set_title(f"a  Pb against specific energy (Emin scaling: {emin_scaling})", fontsize=10)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    _log_panel(ax, (-0.03, 1.03), "specific impact energy E (J/kg), ball energy / particle mass",
+               "breakage probability Pb (–)", f"a  Pb against specific energy (Emin scaling: {emin_scaling})")
     for i, ((lith, d), g) in enumerate(psd.groupby(["lithology", "particle_size_m"], sort=True)):
         c = colors[i % len(colors)]
         x = g["size_m"].to_numpy() * 1000
@@ -65,13 +71,8 @@ def plot_calibration(pb: pd.DataFrame, psd: pd.DataFrame, out_base, reference: p
         else:
             bx.plot([], [], "o", color=c, label=f"{lith}, d = {d * 1000:g} mm: no trial broke at this level")
     e3 = psd["ball_energy_j"].iloc[0] if len(psd) else psd_energy_j
-    bx.set_xscale("log")
-    bx.set_ylim(-0.02, 1.02)
-    bx.set_xlabel("size (mm)")
-    bx.set_ylabel("cumulative mass passing (–)")
-    bx.set_title(f"b  fragment size distribution at {e3:.2f} J (ball energy)", fontsize=10)
-    bx.grid(True, which="both", alpha=0.3)
-    bx.legend(fontsize=7, loc="upper left")
+    _log_panel(bx, (-0.02, 1.02), "size (mm)", "cumulative mass passing (–)",
+               f"b  fragment size distribution at {e3:.2f} J (ball energy)")
     fig.tight_layout()
     paths = save_figure(fig, out_base)
     plt.close(fig)

@@ -16,7 +16,8 @@ import pandas as pd
 from PIL import Image, ImageDraw
 
 from .render_scene import check_color_by, load_snapshots, make_stage
-from .run_pictures import INK, MUTED, RendererCache, _font, _length, _nice_length, save_png
+from ..scene.kind import format_length
+from .run_pictures import INK, MUTED, RendererCache, _font, _nice_length, save_png
 
 CELL_W, CELL_H = 280, 210
 LABEL_H, ROW_HEAD_W, COL_HEAD_H, TITLE_H, FOOT_H, GAP = 36, 100, 28, 44, 26, 8
@@ -36,7 +37,7 @@ def _cell(cache: RendererCache, run_dir: Path, color_by: str, d_min_m) -> Image.
     length = _nice_length(0.3 * CELL_W * m_per_px)
     px = int(round(length / m_per_px))
     d.rectangle([8, CELL_H - 14, 8 + px, CELL_H - 10], fill=INK)
-    d.text((12 + px, CELL_H - 20), _length(length), fill=INK, font=_font(11))
+    d.text((12 + px, CELL_H - 20), format_length(length), fill=INK, font=_font(11))
     return img
 
 
@@ -69,7 +70,7 @@ def _sheet(rows: pd.DataFrame, lith: str, out_dir: Path, base_dir, color_by: str
     d = ImageDraw.Draw(sheet)
     d.text((10, 8), f"{lith}: final states, coloured by {color_by}", fill=INK, font=_font(18, bold=True))
     for j, D in enumerate(sizes):
-        d.text((ROW_HEAD_W + j * (CELL_W + GAP) + CELL_W // 2 - 30, TITLE_H + 4), f"D = {_length(D)}", fill=INK,
+        d.text((ROW_HEAD_W + j * (CELL_W + GAP) + CELL_W // 2 - 30, TITLE_H + 4), f"D = {format_length(D)}", fill=INK,
                font=_font(15, bold=True))
     several_seeds = False
     for i, h in enumerate(heights):

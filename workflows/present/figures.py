@@ -50,6 +50,13 @@ def _new(figsize=(6.4, 4.6), ncols=1, nrows=1, **kw):
     return fig, axes
 
 
+def _lithology_axes(breakage: pd.DataFrame, figsize=(6.4, 4.6)):
+    """(figure, its one axes, the lithologies in name order, their (colour, marker))."""
+    fig, ax = _new(figsize=figsize)
+    liths = sorted(breakage["lithology"].unique())
+    return fig, ax[0, 0], liths, _style(liths)
+
+
 def _fit_fail_text(ax, lines, loc="upper left", width=90):
     """The "fit not possible: <reason>" notes, wrapped, drawn beneath the data (zorder) so no point is hidden."""
     if not lines:
@@ -113,10 +120,7 @@ def _empty(ax, what="no completed runs"):
 # --------------------------------------------------------------------------- figures
 def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     """Br against l per lithology, with the fitted saturation curves Br = a(1 - exp(-b l))."""
-    fig, ax = _new(figsize=(9.0, 4.6))
-    ax = ax[0, 0]
-    liths = sorted(breakage["lithology"].unique())
-    style = _style(liths)
+    fig, ax, liths, style = _lithology_axes(breakage, figsize=(9.0, 4.6))
     fails = []
     for lith in liths:
         sub = breakage[breakage["lithology"] == lith]
@@ -149,10 +153,7 @@ def fig_br_vs_l(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
 
 def fig_eta_collapse(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     """eta = Br/[1 - exp(-Bp)] against l, all lithologies, with the master curve (Eq. 13)."""
-    fig, ax = _new()
-    ax = ax[0, 0]
-    liths = sorted(breakage["lithology"].unique())
-    style = _style(liths)
+    fig, ax, liths, style = _lithology_axes(breakage)
     for lith in liths:
         sub = breakage[breakage["lithology"] == lith]
         c, mk = style[lith]
@@ -221,10 +222,7 @@ def fig_sensitivity(breakage: pd.DataFrame, fits: dict, stem, l_values=None) -> 
 
 def fig_weibull(breakage: pd.DataFrame, fits: dict, stem) -> list[Path]:
     """Linearised Weibull plot ln ln(1/Ps) against ln Br per lithology, inset m against g h."""
-    fig, ax = _new(figsize=(8.2, 4.8))
-    ax = ax[0, 0]
-    liths = sorted(breakage["lithology"].unique())
-    style = _style(liths)
+    fig, ax, liths, style = _lithology_axes(breakage, figsize=(8.2, 4.8))
     fails = []
     xy = []  # data in data coordinates, to place the inset where it hides nothing
     for lith in liths:

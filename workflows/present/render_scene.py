@@ -28,6 +28,7 @@ from matplotlib import colormaps, colors
 
 from ..analysis.reading import density_from_params, read_pvd, read_vtk_bodies, read_vtk_mesh, snapshot_time
 from ..run.rundir import read_params
+from ..scene import kind as kinds
 
 COLOR_MODES = ("generation", "size")
 #: generation k is drawn in GENERATION_COLORS[k] (the last colour repeats for deeper generations)
@@ -183,7 +184,7 @@ class Stage:
     """What every picture of one run looks at (metres)."""
 
     focal: np.ndarray             # the impact point: bed top above the bed centre (or the particle)
-    block_size_m: float           # D (rockfall) or d (drop-weight)
+    block_size_m: float           # the rock's size (the scene kind's size_field: D, d)
     half_width_m: float           # half the picture width in the picture plane
     cut_radius_m: float           # bed spheres nearer the impact axis than this, camera side, are not drawn
     others_are_bed: bool          # the generation -1 spheres are a bed (else: the ball)
@@ -205,11 +206,11 @@ def make_stage(run_dir, snapshots=(), aspect=4.0 / 3.0) -> Stage:
     The picture is at least 2.6 D wide (the block and its crater), at most the bed's width.
     """
     params = read_params(run_dir)
-    scene = params.get("scene", "rockfall")
-    D = float(params.get("block_size_m") or params.get("particle_size_m") or 1.0)
+    kind = kinds.of_params(params)
+    D = kind.rock_size_m(params)
     snaps = list(snapshots)
     bed = next((s.others for s in snaps if s.others is not None), None)
-    if scene == "rockfall" and bed is not None:
+    if kind.frame_on_bed and bed is not None:
         pts, r = np.asarray(bed.points), np.asarray(bed.point_data["radius"])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         focal = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, float((pts[:, 2] + r).max())])

@@ -123,126 +123,158 @@ def _contact_sheet_lines(figure_paths) -> list[str]:
     return out
 
 
-def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
-    """The Markdown text of the report."""
-    names = {Path(p).name for p in figure_paths}
-    s = fits.get("settings", {})
-    L = ["# Rockfall fragmentation: relative breakage and scaling laws", ""]
+def _header_lines(breakage: pd.DataFrame, fits: dict) -> list[str]:
+    """The title, the runs analysed per lithology and the runs skipped (the first 20)."""
     counts = breakage.groupby("lithology").size().to_dict() if len(breakage) else {}
-    L.append(f"Runs analysed: **{len(breakage)}** "
+    lines = ["# Rockfall fragmentation: relative breakage and scaling laws", "",
+             f"Runs analysed: **{len(breakage)}** "
              f"({', '.join(f'{k}: {v}' for k, v in counts.items()) or 'none'}); "
-             f"skipped: {len(fits.get('skipped', []))}.")
-    for sk in fits.get("skipped", [])[:20]:
-        L.append(f"- skipped `{sk['run_dir']}`: {sk['reason']}")
-    dm = f"d_min_m = {s['d_min_m']:g} m" if s.get("d_min_m") else f"dm = {s.get('d_min_ratio', 1e-3):g} dM"
-    dfr = s.get("fractal_dimension", 2.5)
-    fu_kind = s.get("ultimate", "fractal")
-    ratio = s.get("d_min_ratio", 1e-3)      # Bp of a single block in closed form (none for the model's Fu)
-    bp_closed = None if s.get("d_min_m") else {"hardin": -math.log(ratio),
-                                               "fractal": (1 - ratio ** (3 - dfr)) / (3 - dfr)}.get(fu_kind)
+             f"skipped: {len(fits.get('skipped', []))}."]
+    lines += [f"- skipped `{sk['run_dir']}`: {sk['reason']}" for sk in fits.get("skipped", [])[:20]]
+    return lines
+
+
+def _method_lines(breakage: pd.DataFrame, settings: dict) -> list[str]:
+    """How the numbers were made: sizes, F0 / Fc / Fu, Bp and its closed form, l, the intervals."""
+    dm = (f"d_min_m = {settings['d_min_m']:g} m" if settings.get("d_min_m")
+          else f"dm = {settings.get('d_min_ratio', 1e-3):g} dM")
+    dfr = settings.get("fractal_dimension", 2.5)
+    fu_kind = settings.get("ultimate", "fractal")
+    ratio = settings.get("d_min_ratio", 1e-3)      # Bp of a single block in closed form (none for the model's Fu)
+    bp_closed = None if settings.get("d_min_m") else {"hardin": -math.log(ratio),
+                                                      "fractal": (1 - ratio ** (3 - dfr)) / (3 - dfr)}.get(fu_kind)
     fu_text = {"hardin": "Fu = all mass finer than dm (Hardin 1985: the finest grading the size range holds), "
                          "so 0 ≤ Br ≤ 1 for every run",
                "model": "Fu = the breakage model's ultimate distribution (the block broken once at t10 = A, its "
                         "t_n progeny curve), so one breakage gives Br <= 1 on average"}.get(
         fu_kind, f"Fu = fractal (d/dM)^(3 − D_f) with D_f = {dfr:g}")
     bp_form = {"hardin": "Bp = ln(dM/dm)", "fractal": "Bp = [1 − (dm/dM)^(3 − D_f)]/(3 − D_f)"}.get(fu_kind)
-    L += ["", "## How the numbers were made", "",
-          f"- Sizes: equivalent-sphere diameters d = (6V/π)^(1/3). F0 = the block (one size, dM), "
-          f"Fc = fragments plus fines, {fu_text}, on a log grid from "
-          f"{dm} to dM ({s.get('n_grid')} points); Br and Bp by paper Eq. 12, trapezoids in ln d.",
-          ("- Bp depends on the size range chosen and on Fu; with the model's Fu it is the same for every "
-           "run of one lithology (a single block, a fixed relative size range), so η is Br times a "
-           "constant per lithology." if bp_form is None else
-           f"- Bp depends on the size range chosen: for a single block and this Fu, {bp_form}"
-           + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
-              f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else ".")),
-          "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
-          *(_data_notes(breakage)),
-          f"- 95 % intervals: nonparametric bootstrap over runs ({s.get('n_boot')} resamples, seed "
-          f"{s.get('seed')}, percentile); fits.json also gives covariance / asymptotic intervals (`ci95_cov`).",
-          ""]
-    # saturation
-    L += ["## Relative breakage against length ratio", "", _fig(names, "br_vs_l",
-          "Br against l = h/D per lithology, with the fitted saturation curves Br = a(1 − exp(−b l))."),
-          *_contact_sheet_lines(figure_paths),
-          "| lithology | n | a [95 %] | b [95 %] | R² [95 %] |", "|---|---|---|---|---|"]
-    for lith, f in fits.get("saturation", {}).items():
-        if f.get("ok"):
-            a, b = f["params"]["a"], f["params"]["b"]
-            L.append(f"| {lith} | {f['n']} | {_g(a['value'])} {_ci(a)} | {_g(b['value'])} {_ci(b)} | {_r2_text(f)} |")
+    return ["", "## How the numbers were made", "",
+            f"- Sizes: equivalent-sphere diameters d = (6V/π)^(1/3). F0 = the block (one size, dM), "
+            f"Fc = fragments plus fines, {fu_text}, on a log grid from "
+            f"{dm} to dM ({settings.get('n_grid')} points); Br and Bp by paper Eq. 12, trapezoids in ln d.",
+            ("- Bp depends on the size range chosen and on Fu; with the model's Fu it is the same for every "
+             "run of one lithology (a single block, a fixed relative size range), so η is Br times a "
+             "constant per lithology." if bp_form is None else
+             f"- Bp depends on the size range chosen: for a single block and this Fu, {bp_form}"
+             + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
+                f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else ".")),
+            "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
+            *(_data_notes(breakage)),
+            f"- 95 % intervals: nonparametric bootstrap over runs ({settings.get('n_boot')} resamples, seed "
+            f"{settings.get('seed')}, percentile); fits.json also gives covariance / asymptotic intervals (`ci95_cov`).",
+            ""]
+
+
+def _saturation_lines(names: set, figure_paths, fits: dict) -> list[str]:
+    """Br against l: the figure, the contact sheets and the table of the saturation fits."""
+    lines = ["## Relative breakage against length ratio", "", _fig(names, "br_vs_l",
+             "Br against l = h/D per lithology, with the fitted saturation curves Br = a(1 − exp(−b l))."),
+             *_contact_sheet_lines(figure_paths),
+             "| lithology | n | a [95 %] | b [95 %] | R² [95 %] |", "|---|---|---|---|---|"]
+    for lith, fit in fits.get("saturation", {}).items():
+        if fit.get("ok"):
+            a, b = fit["params"]["a"], fit["params"]["b"]
+            lines.append(f"| {lith} | {fit['n']} | {_g(a['value'])} {_ci(a)} | {_g(b['value'])} {_ci(b)} | "
+                         f"{_r2_text(fit)} |")
         else:
-            L.append(f"| {lith} | – | fit not possible: {f.get('reason')} | | |")
-    L += ["", "Paper: the saturation form is reported per lithology, but a and b are not given numerically, "
-          "so only the form can be compared.", ""]
-    # master curve
+            lines.append(f"| {lith} | – | fit not possible: {fit.get('reason')} | | |")
+    return lines + ["", "Paper: the saturation form is reported per lithology, but a and b are not given numerically, "
+                    "so only the form can be compared.", ""]
+
+
+def _master_curve_lines(names: set, breakage: pd.DataFrame, fits: dict) -> list[str]:
+    """The master curve (Eq. 13) against the paper's, what the data say about it, the Br-Bp sensitivity."""
     mc = fits.get("master_curve", {})
-    p = PAPER["master_curve"]
-    L += ["## Master curve η = k1 l^k2 (paper Eq. 13)", "", _fig(names, "eta_collapse",
-          "η = Br/[1 − exp(−Bp)] against l, all lithologies; solid: this study's fit; dashed: the paper's curve."),
-          "| constant | this study [95 %] | paper |", "|---|---|---|"]
+    paper = PAPER["master_curve"]
+    lines = ["## Master curve η = k1 l^k2 (paper Eq. 13)", "", _fig(names, "eta_collapse",
+             "η = Br/[1 − exp(−Bp)] against l, all lithologies; solid: this study's fit; dashed: the paper's curve."),
+             "| constant | this study [95 %] | paper |", "|---|---|---|"]
     if mc.get("ok"):
         k1, k2 = mc["params"]["k1"], mc["params"]["k2"]
-        L += [f"| k1 | {_g(k1['value'])} {_ci(k1)} | {p['k1']} |",
-              f"| k2 | {_g(k2['value'])} {_ci(k2)} | {p['k2']} |",
-              f"| R² [95 %] | {_r2_text(mc)} (n = {mc['n']}) | > {p['r2_min']} |", "",
-              "- " + _against(k1, p["k1"], "k1"), "- " + _against(k2, p["k2"], "k2"),
-              f"- R² = {_g(mc['r2'], '.4f')} is {'above' if (mc['r2'] or 0) > p['r2_min'] else 'below'} "
-              f"the paper's {p['r2_min']}."]
+        lines += [f"| k1 | {_g(k1['value'])} {_ci(k1)} | {paper['k1']} |",
+                  f"| k2 | {_g(k2['value'])} {_ci(k2)} | {paper['k2']} |",
+                  f"| R² [95 %] | {_r2_text(mc)} (n = {mc['n']}) | > {paper['r2_min']} |", "",
+                  "- " + _against(k1, paper["k1"], "k1"), "- " + _against(k2, paper["k2"], "k2"),
+                  f"- R² = {_g(mc['r2'], '.4f')} is {'above' if (mc['r2'] or 0) > paper['r2_min'] else 'below'} "
+                  f"the paper's {paper['r2_min']}."]
         if mc.get("note"):
-            L.append(f"- {mc['note']}.")
+            lines.append(f"- {mc['note']}.")
     else:
-        L += [f"| k1, k2 | fit not possible: {mc.get('reason')} | {p['k1']}, {p['k2']} |"]
-    L += ["", "### What the data say about the master curve", "", *master_curve_evidence(breakage)]
-    L += ["", "## Sensitivity of Br to Bp", "", _fig(names, "sensitivity_br_bp",
-          "Br = η(l)[1 − exp(−Bp)] for several l: solid this study's master curve, dashed the paper's; points: runs."),
-          ""]
-    # Weibull
-    L += ["## Weibull analysis of Br (paper Eqs. 14-17)", "", _fig(names, "weibull",
-          "Linearised Weibull plot ln ln(1/Ps) against ln Br (Bernard median rank), inset m against mean g h."),
-          "| lithology | n | m lin. [95 %] | Br0 lin. [95 %] | R² lin. [95 %] | m MLE [95 %] | λ MLE [95 %] | KS p |",
-          "|---|---|---|---|---|---|---|---|"]
-    for lith, f in fits.get("weibull_linearised", {}).items():
-        g = fits.get("weibull_mle", {}).get(lith, {})
-        if f.get("ok"):
-            m, b0 = f["params"]["m"], f["params"]["Br0"]
-            mle = (f"{_g(g['params']['m']['value'])} {_ci(g['params']['m'])} | "
-                   f"{_g(g['params']['lambda']['value'])} {_ci(g['params']['lambda'])} | {_g(g.get('ks_pvalue'), '.2f')}"
-                   if g.get("ok") else f"not possible: {g.get('reason')} | | ")
-            L.append(f"| {lith} | {f['n']} | {_g(m['value'])} {_ci(m)} | {_g(b0['value'])} {_ci(b0)} | "
-                     f"{_r2_text(f)} | {mle} |")
-        else:
-            L.append(f"| {lith} | – | fit not possible: {f.get('reason')} | | | | | |")
+        lines += [f"| k1, k2 | fit not possible: {mc.get('reason')} | {paper['k1']}, {paper['k2']} |"]
+    return lines + ["", "### What the data say about the master curve", "", *master_curve_evidence(breakage),
+                    "", "## Sensitivity of Br to Bp", "", _fig(names, "sensitivity_br_bp",
+                    "Br = η(l)[1 − exp(−Bp)] for several l: solid this study's master curve, dashed the paper's; "
+                    "points: runs."), ""]
+
+
+def _weibull_table_lines(fits: dict) -> list[str]:
+    """One row per lithology: the linearised and the maximum-likelihood Weibull fits."""
+    lines = []
+    for lith, lin in fits.get("weibull_linearised", {}).items():
+        mle = fits.get("weibull_mle", {}).get(lith, {})
+        if not lin.get("ok"):
+            lines.append(f"| {lith} | – | fit not possible: {lin.get('reason')} | | | | | |")
+            continue
+        m, b0 = lin["params"]["m"], lin["params"]["Br0"]
+        mle_text = (f"{_g(mle['params']['m']['value'])} {_ci(mle['params']['m'])} | "
+                    f"{_g(mle['params']['lambda']['value'])} {_ci(mle['params']['lambda'])} | "
+                    f"{_g(mle.get('ks_pvalue'), '.2f')}" if mle.get("ok") else f"not possible: {mle.get('reason')} | | ")
+        lines.append(f"| {lith} | {lin['n']} | {_g(m['value'])} {_ci(m)} | {_g(b0['value'])} {_ci(b0)} | "
+                     f"{_r2_text(lin)} | {mle_text} |")
+    return lines
+
+
+def _weibull_m_lines(fits: dict) -> list[str]:
+    """The Weibull modulus m against the mean specific energy and against Emin,ref."""
+    me = fits.get("weibull_m_vs_energy", {})
+    fit = me.get("fit", {})
+    if fit.get("ok"):
+        c1 = fit["params"]["c1"]
+        sign = "positive" if c1["value"] > 0 else "negative"
+        lines = [f"m against mean g h: slope {_g(c1['value'])} per J/kg {_ci(c1)}, R² = {_g(fit['r2'], '.3f')}. "
+                 "The paper reads its inset as higher specific impact energy giving lower dispersion, i.e. a larger m "
+                 f"(a positive slope); the slope here is {sign}."]
+    else:
+        lines = [f"m against mean g h: line fit not possible: {fit.get('reason', 'no data')}."]
+    fit_e = me.get("fit_against_e_min_ref", {})
+    if fit_e.get("ok"):
+        c1 = fit_e["params"]["c1"]
+        lines.append(f"m against the lithology's Emin,ref (Table 3): slope {_g(c1['value'])} per J/kg {_ci(c1)}, "
+                     f"R² = {_g(fit_e['r2'], '.3f')} ({fit_e['n']} lithologies).")
+    elif me.get("points"):
+        lines.append(f"m against Emin,ref (Table 3): line fit not possible: {fit_e.get('reason', 'no data')}.")
+    return lines
+
+
+def _weibull_lines(names: set, fits: dict) -> list[str]:
+    """The Weibull analysis (Eqs. 14-17): figure, table, R² against the paper's, m's trends, histograms."""
+    lines = ["## Weibull analysis of Br (paper Eqs. 14-17)", "", _fig(names, "weibull",
+             "Linearised Weibull plot ln ln(1/Ps) against ln Br (Bernard median rank), inset m against mean g h."),
+             "| lithology | n | m lin. [95 %] | Br0 lin. [95 %] | R² lin. [95 %] | m MLE [95 %] | λ MLE [95 %] | KS p |",
+             "|---|---|---|---|---|---|---|---|", *_weibull_table_lines(fits)]
     r2s = [f["r2"] for f in fits.get("weibull_linearised", {}).values() if f.get("ok") and f.get("r2") is not None]
     pw = PAPER["weibull_linearised"]["r2_min"]
     if r2s:
-        L += ["", f"Paper: linearised R² > {pw} for every lithology; here R² ranges "
-              f"{min(r2s):.4f} to {max(r2s):.4f} ({sum(r > pw for r in r2s)} of {len(r2s)} above {pw}). "
-              "The paper gives m only graphically (inset), so m is not compared numerically."]
-    me = fits.get("weibull_m_vs_energy", {})
-    mef = me.get("fit", {})
-    if mef.get("ok"):
-        c1 = mef["params"]["c1"]
-        sign = "positive" if c1["value"] > 0 else "negative"
-        L.append(f"m against mean g h: slope {_g(c1['value'])} per J/kg {_ci(c1)}, R² = {_g(mef['r2'], '.3f')}. "
-                 "The paper reads its inset as higher specific impact energy giving lower dispersion, i.e. a larger m "
-                 f"(a positive slope); the slope here is {sign}.")
-    else:
-        L.append(f"m against mean g h: line fit not possible: {mef.get('reason', 'no data')}.")
-    mee = me.get("fit_against_e_min_ref", {})
-    if mee.get("ok"):
-        c1 = mee["params"]["c1"]
-        L.append(f"m against the lithology's Emin,ref (Table 3): slope {_g(c1['value'])} per J/kg {_ci(c1)}, "
-                 f"R² = {_g(mee['r2'], '.3f')} ({mee['n']} lithologies).")
-    elif me.get("points"):
-        L.append(f"m against Emin,ref (Table 3): line fit not possible: {mee.get('reason', 'no data')}.")
-    L += ["", _fig(names, "br_histograms", "Histograms of Br per lithology with the fitted Weibull densities "
-                                          "(solid: maximum likelihood; dashed: linearised)."),
-          "", "## Fragment size distributions", "",
-          _fig(names, "size_distributions", "Cumulative mass passing against d for every run (colour: l); "
-                                            "F0 dotted, Fu dashed."), ""]
-    L += ["Files: `breakage.csv` (one row per run), `fits.json` (every constant, interval, R², method and the "
-          "paper's values), `figures/`.", ""]
-    return "\n".join(L)
+        lines += ["", f"Paper: linearised R² > {pw} for every lithology; here R² ranges "
+                  f"{min(r2s):.4f} to {max(r2s):.4f} ({sum(r > pw for r in r2s)} of {len(r2s)} above {pw}). "
+                  "The paper gives m only graphically (inset), so m is not compared numerically."]
+    return lines + _weibull_m_lines(fits) + ["", _fig(names, "br_histograms", "Histograms of Br per lithology with "
+                                            "the fitted Weibull densities (solid: maximum likelihood; dashed: linearised).")]
+
+
+def render_report(breakage: pd.DataFrame, fits: dict, figure_paths=()) -> str:
+    """The Markdown text of the report: one function per section."""
+    names = {Path(p).name for p in figure_paths}
+    lines = _header_lines(breakage, fits) + _method_lines(breakage, fits.get("settings", {}))
+    lines += _saturation_lines(names, figure_paths, fits) + _master_curve_lines(names, breakage, fits)
+    lines += _weibull_lines(names, fits)
+    lines += ["", "## Fragment size distributions", "",
+              _fig(names, "size_distributions", "Cumulative mass passing against d for every run (colour: l); "
+                                                "F0 dotted, Fu dashed."), "",
+              "Files: `breakage.csv` (one row per run), `fits.json` (every constant, interval, R², method and the "
+              "paper's values), `figures/`.", ""]
+    return "\n".join(lines)
 
 
 def write_report(out_dir, breakage: pd.DataFrame, fits: dict, figure_paths=()) -> Path:

@@ -24,6 +24,8 @@ from PIL import Image, ImageDraw, ImageFont
 from ..core.atomic_io import write_bytes_atomic
 from ..analysis.reading import fines_mass_kg
 from ..run.rundir import FIGURES_DIR, read_params, run_status
+from ..scene import kind as kinds
+from ..scene.kind import format_length
 from .render_scene import (GENERATION_COLORS, SIZE_CMAP, SceneRenderer, Snapshot, Stage, check_color_by,
                            load_snapshots, make_stage)
 
@@ -43,11 +45,7 @@ def _font(size: int, bold: bool = False) -> ImageFont.FreeTypeFont:
 class RunLabel:
     """What a picture says about its run (from params.json, breakage.json and the analysis)."""
 
-    scene: str
-    lithology: str
-    size_m: float            # D (rockfall) or d (drop-weight)
-    height_m: float | None   # h; a drop-weight test has an impact velocity instead
-    velocity_m_per_s: float | None
+    title: str               # the scene kind's headline: kind, lithology and the run's axes
     seed: int | None
     br: float | None         # the run's Br (None: not computed, e.g. the run did not complete)
     initial_mass_kg: float | None
@@ -55,18 +53,9 @@ class RunLabel:
     run_dir: Path | None = None
 
     def headline(self) -> str:
-        size = _length(self.size_m)
-        if self.scene == "drop-weight":
-            what = f"Drop-weight, {self.lithology}: d = {size}, v = {self.velocity_m_per_s:g} m/s"
-        else:
-            what = f"Rockfall, {self.lithology}: D = {size}, h = {self.height_m:g} m"
         seed = f", seed {self.seed}" if self.seed is not None else ""
         br = f", Br = {self.br:.3f}" if self.br is not None and math.isfinite(self.br) else ", Br: n/a"
-        return what + seed + br
-
-
-def _length(x_m: float) -> str:
-    return f"{x_m * 1000:g} mm" if x_m < 0.1 else f"{x_m:g} m"
+        return self.title + seed + br
 
 
 def run_label(run_dir, br: float | None = None) -> RunLabel:
@@ -84,11 +73,8 @@ def run_label(run_dir, br: float | None = None) -> RunLabel:
     if bj.exists():
         m0 = json.loads(bj.read_text()).get("initial_rock_mass_kg")
     brk = p.get("breakage") or {}
-    return RunLabel(scene=p.get("scene", "rockfall"), lithology=p.get("lithology", "?"),
-                    size_m=float(p.get("block_size_m") or p.get("particle_size_m") or float("nan")),
-                    height_m=p.get("height_m"), velocity_m_per_s=p.get("velocity_m_per_s"), seed=p.get("seed"),
-                    br=br, initial_mass_kg=m0, d_min_m=brk.get("min_fragment_size_m") if brk.get("enabled") else None,
-                    run_dir=run_dir)
+    return RunLabel(title=kinds.of_params(p).headline(p), seed=p.get("seed"), br=br, initial_mass_kg=m0,
+                    d_min_m=brk.get("min_fragment_size_m") if brk.get("enabled") else None, run_dir=run_dir)
 
 
 # --------------------------------------------------------------------------- the bands
@@ -104,7 +90,7 @@ def _scale_bar(draw, x, y, m_per_px: float, max_px: int):
     draw.rectangle([x, y, x + px, y + 5], fill=INK)
     for xx in (x, x + px):
         draw.line([xx, y - 4, xx, y + 9], fill=INK, width=2)
-    draw.text((x, y + 12), f"{_length(length_m)} (picture plane)", fill=INK, font=_font(13))
+    draw.text((x, y + 12), f"{format_length(length_m)} (picture plane)", fill=INK, font=_font(13))
     return px
 
 
@@ -128,8 +114,8 @@ def _color_key(draw, x, y, width, color_by: str, generations, norm):
     for i in range(bar_w):
         draw.line([x + i, y + 17, x + i, y + 29], fill=tuple(int(255 * c) for c in cmap(i / (bar_w - 1))[:3]))
     draw.rectangle([x, y + 17, x + bar_w, y + 29], outline=INK)
-    draw.text((x, y + 32), _length(norm.vmin), fill=INK, font=f)
-    hi = _length(norm.vmax)
+    draw.text((x, y + 32), format_length(norm.vmin), fill=INK, font=f)
+    hi = format_length(norm.vmax)
     draw.text((x + bar_w - draw.textlength(hi, font=f), y + 32), hi, fill=INK, font=f)
 
 
@@ -138,7 +124,7 @@ def _fines_bar(draw, x, y, width, drawn_kg: float, fines_kg: float, m0_kg: float
     total = m0_kg if m0_kg and m0_kg > 0 else drawn_kg + fines_kg
     if not total > 0:
         return
-    below = f" < {_length(d_min_m)}" if d_min_m else ""
+    below = f" < {format_length(d_min_m)}" if d_min_m else ""
     draw.text((x, y - 2), f"fines{below}: {fines_kg / total:.1%}", fill=INK, font=f)
     x1 = x
     for frac, col in ((drawn_kg / total, DRAWN_COLOR), (fines_kg / total, FINES_COLOR)):

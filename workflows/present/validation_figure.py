@@ -34,43 +34,9 @@ def plot_validation(results: list, out_base, ensemble: list | None = None) -> li
     else:
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 6.4))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    any_synth = False
     for i, (ev, ibsd, blocks) in enumerate(results):
-        c = colors[i % len(colors)]
-        any_synth |= ibsd.synthetic
-        ok = [b for b in blocks if b.status == "completed"]
-        frags = np.sort(np.concatenate([b.fragment_volumes_m3 for b in ok]))[::-1] if ok else np.empty(0)
-        if frags.size:
-            ax.loglog(frags, np.arange(1, frags.size + 1), "o", ms=3.5, color=c,
-                      label=f"{ev.location}: simulated RBSD ({frags.size} bodies)")
-        ups = np.concatenate([b.fines_class_upper_m for b in ok]) if ok else np.empty(0)
-        vols = np.concatenate([b.fines_class_volume_m3 for b in ok]) if ok else np.empty(0)
-        if vols.size and vols.sum() > 0:   # N(>= v) of bodies and fines, down to two decades below detection
-            top = max(float(frags.max()) if frags.size else 0.0, float(np.pi / 6 * ups.max() ** 3))
-            vv = np.geomspace(0.01 * ev.min_measured_volume_m3, top, 80)
-            nn = [pieces_at_least(frags, ups, vols, v) for v in vv]
-            ax.loglog(vv, nn, ":", color=c, lw=1.3,
-                      label=f"{ev.location}: bodies + fines (fines counted by size class)")
-        iv = np.sort(ibsd.volumes_m3)[::-1]
-        ax.step(iv, np.arange(1, iv.size + 1), "--", where="post", color=c, lw=1,
-                label=f"{ev.location}: IBSD{' (synthetic)' if ibsd.synthetic else ''}")
-        ax.loglog([ev.max_measured_volume_m3, ev.min_measured_volume_m3], [1, ev.rbsd_measured_blocks],
-                  "s", color=c, mfc="none", ms=8, mew=1.5,
-                  label=f"{ev.location}: Table 1 largest (N=1) and smallest (N={ev.rbsd_measured_blocks})")
-        # panel b
-        d0 = d_eq_from_volume([b.initial_volume_m3 for b in ok]) if ok else np.empty(0)
-        if ok:
-            vstar = normalised_impact_velocity(ev.total_impact_height_m, d0)
-            bx.plot(vstar, [max(b.n_large, 0) for b in ok], "o", mfc="none", color=c, ms=5,
-                    label=f"{ev.location}: simulated, per in-situ block")
-        d_w = float(np.sum(ibsd.volumes_m3 * d_eq_from_volume(ibsd.volumes_m3)) / np.sum(ibsd.volumes_m3))
-        ve = float(normalised_impact_velocity(ev.total_impact_height_m, d_w))
-        n_det = int(np.count_nonzero(frags >= ev.min_measured_volume_m3))
-        bx.plot([ve], [ev.rbsd_measured_blocks], "s", color=c, ms=8,
-                label=f"{ev.location}: Table 1 measured blocks (all sizes)")
-        if ok:
-            bx.plot([ve], [n_det], "o", color=c, ms=8,
-                    label=f"{ev.location}: simulated blocks >= {ev.min_measured_volume_m3:g} m3")
+        _event_panels(ax, bx, ev, ibsd, blocks, colors[i % len(colors)])
+    any_synth = any(ibsd.synthetic for _, ibsd, _ in results)
     if results:
         ax.set_xlim(left=0.01 * min(ev.min_measured_volume_m3 for ev, _, _ in results))
     ax.set_xlabel("block volume V (m$^3$)")
@@ -95,6 +61,43 @@ def plot_validation(results: list, out_base, ensemble: list | None = None) -> li
     paths = save_figure(fig, out_base)
     plt.close(fig)
     return paths
+
+
+def _event_panels(ax, bx, ev, ibsd, blocks, c) -> None:
+    """One event on panel a (RBSD, bodies + fines, IBSD, Table 1's ends) and panel b (blocks against v*)."""
+    ok = [b for b in blocks if b.status == "completed"]
+    frags = np.sort(np.concatenate([b.fragment_volumes_m3 for b in ok]))[::-1] if ok else np.empty(0)
+    if frags.size:
+        ax.loglog(frags, np.arange(1, frags.size + 1), "o", ms=3.5, color=c,
+                  label=f"{ev.location}: simulated RBSD ({frags.size} bodies)")
+    ups = np.concatenate([b.fines_class_upper_m for b in ok]) if ok else np.empty(0)
+    vols = np.concatenate([b.fines_class_volume_m3 for b in ok]) if ok else np.empty(0)
+    if vols.size and vols.sum() > 0:   # N(>= v) of bodies and fines, down to two decades below detection
+        top = max(float(frags.max()) if frags.size else 0.0, float(np.pi / 6 * ups.max() ** 3))
+        vv = np.geomspace(0.01 * ev.min_measured_volume_m3, top, 80)
+        nn = [pieces_at_least(frags, ups, vols, v) for v in vv]
+        ax.loglog(vv, nn, ":", color=c, lw=1.3,
+                  label=f"{ev.location}: bodies + fines (fines counted by size class)")
+    iv = np.sort(ibsd.volumes_m3)[::-1]
+    ax.step(iv, np.arange(1, iv.size + 1), "--", where="post", color=c, lw=1,
+            label=f"{ev.location}: IBSD{' (synthetic)' if ibsd.synthetic else ''}")
+    ax.loglog([ev.max_measured_volume_m3, ev.min_measured_volume_m3], [1, ev.rbsd_measured_blocks],
+              "s", color=c, mfc="none", ms=8, mew=1.5,
+              label=f"{ev.location}: Table 1 largest (N=1) and smallest (N={ev.rbsd_measured_blocks})")
+    # panel b
+    d0 = d_eq_from_volume([b.initial_volume_m3 for b in ok]) if ok else np.empty(0)
+    if ok:
+        vstar = normalised_impact_velocity(ev.total_impact_height_m, d0)
+        bx.plot(vstar, [max(b.n_large, 0) for b in ok], "o", mfc="none", color=c, ms=5,
+                label=f"{ev.location}: simulated, per in-situ block")
+    d_w = float(np.sum(ibsd.volumes_m3 * d_eq_from_volume(ibsd.volumes_m3)) / np.sum(ibsd.volumes_m3))
+    ve = float(normalised_impact_velocity(ev.total_impact_height_m, d_w))
+    n_det = int(np.count_nonzero(frags >= ev.min_measured_volume_m3))
+    bx.plot([ve], [ev.rbsd_measured_blocks], "s", color=c, ms=8,
+            label=f"{ev.location}: Table 1 measured blocks (all sizes)")
+    if ok:
+        bx.plot([ve], [n_det], "o", color=c, ms=8,
+                label=f"{ev.location}: simulated blocks >= {ev.min_measured_volume_m3:g} m3")
 
 
 def _ensemble_panel(cx, ensemble: list, colors) -> None:

@@ -129,7 +129,7 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
     settling the beds that are not cached yet. Returns the files written."""
     from breakage_plugin import load_material
 
-    from ..scene.specs import RockfallSpec
+    from ..scene.kinds.rockfall import RockfallSpec
 
     out = shipped_dir(repo_root)
     out.mkdir(parents=True, exist_ok=True)

@@ -2,14 +2,16 @@
 
 A chunk is many trials in one YADE process (``yade_scripts/drop_weight_campaign.py``);
 it resumes at the first missing trial, so a crashed (seen: ``malloc(): unaligned fastbin
-chunk``) or hung chunk is relaunched, at most ``max_launches`` times. A trial that took
-the process down twice is recorded as failed by the campaign script itself.
+chunk``) or hung chunk is relaunched, at most ``max_launches`` times (``run.retry``, the one
+retry policy). A trial that took the process down twice is recorded as failed by the campaign
+script itself.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from .launcher import launch, yade_command, yade_env
+from .retry import CHUNK_LAUNCHES, relaunch_chunk
 
 #: what a chunk writes when every trial is done
 CAMPAIGN_DONE = "campaign_done.json"
@@ -26,15 +28,13 @@ def run_chunk(task: dict, sweep_dir=None, stop_event=None) -> dict:
     """
     chunk_dir = Path(task["chunk_dir"])
     timeout_s = task.get("timeout_s")
-    max_launches = int(task.get("max_launches", 6))
+    max_launches = int(task.get("max_launches", CHUNK_LAUNCHES))
     yade_cmd = task.get("yade_cmd", "yade")
-    out = None
-    launches = 0
-    while launches < max_launches:
+    launches = 1
+    out = _launch_once(chunk_dir, timeout_s, yade_cmd)
+    while relaunch_chunk(out["ok"], out["timed_out"], launches, max_launches):
         launches += 1
         out = _launch_once(chunk_dir, timeout_s, yade_cmd)
-        if out["ok"] or out["message"].startswith("timed out"):
-            break
     out["launches"] = launches
     return out
 
@@ -48,4 +48,5 @@ def _launch_once(chunk_dir: Path, timeout_s: float | None, yade_cmd: str, stall_
     msg = "completed" if ok else (f"timed out after {timeout_s} s" if res.timed_out else
                                   f"stalled: no progress for {stall_s:g} s (killed)" if res.stalled else
                                   f"exit code {rc}; see {chunk_dir / 'log.txt'}")
-    return {"chunk": chunk_dir.name, "ok": ok, "exit_code": rc, "wall_s": res.wall_s, "message": msg}
+    return {"chunk": chunk_dir.name, "ok": ok, "exit_code": rc, "wall_s": res.wall_s, "message": msg,
+            "timed_out": res.timed_out}

@@ -181,17 +181,25 @@ def check_recorded_outputs(run_dir, marker: dict | None = None) -> str | None:
     return check_inputs(run_dir, marker) or _check_mass_balance(run_dir, marker, actual)
 
 
+def _recorded_file(run_dir: Path, name: str, rec, recorded: str) -> tuple:
+    """(the bytes of the file ``name`` the completion marker records as ``rec``, None), or (None, what
+    is wrong: the record is not an object, the file is missing or unreadable)."""
+    if not isinstance(rec, dict):
+        return None, f"{COMPLETION_MARKER}: its record of {name} is not a JSON object"
+    p = Path(run_dir) / name
+    if not p.is_file():
+        return None, f"{name}: missing ({COMPLETION_MARKER} records {recorded})"
+    try:
+        return p.read_bytes(), None
+    except OSError as exc:
+        return None, f"{name}: unreadable: {exc.strerror}"
+
+
 def _check_table(run_dir: Path, name: str, rec) -> str | None:
     """What is wrong with one recorded output table (None: it is what the run wrote)."""
-    p = run_dir / name
-    if not isinstance(rec, dict):
-        return f"{COMPLETION_MARKER}: its record of {name} is not a JSON object"
-    if not p.is_file():
-        return f"{name}: missing ({COMPLETION_MARKER} records it)"
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        return f"{name}: unreadable: {exc.strerror}"
+    data, bad = _recorded_file(run_dir, name, rec, "it")
+    if bad:
+        return bad
     want_rows = rec.get("rows")
     if name.endswith(".csv") and want_rows is not None:
         n_nl = data.count(b"\n")
@@ -231,14 +239,9 @@ def check_inputs(run_dir, marker: dict) -> str | None:
             if p.exists():
                 return f"{name}: not among the inputs {COMPLETION_MARKER} records (put there after the run?)"
             continue
-        if not isinstance(rec, dict):
-            return f"{COMPLETION_MARKER}: its record of {name} is not a JSON object"
-        if not p.is_file():
-            return f"{name}: missing ({COMPLETION_MARKER} records the one the run read)"
-        try:
-            data = p.read_bytes()
-        except OSError as exc:
-            return f"{name}: unreadable: {exc.strerror}"
+        data, bad = _recorded_file(run_dir, name, rec, "the one the run read")
+        if bad:
+            return bad
         sha = hashlib.sha256(data).hexdigest()
         if sha != rec.get("sha256"):
             field = _params_change(data, marker.get("params")) if name == PARAMS_JSON else ""

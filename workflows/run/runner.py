@@ -22,14 +22,17 @@ from .. import __version__
 from ..core.atomic_io import write_json_atomic, write_text_atomic
 from ..core.outpaths import usable_dir
 from ..core.paths import REPO_ROOT
-from ..scene.scriptgen import scene_script
+from ..scene import kind as kinds
+from ..scene.specs import scene_from_dict
+from . import engines
 from .bedcache import default_cache_dir, install_bed
-from .launcher import CRASH_SIGNALS, launch, yade_command, yade_env
+from .launcher import launch, yade_env
+from .retry import SCENE_CRASH_RETRIES, check_retries, relaunch_scene
 
 #: YADE's exit on these signals means it was stopped from outside (a stopped sweep, a user), not a failure
 STOP_SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
 from .outdir import claim, our_entries
-from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, SCENE_OUTPUTS, SCENE_PY, check_outputs,
+from .rundir import (COMPLETION_MARKER, FAILURE_MARKER, LOG_TXT, PARAMS_JSON, SCENE_OUTPUTS, check_outputs,
                      check_recorded_outputs, is_kept, read_marker, read_run_json, write_run_json)
 from .rundir import clear as _clear
 
@@ -66,8 +69,9 @@ def git_commit(repo_root: Path = REPO_ROOT) -> str | None:
 
 def prepare_run_dir(spec, run_dir, params: dict | None = None, *, bed_cache_dir=None, yade_cmd: str = "yade",
                     progress=None, repo_root=None, env: dict | None = None, monitors=()) -> dict | None:
-    """Write the inputs of a run: ``bed.npz`` (a rockfall: settled once, cached), ``params.json``,
-    each monitor's config file and ``scene.py``. Returns the bed's metadata (None without a bed).
+    """Write the inputs of a run: ``bed.npz`` (a kind with a settled bed: settled once, cached, by YADE
+    with ``yade_cmd``), ``params.json``, each monitor's config file and the engine's input (``scene.py``
+    for YADE). Returns the bed's metadata (None without a bed).
 
     Raises RuntimeError when the bed cannot be settled. Used by :func:`run_scene` and by the
     yade-batch export, so both write the same files.
@@ -76,40 +80,43 @@ def prepare_run_dir(spec, run_dir, params: dict | None = None, *, bed_cache_dir=
     run_dir = Path(run_dir)
     params = params if params is not None else spec.to_params(repo_root)
     bed = None
-    if spec.kind == "rockfall":
+    if kinds.get(spec.kind).settled_bed:
         bed = install_bed(params["bed"], params["material"], run_dir, bed_cache_dir, yade_cmd, progress, repo_root,
                           env if env is not None else yade_env(1))
     write_json_atomic(run_dir / PARAMS_JSON, params)
     for m in monitors:
         write_json_atomic(run_dir / m["config_file"], m.get("config", {}))
-    write_text_atomic(run_dir / SCENE_PY, scene_script(params, repo_root, monitors))
+    engine = engines.get(spec.engine)
+    write_text_atomic(run_dir / engine.input_name, engine.write_input(params, repo_root, monitors))
     return bed
 
 
 def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None, progress=None,
               threads: int = 1, yade_cmd: str = "yade", bed_cache_dir=None, repo_root=None,
-              crash_retries: int = 2, monitors=()) -> RunResult:
-    """Run ``spec`` (a DropWeightSpec or RockfallSpec) in the run directory ``out_dir``.
+              crash_retries: int = SCENE_CRASH_RETRIES, monitors=()) -> RunResult:
+    """Run ``spec`` (a spec of any registered scene kind) in its engine (``run.engines``) in the run
+    directory ``out_dir``.
 
     Bad input raises ValueError before anything is written, and so does a directory that holds
     anything of anyone else's (``run/outdir.claim``): a re-run replaces only the files of ours.
     A completed run there is kept (``skipped``, same inputs) or refused (other inputs) unless
     ``force``. ``progress`` (callable taking one str) receives the scene's progress lines.
     ``timeout_s`` kills YADE (and records a failed run) after that many seconds of wall time (per
-    attempt). A YADE process that dies on one of the launcher's ``CRASH_SIGNALS`` is relaunched
-    up to ``crash_retries`` times; each crashed attempt's log is kept as ``log.crash-N.txt`` and
+    attempt). A YADE process that crashes is relaunched up to ``crash_retries`` times (the one
+    retry policy, ``run.retry``); each crashed attempt's log is kept as ``log.crash-N.txt`` and
     listed under ``crashes`` in run.json. An interrupt (Ctrl-C, SIGTERM, SIGHUP) kills YADE's
     process group and leaves run.json "interrupted" before it propagates. ``monitors``: hooks
     for scene.py (``scene.scriptgen.scene_script``), each with its ``config`` written to its
-    ``config_file``. Returns a :class:`RunResult`.
+    ``config_file``. ``yade_cmd``: the YADE program (bed settling, and the scene when the engine is
+    YADE). Returns a :class:`RunResult`.
     """
     spec.validate()
+    engine = engines.get(spec.engine)
     if not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     if timeout_s is not None and not (timeout_s > 0):
         raise ValueError(f"timeout_s must be positive, got {timeout_s!r}")
-    if not isinstance(crash_retries, int) or crash_retries < 0:
-        raise ValueError(f"crash_retries must be a non-negative integer, got {crash_retries!r}")
+    check_retries(crash_retries)
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
     params = spec.to_params(repo_root)
     usable_dir(out_dir, "out_dir")   # links followed; a broken link, a loop, a name too long: one line
@@ -118,19 +125,20 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     claim(run_dir, "out_dir", force=force, extra=extra, keep_check=False)
     if not force and is_kept(run_dir):
         return _kept(spec, run_dir)
-    if spec.kind == "rockfall":   # the settled-bed cache: one line before anything is written
+    if kinds.get(spec.kind).settled_bed:   # the settled-bed cache: one line before anything is written
         usable_dir(bed_cache_dir if bed_cache_dir is not None else default_cache_dir(),
                    "bed cache" if bed_cache_dir is not None else "bed cache (ROCKFRAG_BED_CACHE or ~/.cache/rockfrag/beds)")
-    if shutil.which(yade_cmd) is None:
-        raise ValueError(f"yade_cmd {yade_cmd!r} is not on PATH: install YADE (bash .ci/setup, or apt-get install "
-                         "yade) or put its directory on PATH")
+    command = engine.command(engine.input_name, threads, yade_cmd)
+    if shutil.which(command[0]) is None:
+        raise ValueError(f"{'yade_cmd' if command[0] == yade_cmd else 'the engine program'} {command[0]!r} is not on "
+                         "PATH: install it (YADE: bash .ci/setup, or apt-get install yade) or put its directory on PATH")
     run_dir.mkdir(parents=True, exist_ok=True)
     _clear(run_dir, our_entries(run_dir, extra))
 
     info = {"status": "running", "scene": spec.kind, "spec": spec.to_dict(), "seed": int(spec.seed),
             "threads": threads, "rockfrag_version": __version__, "git_commit": git_commit(repo_root),
             "host": platform.node(), "pid": os.getpid(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "exit_code": None, "command": yade_command(SCENE_PY, threads, yade_cmd)}
+            "exit_code": None, "command": command}
     if extra:
         info["monitor_files"] = list(extra)
     t0 = time.time()
@@ -143,6 +151,16 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
         raise
 
 
+def _same_spec(old: dict | None, spec) -> bool:
+    """Whether a run.json's ``spec`` is ``spec`` (a field it lacks, added since, at its default counts as equal)."""
+    if not isinstance(old, dict):
+        return False
+    try:
+        return scene_from_dict(old) == spec
+    except (ValueError, TypeError):
+        return False
+
+
 def _kept(spec, run_dir: Path) -> RunResult:
     """The completed run in ``run_dir``, kept: skipped when it has ``spec``'s inputs and its outputs
     match their record; else ValueError saying why it is not replaced."""
@@ -150,7 +168,7 @@ def _kept(spec, run_dir: Path) -> RunResult:
     if old is None:
         raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run whose run.json cannot be read; use force "
                          "(--force) to run it again or choose another directory")
-    if old.get("spec") != spec.to_dict():
+    if not _same_spec(old.get("spec"), spec):
         raise ValueError(f"out_dir {str(run_dir)!r} holds a completed run with different inputs; "
                          "use force (--force) to overwrite it or choose another directory")
     bad = check_outputs(run_dir)
@@ -176,11 +194,11 @@ def _interrupted(run_dir: Path, info: dict, t0: float, exc: BaseException) -> No
 
 def _prepare_and_run(spec, run_dir: Path, params: dict, info: dict, t0: float, timeout_s, progress, yade_cmd,
                      bed_cache_dir, repo_root, crash_retries: int, monitors, threads: int) -> RunResult:
-    """The run once run.json says "running": its inputs, then YADE (relaunched after a crash)."""
-    env = yade_env(threads)
+    """The run once run.json says "running": its inputs, then the engine (relaunched after a crash, ``run.retry``)."""
+    env = engines.get(spec.engine).env(threads)
     try:
         bed = prepare_run_dir(spec, run_dir, params, bed_cache_dir=bed_cache_dir, yade_cmd=yade_cmd,
-                              progress=progress, repo_root=repo_root, env=env, monitors=monitors)
+                              progress=progress, repo_root=repo_root, env=yade_env(threads), monitors=monitors)
     except RuntimeError as exc:
         return _finish(run_dir, info, t0, None, f"bed settling failed: {exc}")
     if bed is not None:
@@ -189,8 +207,9 @@ def _prepare_and_run(spec, run_dir: Path, params: dict, info: dict, t0: float, t
 
     crashes = []
     while True:
-        rc, timed_out = _launch(info["command"], run_dir, env, timeout_s, progress)
-        if timed_out or rc is None or -rc not in CRASH_SIGNALS or len(crashes) >= crash_retries:
+        res = launch(info["command"], run_dir, run_dir / LOG_TXT, env=env, timeout_s=timeout_s, progress=progress)
+        rc, timed_out = res.exit_code, res.timed_out
+        if not relaunch_scene(res, len(crashes), crash_retries):
             break
         kept = run_dir / f"log.crash-{len(crashes) + 1}.txt"
         os.replace(run_dir / LOG_TXT, kept)
@@ -204,12 +223,6 @@ def _prepare_and_run(spec, run_dir: Path, params: dict, info: dict, t0: float, t
     if timed_out:
         message = f"timed out after {timeout_s} s (killed)"
     return _finish(run_dir, info, t0, rc, message)
-
-
-def _launch(cmd, run_dir: Path, env: dict, timeout_s, progress) -> tuple[int | None, bool]:
-    """One attempt through the launcher: (exit code, timed out)."""
-    res = launch(cmd, run_dir, run_dir / LOG_TXT, env=env, timeout_s=timeout_s, progress=progress)
-    return res.exit_code, res.timed_out
 
 
 def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult:

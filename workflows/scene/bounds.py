@@ -166,17 +166,23 @@ MAX_BED_SPHERES = 1_000_000
 BED_SOLID_FRACTION = 0.51
 
 
+def check_finite(what: str, value) -> None:
+    """ValueError naming ``what`` unless ``value`` is a finite number (a bool is none; an integer
+    beyond 64 bits is refused before ``math.isfinite`` would overflow on it)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{what} must be a number, got {value!r}")
+    if isinstance(value, int) and abs(value) > 2 ** 63 - 1:
+        raise ValueError(f"{what} must be a 64-bit number, got an integer of {len(str(abs(value)))} digits")
+    if not math.isfinite(value):
+        raise ValueError(f"{what} must be finite, got {value!r}")
+
+
 def check(name: str, value, bound: Bound | None = None, what: str | None = None) -> None:
     """ValueError naming ``what`` (default ``name``), the range, its reason and the value, when
     ``value`` is not a finite number inside ``BOUNDS[name]`` (or ``bound``)."""
     b = bound or BOUNDS[name]
     what = what or name
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{what} must be a number, got {value!r}")
-    if isinstance(value, int) and abs(value) > 2 ** 63 - 1:   # math.isfinite would overflow on it
-        raise ValueError(f"{what} must be a 64-bit number, got an integer of {len(str(abs(value)))} digits")
-    if not math.isfinite(value):
-        raise ValueError(f"{what} must be finite, got {value!r}")
+    check_finite(what, value)
     low = b.lo is not None and (value < b.lo or (b.lo_open and value == b.lo))
     high = b.hi is not None and value > b.hi
     if low or high:
@@ -232,24 +238,20 @@ def _duration(s: float) -> str:
 
 
 def projected_cost(spec) -> Cost:
-    """The projected bodies, time step, steps and upper wall time of a validated spec (module doc)."""
+    """The projected bodies, time step, steps and upper wall time of a validated spec (module doc).
+
+    >>> from workflows.scene.kinds.drop_weight import DropWeightSpec
+    >>> projected_cost(DropWeightSpec("limestone", 0.02, 2.5)).describe()   # the ball sets the step
+    '3 bodies, dt 1.1e-06 s, 9,056 steps, at most 34 s here'
+    """
     from breakage_plugin import load_material
 
     mat = load_material(spec.lithology)
     c_rock = math.sqrt(mat.young_pa / mat.density_kg_per_m3)
     size = spec.rock_size_m()
-    sizes = [(size, c_rock)]
-    if spec.kind == "rockfall":
-        d_bed = size / spec.bed_size_ratio
-        sizes.append((d_bed * (1.0 - spec.bed_polydispersity), c_rock))
-        n = 1 + int(math.ceil(bed_sphere_count(spec.bed_size_ratio, spec.bed_extent_factor, spec.bed_depth_factor)))
-        max_time = spec.max_time_s if spec.max_time_s is not None else spec.default_max_time_s()
-    else:
-        if spec.impactor == "ball":
-            steel = load_material("steel")
-            sizes.append((spec.ball_diameter_m, math.sqrt(steel.young_pa / steel.density_kg_per_m3)))
-        n = 3
-        max_time = spec.max_time_s if spec.max_time_s is not None else 0.01
+    others, n = spec.cost_terms()   # the scene kind's bodies beside the rock (the bed, the ball)
+    sizes = [(size, c_rock)] + list(others)
+    max_time = spec.max_time_s if spec.max_time_s is not None else spec.default_max_time_s()
     if spec.breakage_enabled:
         d_frag = spec.min_fragment_size_m if spec.min_fragment_size_m is not None else 0.1 * size
         sizes.append((d_frag, c_rock))

@@ -13,47 +13,54 @@ from pathlib import Path
 
 from .. import __version__
 from ..core.paths import REPO_ROOT
+from . import kind as kinds
+from .kind import ScriptParts
 
 
-def functors(params: dict) -> dict:
+#: every functor a scene may use, in the order the script lists them (bound, ig2, ip2, law2)
+FUNCTOR_ORDER = {
+    "bound": ("Bo1_Sphere_Aabb", "Bo1_Polyhedra_Aabb", "Bo1_Wall_Aabb"),
+    "ig2": ("Ig2_Sphere_Sphere_ScGeom", "Ig2_Wall_Sphere_ScGeom", "Ig2_Wall_Polyhedra_PolyhedraGeom",
+            "Ig2_Sphere_Polyhedra_ScGeom", "Ig2_Polyhedra_Polyhedra_PolyhedraGeom"),
+    "ip2": ("Ip2_ViscElMat_ViscElMat_ViscElPhys", "Ip2_FrictMat_FrictMat_FrictPhys",
+            "Ip2_FrictMat_PolyhedraMat_FrictPhys", "Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys"),
+    "law2": ("Law2_ScGeom_ViscElPhys_Basic", "Law2_ScGeom_FrictPhys_CundallStrack",
+             "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric"),
+}
+#: polyhedral fragments touch each other (and any polyhedron)
+POLYHEDRON_FRAGMENTS = frozenset({"Bo1_Polyhedra_Aabb", "Ig2_Polyhedra_Polyhedra_PolyhedraGeom",
+                                  "Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys",
+                                  "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric"})
+#: sphere and clump fragments (FrictMat) touch each other and the polyhedra
+SPHERE_FRAGMENTS = frozenset({"Bo1_Sphere_Aabb", "Ig2_Sphere_Sphere_ScGeom", "Ip2_FrictMat_FrictMat_FrictPhys",
+                              "Law2_ScGeom_FrictPhys_CundallStrack", "Ig2_Sphere_Polyhedra_ScGeom",
+                              "Ip2_FrictMat_PolyhedraMat_FrictPhys"})
+
+
+def functors(params: dict, parts: ScriptParts | None = None) -> dict:
     """Engine functors a scene needs: {"bound": [...], "ig2": [...], "ip2": [...], "law2": [...]}.
 
-    Body types: rock polyhedra always; the steel anvil (a polyhedron) and ball (a sphere)
-    in the drop-weight test; bed spheres and walls in the rockfall. Polyhedron-polyhedron
-    contacts exist in the drop-weight (rock on anvil) and, in the rockfall, only once
-    fragments exist (breakage enabled). Sphere and clump fragments (representations "sphere",
-    "clump", "polyhedron_above") add sphere-sphere and sphere-polyhedron contacts.
+    Those of the scene kind's own bodies (``ScriptParts.functors``: the drop-weight's rock on
+    the anvil and the ball, the rockfall's block on the bed in its walls) and, with breakage
+    on, those of the fragments the representation makes: polyhedra ("polyhedron",
+    "polyhedron_above") touching each other, spheres and clumps ("sphere", "clump",
+    "polyhedron_above") touching each other and the polyhedra. Listed in
+    :data:`FUNCTOR_ORDER` (a functor it lacks goes last, by name).
     """
-    scene = params["scene"]
+    parts = parts or kinds.of_params(params).script(params)
     rep = params["breakage"]["representation"]
-    spheres_rep = params["breakage"]["enabled"] and rep in ("sphere", "clump", "polyhedron_above")
-    bound, ig2, ip2, law2 = ["Bo1_Polyhedra_Aabb"], [], [], []
-    # sphere (or clump) fragments replace the only polyhedron of a rockfall (the block) at its first breakage
-    poly_poly = scene == "drop-weight" or (params["breakage"]["enabled"] and rep in ("polyhedron", "polyhedron_above"))
-    sphere_poly = (scene == "drop-weight" and params["impactor"] == "ball") or scene == "rockfall" or spheres_rep
-    if scene == "rockfall" or sphere_poly:
-        bound.insert(0, "Bo1_Sphere_Aabb")
-    if scene == "rockfall":
-        bound.append("Bo1_Wall_Aabb")
-        ig2 += ["Ig2_Sphere_Sphere_ScGeom", "Ig2_Wall_Sphere_ScGeom"]
-        ip2 += ["Ip2_ViscElMat_ViscElMat_ViscElPhys"]
-        law2 += ["Law2_ScGeom_ViscElPhys_Basic"]
-        if spheres_rep:  # sphere fragments (FrictMat) against the ViscElMat bed/walls and each other
-            ip2 += ["Ip2_FrictMat_FrictMat_FrictPhys"]
-    elif spheres_rep:
-        ig2 += ["Ig2_Sphere_Sphere_ScGeom"]
-        ip2 += ["Ip2_FrictMat_FrictMat_FrictPhys"]
-    if sphere_poly:
-        ig2.append("Ig2_Sphere_Polyhedra_ScGeom")
-        ip2.append("Ip2_FrictMat_PolyhedraMat_FrictPhys")
-        law2.append("Law2_ScGeom_FrictPhys_CundallStrack")
-    if poly_poly:
-        ig2.append("Ig2_Polyhedra_Polyhedra_PolyhedraGeom")
-        ip2.append("Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys")
-        law2.append("Law2_PolyhedraGeom_PolyhedraPhys_Volumetric")
-    if spheres_rep and "Law2_ScGeom_FrictPhys_CundallStrack" not in law2:
-        law2.append("Law2_ScGeom_FrictPhys_CundallStrack")
-    return {"bound": bound, "ig2": ig2, "ip2": ip2, "law2": law2}
+    brk = params["breakage"]["enabled"]
+    need = set(parts.functors)
+    if brk and rep in ("polyhedron", "polyhedron_above"):
+        need |= POLYHEDRON_FRAGMENTS
+    if brk and rep in ("sphere", "clump", "polyhedron_above"):
+        need |= SPHERE_FRAGMENTS
+    known = {n for names in FUNCTOR_ORDER.values() for n in names}
+    out = {key: [n for n in names if n in need] for key, names in FUNCTOR_ORDER.items()}
+    for n in sorted(need - known):
+        out[next(k for k, prefix in (("bound", "Bo1_"), ("ig2", "Ig2_"), ("ip2", "Ip2_"), ("law2", "Law2_"))
+                 if n.startswith(prefix))].append(n)
+    return out
 
 
 #: constructor arguments of functors that need them
@@ -90,105 +97,116 @@ def scene_script(params: dict, repo_root: Path | str | None = None, monitors=())
     ``monitors``: hooks installed before the scene runs, each a dict with ``module`` (a
     ``yade_scripts`` module with ``install(config_path)``, e.g. ``stability_monitor``) and
     ``config_file`` (its JSON configuration in the run directory); see :func:`monitor_lines`.
+    The scene kind's parts (``scene.kind.ScriptParts``) give its bodies and its monitor.
     """
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
-    scene = params["scene"]
-    fn = functors(params)
+    parts = kinds.of_params(params).script(params)
+    fn = functors(params, parts)
     brk = params["breakage"]["enabled"]
+    return "".join([_imports(params, parts, fn, monitors, repo_root), _main_start(parts, brk),
+                    _engines(params, parts, fn, brk), _monitors(params, parts), _run_and_outputs(parts, brk),
+                    "runtime.execute(main)\n"])
+
+
+def _imports(params: dict, parts: ScriptParts, fn: dict, monitors, repo_root: Path) -> str:
+    """The header, YADE's classes the scene uses, its yade_scripts modules and its monitor hooks."""
     classes = ["ForceResetter", "InsertionSortCollider", "InteractionLoop", "NewtonIntegrator", "PyRunner"]
     classes += fn["bound"] + fn["ig2"] + fn["ip2"] + fn["law2"]
-    modules = ["contact", "draws", "outputs", "runtime", "timestep"] + (["drop_weight"] if scene == "drop-weight" else ["bed", "rockfall"])
-    ball = scene == "drop-weight" and params["impactor"] == "ball"
-    L = []
-    L.append(_header(f"scene: {scene}", repo_root))
-    L.append("import time\n\nfrom yade import O, log\nfrom yade.wrapper import (\n")
-    L.append("".join(f"    {c},\n" for c in sorted(classes)) + ")\n\n")
-    L.append(f"from yade_scripts import {', '.join(sorted(modules))}\n")
-    if brk:
+    modules = ["contact", "draws", "outputs", "runtime", "timestep"] + list(parts.modules)
+    L = [_header(f"scene: {params['scene']}", repo_root),
+         "import time\n\nfrom yade import O, log\nfrom yade.wrapper import (\n",
+         "".join(f"    {c},\n" for c in sorted(classes)) + ")\n\n",
+         f"from yade_scripts import {', '.join(sorted(modules))}\n", parts.imports]
+    if params["breakage"]["enabled"]:
         L.append("from yade_scripts.breakage.callback import BreakageCallback\n")
-    L.append("from yade_scripts.registry import RockRegistry\n")
-    L.append(monitor_lines(monitors))
-    L.append("\n\n")
-    L.append("def main():\n")
-    glb = ["rock_contacts", "monitor_step"] + (["breakage"] if brk else [])
-    L.append(f"    global {', '.join(glb)}  # PyRunner commands run in this module's namespace\n")
-    L.append('    t_wall0 = time.time()\n    params = runtime.load_params("params.json")\n')
-    L.append('    log.setLevel("Polyhedra_support.cpp", log.ERROR)  # touching faces flood stderr otherwise\n')
-    L.append("    rng = draws.run_generator(params, draws.SHAPE_STREAM)  # stream 0: shapes; 1: breakage (yade_scripts/draws.py)\n")
-    L.append("    registry = RockRegistry()  # every rock body (not anvil, ball or bed)\n\n")
-    L.append("    # ---- bodies\n")
-    if scene == "drop-weight":
-        L.append("    drop_weight.add_anvil(params)\n")
-        L.append("    rock_id = drop_weight.add_particle(params, registry, rng)\n")
-        if ball:
-            L.append("    ball_id = drop_weight.add_ball(params, rock_id)\n")
-            impactor, impactors, sphere_ids, bed_ids = "ball_id", "[ball_id]", "[ball_id]", "[]"
-        else:
-            impactor, impactors, sphere_ids, bed_ids = "rock_id", "[]", "[]", "[]"
-    else:
-        L.append('    xyzr = bed.load(params["bed"]["file"])  # settled once, cached by the host\n')
-        L.append("    bed_ids = bed.add_bed(params, xyzr)\n")
-        L.append("    rock_id = rockfall.add_block(params, registry, rng, xyzr)\n")
-        impactor, impactors, sphere_ids, bed_ids = "rock_id", "[]", 'bed_ids["spheres"]', 'bed_ids["free"]'
-    L.append("\n    # ---- engines: only the functors this scene uses\n")
-    L.append("    rock_contacts = contact.RockContactLaw(params, registry)  # sphere-rock stiffness + normal dashpot (restitution)\n")
+    L += ["from yade_scripts.registry import RockRegistry\n", monitor_lines(monitors), "\n\n"]
+    return "".join(L)
+
+
+def _main_start(parts: ScriptParts, brk: bool) -> str:
+    """``main()`` up to the bodies: its globals, params, the draws' generator, the registry, the kind's bodies."""
+    glb = ["rock_contacts", "monitor_step"] + (["breakage"] if brk else []) + list(parts.globals)
+    return "".join([
+        "def main():\n",
+        f"    global {', '.join(glb)}  # PyRunner commands run in this module's namespace\n",
+        '    t_wall0 = time.time()\n    params = runtime.load_params("params.json")\n',
+        '    log.setLevel("Polyhedra_support.cpp", log.ERROR)  # touching faces flood stderr otherwise\n',
+        "    rng = draws.run_generator(params, draws.SHAPE_STREAM)  # stream 0: shapes; 1: breakage (yade_scripts/draws.py)\n",
+        "    registry = RockRegistry()  # every rock body (not anvil, ball or bed)\n\n",
+        "    # ---- bodies\n", parts.bodies])
+
+
+def _engines(params: dict, parts: ScriptParts, fn: dict, brk: bool) -> str:
+    """O.engines with only the functors the scene uses, the breakage callback, energy tracking, the time step."""
     ind = "        "
-    L.append("    O.engines = [\n        ForceResetter(),\n")
     verlet = params["fidelity"].get("collider_verlet_dist", -0.5)
     vd = "" if verlet == -0.5 else f", verletDist={verlet!r}"   # YADE's default: -0.5 (x the smallest radius)
-    L.append(f"        InsertionSortCollider({_list(fn['bound'], ind)}{vd}),\n")
-    L.append("        InteractionLoop(\n")
-    for key in ("ig2", "ip2", "law2"):
-        L.append(f"            {_list(fn[key], ind + '    ')},\n")
-    L.append("        ),\n")
-    L.append('        PyRunner(command="rock_contacts()", iterPeriod=1, label="rock_contact_runner"),\n')
-    L.append('        NewtonIntegrator(gravity=(0.0, 0.0, -params["gravity_m_per_s2"]), damping=0.0),\n')
-    L.append("    ]\n")
+    L = ["\n    # ---- engines: only the functors this scene uses\n",
+         "    rock_contacts = contact.RockContactLaw(params, registry)  # sphere-rock stiffness + normal dashpot (restitution)\n",
+         parts.after_contacts,
+         "    O.engines = [\n        ForceResetter(),\n",
+         f"        InsertionSortCollider({_list(fn['bound'], ind)}{vd}),\n",
+         "        InteractionLoop(\n"]
+    L += [f"            {_list(fn[key], ind + '    ')},\n" for key in ("ig2", "ip2", "law2")]
+    L += ["        ),\n",
+          '        PyRunner(command="rock_contacts()", iterPeriod=1, label="rock_contact_runner"),\n',
+          '        NewtonIntegrator(gravity=(0.0, 0.0, -params["gravity_m_per_s2"]), damping=0.0),\n',
+          "    ]\n"]
     if brk:
         L.append("    breakage = BreakageCallback(O, params, registry, rng=draws.run_generator(params, draws.BREAKAGE_STREAM), out_dir=\".\")\n")
         L.append('    O.engines = O.engines + [PyRunner(command="breakage()", iterPeriod=params["breakage"]["period_steps"], label="breakage_runner")]\n')
-    L.append("    O.trackEnergy = True\n")
-    L.append("    dt_terms = timestep.timestep_terms(O, params, registry)\n")
-    L.append("    timestep.set_timestep(O, params, registry)\n\n")
-    L.append("    # ---- monitors and writers\n")
-    L.append(f"    recorder = outputs.EnergyRecorder(params, registry, rock_contacts, impactor_ids={impactors}, bed_ids={bed_ids})\n")
-    L.append(f"    vtk = outputs.VtkSeries(registry, sphere_ids={sphere_ids})\n")
-    if scene == "drop-weight":
-        L.append(f"    monitor = drop_weight.DropWeightMonitor(params, impactor_id={impactor})\n")
-    else:
-        L.append(f"    monitor = rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''})\n")
-    L.append('    progress = runtime.Progress(t_end_s=params["max_time_s"])\n')
-    L.append('    period, vtk_dt = params["output"]["record_period_steps"], params["output"]["vtk_period_s"]\n')
-    L.append("    recorder.record()\n    vtk.write()\n\n")
-    L.append("    failure = []\n\n")
-    L.append("    def monitor_step():  # every `period` steps, inside the step loop (one O.run for the whole run)\n")
-    L.append("        try:\n")
-    L.append("            recorder.record()\n")
-    L.append("            runtime.check_state(O, registry, params)\n")
-    L.append("            vtk.write_every(vtk_dt)\n")
-    L.append('            progress(O, f"ke_rock_j={recorder.rows[-1][\'ke_rock_j\']:.4g}")\n')
-    if params["fidelity"].get("overlap_speed", "impact") == "current":
-        L.append("            timestep.set_timestep(O, params, registry)  # overlap bound from the fastest body now\n")
-    L.append("            if monitor.update():\n                O.pause()\n")
-    L.append("        except BaseException as exc:  # never raise inside YADE's step loop: stop, re-raise below\n")
-    L.append("            failure.append(runtime.describe(exc))  # text only: no traceback objects across threads\n")
-    L.append("            O.pause()\n\n")
-    L.append("    # ---- run\n")
-    L.append('    O.engines = O.engines + [PyRunner(command="monitor_step()", iterPeriod=period, label="monitor_runner")]\n')
-    L.append("    t_loop0, cpu_loop0, step0 = time.time(), time.process_time(), O.iter\n")
-    L.append("    O.run()\n    O.wait()\n    if failure:\n        runtime.fail_from_step(failure[0])  # a guard (or an error) stopped the run\n")
-    L.append('    loop = {"loop_wall_s": time.time() - t_loop0, "loop_cpu_s": time.process_time() - cpu_loop0,\n'
-             '            "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n')
+    L += ["    O.trackEnergy = True\n",
+          "    dt_terms = timestep.timestep_terms(O, params, registry)\n",
+          "    timestep.set_timestep(O, params, registry)\n\n"]
+    return "".join(L)
 
-    L.append("    # ---- outputs\n")
+
+def _monitors(params: dict, parts: ScriptParts) -> str:
+    """The recorder, the VTK series, the kind's monitor, and ``monitor_step`` that runs them in the step loop."""
+    L = ["    # ---- monitors and writers\n",
+         f"    recorder = outputs.EnergyRecorder(params, registry, rock_contacts, impactor_ids={parts.impactor_ids}, "
+         f"bed_ids={parts.bed_ids})\n",
+         f"    vtk = outputs.VtkSeries(registry, sphere_ids={parts.sphere_ids})\n",
+         f"    monitor = {parts.monitor}\n",
+         parts.after_monitor,
+         '    progress = runtime.Progress(t_end_s=params["max_time_s"])\n',
+         '    period, vtk_dt = params["output"]["record_period_steps"], params["output"]["vtk_period_s"]\n',
+         "    recorder.record()\n    vtk.write()\n\n",
+         "    failure = []\n\n",
+         "    def monitor_step():  # every `period` steps, inside the step loop (one O.run for the whole run)\n",
+         "        try:\n",
+         "            recorder.record()\n",
+         "            runtime.check_state(O, registry, params)\n",
+         "            vtk.write_every(vtk_dt)\n",
+         '            progress(O, f"ke_rock_j={recorder.rows[-1][\'ke_rock_j\']:.4g}")\n']
+    if params["fidelity"].get("overlap_speed", "impact") == "current":
+        if parts.timestep_guard:
+            L.append(f"            if {parts.timestep_guard}:\n    ")
+        L.append("            timestep.set_timestep(O, params, registry)  # overlap bound from the fastest body now\n")
+    L += ["            if monitor.update():\n                O.pause()\n", parts.step_lines,
+          "        except BaseException as exc:  # never raise inside YADE's step loop: stop, re-raise below\n",
+          "            failure.append(runtime.describe(exc))  # text only: no traceback objects across threads\n",
+          "            O.pause()\n\n"]
+    return "".join(L)
+
+
+def _run_and_outputs(parts: ScriptParts, brk: bool) -> str:
+    """One O.run for the whole run, then the outputs and the completion record."""
+    L = ["    # ---- run\n",
+         '    O.engines = O.engines + [PyRunner(command="monitor_step()", iterPeriod=period, label="monitor_runner")]\n',
+         parts.engines,
+         "    t_loop0, cpu_loop0, step0 = time.time(), time.process_time(), O.iter\n",
+         "    O.run()\n    O.wait()\n    if failure:\n        runtime.fail_from_step(failure[0])  # a guard (or an error) stopped the run\n",
+         '    loop = {"loop_wall_s": time.time() - t_loop0, "loop_cpu_s": time.process_time() - cpu_loop0,\n'
+         '            "loop_steps": O.iter - step0, "n_bodies": len(O.bodies)}\n\n',
+         "    # ---- outputs\n"]
     if brk:
         L.append("    breakage.finish()\n")
-    L.append("    vtk.write()\n")
-    L.append('    outputs.write_fragments_csv("fragments.csv", registry)\n')
-    L.append('    recorder.write("energy.csv")\n')
-    L.append('    runtime.write_completion(params, t_wall0, {"summary": monitor.summary, "timestep": dt_terms, "loop": loop})\n')
-    L.append('    progress(O, "done", force=True)\n\n\n')
-    L.append("runtime.execute(main)\n")
+    L += ["    vtk.write()\n",
+          parts.outputs or '    outputs.write_fragments_csv("fragments.csv", registry)\n',
+          '    recorder.write("energy.csv")\n',
+          '    runtime.write_completion(params, t_wall0, {"summary": monitor.summary, "timestep": dt_terms, "loop": loop})\n',
+          '    progress(O, "done", force=True)\n\n\n']
     return "".join(L)
 
 

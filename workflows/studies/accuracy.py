@@ -28,15 +28,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..analysis.analyze import AnalysisOptions, analyze_run
+from ..analysis.run_measures import measure
 from ..analysis.noise import MIN_NOISE_BR, NOISE_Z, noise_band
 from ..core.atomic_io import write_text_atomic
 from ..core.physics import G_M_PER_S2
 from ..present.accuracy_figures import figure, markdown
 from ..run.rundir import read_run_json
-from ..scene.specs import RockfallSpec
+from ..scene.kinds import rockfall
 from ..sweep.driver import run_sweep
-from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, run_name, spec_identity
+from ..sweep.sweepfile import Sweep, SweepPoint
 
 CSV_COLUMNS = ["scene", "lithology", "D_m", "h_m", "knob", "value", "is_reference", "is_finest", "seed", "status",
                "Br", "d50_m", "n_fragments", "largest_fragment_fraction", "mass_closure_rel", "energy_closure_rel",
@@ -170,8 +170,8 @@ class Setting:
     point: SweepPoint
 
 
-def settings(study: Study) -> list[Setting]:
-    """Every (scene, knob, value, seed) of the study, with its sweep point."""
+def settings(study: Study, engine: str | None = None) -> list[Setting]:
+    """Every (scene, knob, value, seed) of the study, with its sweep point (run by ``engine``, default the spec's)."""
     out = []
     for sc in study.scenes:
         for kb in study.knobs:
@@ -180,13 +180,10 @@ def settings(study: Study) -> list[Setting]:
                 setting[kb.name] = val
                 is_ref = val == kb.reference
                 seeds = study.seeds_reference if is_ref else study.seeds_other
-                fid = setting_fields(setting, sc, study.window_fraction)
+                fid = {**setting_fields(setting, sc, study.window_fraction), **({"engine": engine} if engine else {})}
                 for seed in seeds:
                     axes = {"block_size_m": sc.block_size_m, "height_m": sc.height_m}
-                    spec = RockfallSpec(sc.lithology, seed=seed, **axes, **fid).validate()
-                    ph = params_hash(spec_identity("rockfall", spec))
-                    pt = SweepPoint("rockfall", sc.lithology, axes, seed, fid, study.timeout_s,
-                                    run_name("rockfall", sc.lithology, axes, seed, ph), ph)
+                    pt = SweepPoint(rockfall.NAME, sc.lithology, axes, seed, fid, study.timeout_s).named()
                     out.append(Setting(sc, kb.name, val, is_ref, val == kb.finest, seed, pt))
     return out
 
@@ -211,74 +208,11 @@ def as_sweep(study: Study, sets: list[Setting]) -> Sweep:
     order = sorted(sets, key=lambda s: (not s.is_reference, _cost(s)))
     for s in order:
         uniq.setdefault(s.point.name, s.point)
-    sw = Sweep(name=f"accuracy-{study.name}", kind="rockfall", lithologies=sorted({s.scene.lithology for s in sets}),
+    sw = Sweep(name=f"accuracy-{study.name}", kind=rockfall.NAME, lithologies=sorted({s.scene.lithology for s in sets}),
                grid={}, seeds=sorted({s.seed for s in sets}), fidelity={}, timeout_s=study.timeout_s,
                description="fidelity ladder of rockfrag accuracy (workflows/studies/accuracy.py)")
     sw._points = list(uniq.values())
     return sw
-
-
-# --------------------------------------------------------------------------- measures of one run
-def d50_m(dist) -> float:
-    """Mass-median size (m) of the current distribution (fragments and fines), log interpolation."""
-    F, x = np.asarray(dist.Fc, float), np.log(np.asarray(dist.sizes_m, float))
-    if not np.any(F >= 0.5):
-        return float("nan")
-    i = int(np.argmax(F >= 0.5))
-    if i == 0:
-        return float(np.exp(x[0]))
-    f0, f1 = F[i - 1], F[i]
-    t = (0.5 - f0) / (f1 - f0) if f1 > f0 else 0.0
-    return float(np.exp(x[i - 1] + t * (x[i] - x[i - 1])))
-
-
-def energy_closure(run_dir: Path) -> float:
-    """(final - initial) / initial of kinetic + potential + stored elastic + dissipated energy
-    (dashpot, friction, viscous damping) from energy.csv; the rest went with the fines and
-    into fracture (breakage replaces bodies: their energy at that moment leaves the books)."""
-    e = pd.read_csv(run_dir / "energy.csv")
-    tot = pd.Series(0.0, index=e.index)
-    for c in ("ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j", "pe_bed_j",
-              "elastic_rock_contacts_j", "dashpot_dissipated_j"):
-        if c in e:
-            tot += e[c]
-    for c in e.columns:
-        if c.startswith("yade_") and c not in ("yade_kinetic", "yade_gravWork", "yade_elastPotential") and \
-                ("Dissip" in c or "Damp" in c):
-            tot += e[c]
-    ke0 = float(e["ke_rock_j"].iloc[0])
-    return float((tot.iloc[-1] - tot.iloc[0]) / ke0) if ke0 > 0 else float("nan")
-
-
-def first_block_event_energy(run_dir: Path) -> tuple[float, float]:
-    """(largest specific stressing energy of the original block's events (J/kg), its Emin (J/kg))
-    from events.csv (generation 0 rows); NaN if the run recorded none.
-
-    This is the continuous quantity the breakage decision is taken on (Pb grows with E - Emin,
-    docs/breakage-model.md), so its error shows a knob's effect even where Br is 0 or saturated.
-    """
-    path = Path(run_dir) / "events.csv"
-    if not path.is_file():
-        return float("nan"), float("nan")
-    ev = pd.read_csv(path)
-    ev = ev[ev["generation"] == 0] if "generation" in ev else ev.iloc[0:0]
-    if not len(ev):
-        return float("nan"), float("nan")
-    i = ev["specific_energy_j_per_kg"].idxmax()
-    return float(ev.loc[i, "specific_energy_j_per_kg"]), float(ev.loc[i, "e_min_j_per_kg"])
-
-
-def measure(run_dir: Path) -> dict:
-    """Br, d50, counts, closures, steps, wall time and first-block event energy of one completed run."""
-    opt = AnalysisOptions(figures=False)
-    row, dist = analyze_run(run_dir, opt)  # a block ground entirely to fines included
-    info = read_run_json(run_dir) or {}
-    loop = info.get("loop") or {}
-    return {"Br": float(row["Br"]), "d50_m": d50_m(dist), "n_fragments": int(row["n_fragments"]),
-            "largest_fragment_fraction": float(row["largest_fragment_fraction"]),
-            "mass_closure_rel": float(row["mass_balance_rel"]), "energy_closure_rel": energy_closure(run_dir),
-            "steps": info.get("steps"), "wall_s": float(loop.get("loop_wall_s", info.get("wall_s", math.nan))),
-            **dict(zip(("e_event_j_per_kg", "e_min_j_per_kg"), first_block_event_energy(run_dir)))}
 
 
 # --------------------------------------------------------------------------- the table
@@ -484,13 +418,13 @@ class AccuracyResult:
 
 
 def run_accuracy(out_dir, study: Study | None = None, executor=None, retry_failed: bool = False,
-                 progress: bool = True) -> AccuracyResult:
+                 progress: bool = True, engine: str | None = None) -> AccuracyResult:
     """Run ``study`` (default :func:`quick_study`) through the sweep driver into ``out_dir/sweep``
     and write accuracy.csv, accuracy.json and accuracy.png into ``out_dir``."""
     study = study or quick_study()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    sets = settings(study)
+    sets = settings(study, engine)
     sw = as_sweep(study, sets)
     res = run_sweep(sw, out / "sweep", executor=executor, retry_failed=retry_failed, progress=progress)
     return analyse(out, study, sets, res)
@@ -525,21 +459,19 @@ def analyse(out: Path, study: Study, sets: list[Setting], sweep_result=None) -> 
     return AccuracyResult(out, df, doc, sweep_result)
 
 
+def _pick(items, names, what: str) -> tuple:
+    """The ``items`` called ``names`` (by ``.name``), in that order; ValueError naming the first unknown one."""
+    known = {x.name: x for x in items}
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise ValueError(f"{what} must be one of {', '.join(known)}, got {bad[0]!r}")
+    return tuple(known[n] for n in names)
+
+
 def restrict(study: Study, scenes=None, knobs=None, seeds_reference=None) -> Study:
     """A smaller study: only the named scenes / knobs, fewer reference replicates (ValueError on unknown names)."""
-    sc, kb = study.scenes, study.knobs
-    if scenes:
-        known = {s.name: s for s in study.scenes}
-        bad = [n for n in scenes if n not in known]
-        if bad:
-            raise ValueError(f"scene must be one of {', '.join(known)}, got {bad[0]!r}")
-        sc = tuple(known[n] for n in scenes)
-    if knobs:
-        known = {k.name: k for k in study.knobs}
-        bad = [n for n in knobs if n not in known]
-        if bad:
-            raise ValueError(f"knob must be one of {', '.join(known)}, got {bad[0]!r}")
-        kb = tuple(known[n] for n in knobs)
+    sc = _pick(study.scenes, scenes, "scene") if scenes else study.scenes
+    kb = _pick(study.knobs, knobs, "knob") if knobs else study.knobs
     seeds = study.seeds_reference
     if seeds_reference is not None:
         if not isinstance(seeds_reference, int) or seeds_reference < 2:

@@ -20,7 +20,7 @@ from ..core.atomic_io import write_text_atomic
 from ..core.paths import REPO_ROOT
 from ..run.launcher import launch, yade_command, yade_env
 from ..scene.scriptgen import functors
-from ..scene.specs import DropWeightSpec
+from ..scene.kinds.drop_weight import DropWeightSpec
 
 SCRIPT = REPO_ROOT / "yade_scripts" / "contact_analytic.py"
 

@@ -1,6 +1,6 @@
 """How precise is the median of a validation ensemble? Offline, on a calibrate-field directory.
 
-    .venv/bin/python -m workflows.studies.ensemble_precision DIR [--replicates 20] [--trials 60] [--independent]
+    rockfrag ensemble-precision DIR [--replicates 20] [--trials 60] [--independent]
 
 For each event, at the d0 that DIR's ``field_fit.json`` fitted on it, ``--trials`` ensembles
 of ``rockfrag validate``'s shape (every IBSD seed of DIR's ``histories.csv`` times R strength
@@ -13,9 +13,7 @@ Nothing is run in YADE and nothing is written.
 """
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -39,44 +37,30 @@ def ensemble_median(per_ibsd: list, mat, law, v_min_m3: float, min_fragment_frac
     return float(np.median(out.pieces))
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("dir", type=Path, help="a rockfrag calibrate-field output directory")
-    ap.add_argument("--replicates", type=int, default=20)
-    ap.add_argument("--trials", type=int, default=60)
-    ap.add_argument("--independent", action="store_true", help="independent strengths instead of stratified")
-    a = ap.parse_args(argv)
-    if a.replicates < 1 or a.trials < 1:
-        print("error: --replicates and --trials must be >= 1", file=sys.stderr)
-        return 2
-    try:
-        check_replicates(a.replicates, "--replicates")      # the validation's batches of strata
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+def run_precision(directory, replicates: int, trials: int, independent: bool, out=print) -> None:
+    """Print, per event of a calibrate-field ``directory``, the 5 / 50 / 95 % points of the median count of
+    ``trials`` simulated ensembles (module docstring); ValueError for a directory without its files."""
+    directory = Path(directory)
+    check_replicates(replicates, "--replicates")      # the validation's batches of strata
+    if trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {trials!r}")
     for f in ("histories.csv", "field_fit.json"):
-        if not (a.dir / f).is_file():
-            print(f"error: {a.dir / f} not found (run rockfrag calibrate-field --out {a.dir} first)", file=sys.stderr)
-            return 2
-    fit = json.loads((a.dir / "field_fit.json").read_text())
+        if not (directory / f).is_file():
+            raise ValueError(f"{directory / f} not found (run rockfrag calibrate-field --out {directory} first)")
+    fit = json.loads((directory / "field_fit.json").read_text())
     rule, mff = fit["settings"]["t10_rule"], fit["settings"]["min_fragment_fraction"]
     per_event = fit["fits"]["tavares"]["per_event"]
     known = fv.load_events()
-    for name, per in records_from_histories(a.dir / "histories.csv").items():
+    for name, per in records_from_histories(directory / "histories.csv").items():
         ev = known[name]
         mat = load_material(ev.lithology)
         d0 = per_event[name]["value"]
         law = SizeLaw("tavares", d0_m=d0, phi=1.0)
-        med = np.array([ensemble_median(per, mat, law, float(ev.min_measured_volume_m3), mff, a.replicates, rule,
-                                        k + 1, a.independent) for k in range(a.trials)])
+        med = np.array([ensemble_median(per, mat, law, float(ev.min_measured_volume_m3), mff, replicates, rule,
+                                        k + 1, independent) for k in range(trials)])
         q = np.quantile(med, [0.05, 0.5, 0.95])
         within = np.mean(fv.count_within(med, ev.rbsd_measured_blocks))
-        print(f"{name}: d0 {d0:.4g} m, {len(per)} IBSDs x R = {a.replicates} "
-              f"({'independent' if a.independent else 'stratified'}): ensemble median 5/50/95 % "
-              f"{q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} (Table 1: {ev.rbsd_measured_blocks}; within 25 % in "
-              f"{100 * within:.0f} % of {a.trials} ensembles)", flush=True)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        out(f"{name}: d0 {d0:.4g} m, {len(per)} IBSDs x R = {replicates} "
+            f"({'independent' if independent else 'stratified'}): ensemble median 5/50/95 % "
+            f"{q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f} (Table 1: {ev.rbsd_measured_blocks}; within 25 % in "
+            f"{100 * within:.0f} % of {trials} ensembles)")

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from breakage_plugin import data_dir, load_material
+from breakage_plugin.size_law import MATERIAL_FIELDS
 
 from ..analysis import field_validation as fv
 from ..analysis.field_fit import FAMILIES, FieldFit
@@ -58,12 +59,12 @@ def material_toml(lithology: str, fam: str, value: float, fit: dict, prov: dict)
         lines.append(f"{key} = {json.dumps(v) if isinstance(v, str) else repr(float(v))}")
     params = {**{f.parameter: value}, **f.fixed}
     for p, v in params.items():
-        lines.append(f"size_law_{p} = {float(v)!r}")
+        lines.append(f"{MATERIAL_FIELDS[p]} = {float(v)!r}")
     lines.append(f"[{lithology}.tn_alpha_beta]")
     for n in sorted(mat.tn_alpha_beta):
         a, b = mat.tn_alpha_beta[n]
         lines.append(f"\"{n:g}\" = [{float(a)!r}, {float(b)!r}]")
-    lines.append(f"[{lithology}.provenance.size_law_{f.parameter}]")
+    lines.append(f"[{lithology}.provenance.{MATERIAL_FIELDS[f.parameter]}]")
     lines.append(f"command = {json.dumps(prov['command'])}")
     lines.append(f"commit = {json.dumps(prov['commit'])}")
     lines.append(f"date = {json.dumps(prov['date'])}")

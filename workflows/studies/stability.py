@@ -40,11 +40,13 @@ import pandas as pd
 from ..core.atomic_io import write_text_atomic
 from ..core.physics import G_M_PER_S2
 from ..run.rundir import read_run_json
-from ..scene.specs import RockfallSpec
+from ..scene import kind as kinds
+from ..scene.kinds import rockfall
+from ..scene.kinds.rockfall import RockfallSpec
 from ..sweep import state as st
 from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
-from ..sweep.sweepfile import Sweep, SweepPoint, params_hash, spec_identity
+from ..sweep.sweepfile import Sweep, SweepPoint
 
 #: largest penetration depth per contact, as a fraction of the smaller body's size
 OVERLAP_BOUND = 0.05
@@ -131,12 +133,11 @@ CASE_FILE = "stability_case.json"
 def case_point(case: StabilityCase, timeout_s: float) -> SweepPoint:
     """The sweep point of a case: its spec, named after the case, with the stability monitor hooked in."""
     fields_ = case.spec.to_dict()
-    fields_.pop("scene")
+    kind = kinds.get(fields_.pop("scene"))
     lith, seed = fields_.pop("lithology"), fields_.pop("seed")
-    axes = {"block_size_m": fields_.pop("block_size_m"), "height_m": fields_.pop("height_m")}
+    axes = {a: fields_.pop(a) for a in kind.axes}
     monitor = {"module": "stability_monitor", "config_file": CONFIG_FILE, "config": case.config()}
-    return SweepPoint("rockfall", lith, axes, seed, fields_, timeout_s, name=case.name,
-                      params_hash=params_hash(spec_identity("rockfall", case.spec)), monitors=(monitor,))
+    return SweepPoint(kind.name, lith, axes, seed, fields_, timeout_s, monitors=(monitor,)).named(case.name)
 
 
 def _identity(case: StabilityCase) -> dict:
@@ -166,7 +167,7 @@ def run_cases(cases: list, out_dir, workers: int = 2, timeout_s: float = 1800.0,
         run_dir = st.runs_dir(out) / c.name
         if run_dir.exists() and (force or not _reusable(c, run_dir)):
             shutil.rmtree(run_dir)
-    sweep = Sweep(name="stability", kind="rockfall", lithologies=sorted({c.spec.lithology for c in cases}),
+    sweep = Sweep(name="stability", kind=rockfall.NAME, lithologies=sorted({c.spec.lithology for c in cases}),
                   grid={}, seeds=sorted({c.spec.seed for c in cases}), timeout_s=timeout_s,
                   description="stability cases of rockfrag stability (workflows/studies/stability.py)")
     sweep._points = [case_point(c, timeout_s) for c in cases]

@@ -47,9 +47,9 @@ def preset_path(preset: str) -> Path:
     return data_dir() / "sweeps" / f"{preset}.toml"
 
 
-def load_preset(preset: str) -> Sweep:
-    """The sweep of a study preset."""
-    return load_sweep(preset_path(preset))
+def load_preset(preset: str, engine: str | None = None) -> Sweep:
+    """The sweep of a study preset (``engine``: every point's, default the spec's)."""
+    return load_sweep(preset_path(preset), engine=engine)
 
 
 @dataclass
@@ -108,16 +108,17 @@ def _fmt(p) -> str:
 
 def run_study(out_dir, preset: str = "quick", *, sweep: Sweep | None = None, executor=None,
               retry_failed: bool = False, progress: bool = True, stream=None, analysis_options=None,
-              after_run=None) -> StudyResult:
+              after_run=None, engine: str | None = None) -> StudyResult:
     """Run the preset's sweep (or ``sweep``) into ``out_dir`` (resuming), analyse it, write the report.
 
     ``analysis_options``: a ``workflows.analysis.analyze.AnalysisOptions`` (default: its defaults).
-    ``after_run``: the sweep's hook for each run completed now (e.g. its pictures).
+    ``after_run``: the sweep's hook for each run completed now (e.g. its pictures). ``engine``:
+    the preset's engine (``--engine``).
     """
     stream = stream or sys.stderr
     t0 = time.monotonic()
     if sweep is None:
-        sweep = load_preset(preset)
+        sweep = load_preset(preset, engine)
     out_dir = Path(out_dir)
     sres = run_sweep(sweep, out_dir, executor=executor, retry_failed=retry_failed,
                      progress=progress, stream=stream, after_run=after_run)

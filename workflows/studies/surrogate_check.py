@@ -1,6 +1,6 @@
 """Does the calibration's offline criterion reproduce the full runs? Paired, run by run, on a validation.
 
-    .venv/bin/python -m workflows.studies.surrogate_check VALIDATE_DIR CALIBRATE_FIELD_DIR [--draws 200] [--csv PATH]
+    rockfrag surrogate-check VALIDATE_DIR CALIBRATE_FIELD_DIR [--draws 200] [--csv PATH]
 
 VALIDATE_DIR is a ``rockfrag validate`` output, CALIBRATE_FIELD_DIR a ``rockfrag calibrate-field`` one
 whose ``histories.csv`` holds the record runs of the same blocks (same IBSD seeds). For every completed
@@ -23,9 +23,7 @@ Nothing is run in YADE; ``--csv`` writes one row per run. docs/validation.md quo
 """
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -141,40 +139,27 @@ def summary_lines(df: pd.DataFrame, draws: np.ndarray) -> list:
     ]
 
 
-def _at_least_one(text: str) -> int:
-    n = int(text)
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return n
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m workflows.studies.surrogate_check", description=__doc__.split("\n")[0])
-    ap.add_argument("validate_dir", type=Path)
-    ap.add_argument("calibrate_field_dir", type=Path)
-    ap.add_argument("--draws", type=_at_least_one, default=200, help="offline progeny draws per run (default 200)")
-    ap.add_argument("--csv", default=None, help="write one row per run here")
-    a = ap.parse_args(argv)
-    vdir, cdir = a.validate_dir, a.calibrate_field_dir
+def run_check(validate_dir, calibrate_field_dir, draws: int = 200, csv=None, out=print) -> list:
+    """The paired check of every event of ``validate_dir`` (module docstring): one table per event,
+    its summary printed; ``csv``: one row per run. ValueError for directories that cannot be paired."""
+    vdir, cdir = Path(validate_dir), Path(calibrate_field_dir)
+    if draws < 1:
+        raise ValueError(f"--draws must be >= 1, got {draws!r}")
     missing = [str(f) for f in (vdir / "validation.json", cdir / "histories.csv") if not f.is_file()]
     if missing:
-        ap.error(f"{', '.join(missing)} not found (a rockfrag validate and a rockfrag calibrate-field directory)")
+        raise ValueError(f"{', '.join(missing)} not found (a rockfrag validate and a rockfrag calibrate-field directory)")
     meta = json.loads((vdir / "validation.json").read_text())
     if int(meta.get("replicates", 1)) < 2:
-        ap.error(f"{vdir} is not a stratified ensemble (replicates {meta.get('replicates')}): its runs drew their "
-                 "own strengths, which this check reads from initial_strength")
+        raise ValueError(f"{vdir} is not a stratified ensemble (replicates {meta.get('replicates')}): its runs drew "
+                         "their own strengths, which this check reads from initial_strength")
     records = records_from_histories(cdir / "histories.csv")
     known = fv.load_events()
-    out = []
+    tables = []
     for name in meta["events"]:
         hist = {(b.ibsd_seed, b.index): b for _, blocks in records.get(name, []) for b in blocks}
-        df, draws = check_event(known[name], vdir / name / "sweep", hist, int(meta["replicates"]), a.draws)
-        print("\n".join(summary_lines(df, draws)), flush=True)
-        out.append(df)
-    if a.csv:
-        pd.concat(out).to_csv(a.csv, index=False, float_format="%.6g")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        df, drawn = check_event(known[name], vdir / name / "sweep", hist, int(meta["replicates"]), draws)
+        out("\n".join(summary_lines(df, drawn)))
+        tables.append(df)
+    if csv:
+        pd.concat(tables).to_csv(csv, index=False, float_format="%.6g")
+    return tables

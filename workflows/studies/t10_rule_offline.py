@@ -1,6 +1,6 @@
 """The t10 rule against the field events, offline: the field calibration refitted under each rule.
 
-    .venv/bin/python -m workflows.studies.t10_rule_offline DIR [--replicates 50] [--csv FILE]
+    rockfrag t10-rule-offline DIR [--replicates 50] [--csv FILE]
 
 DIR is a ``rockfrag calibrate-field`` output directory: its ``histories.csv`` holds every
 in-situ block's recorded stressing events (record runs, breakage recorded, not applied).
@@ -16,9 +16,7 @@ is in ``analysis/field_surrogate.py``.
 """
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -73,29 +71,20 @@ def _ci(c) -> str:
     return "[" + ", ".join("open" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}" for x in c) + "]"
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("dir", type=Path, help="a rockfrag calibrate-field output directory (histories.csv)")
-    ap.add_argument("--replicates", type=int, default=50, help="replicates per IBSD and d0 value (default 50)")
-    ap.add_argument("--csv", type=Path, help="write the table here")
-    a = ap.parse_args(argv)
-    path = a.dir / "histories.csv"
+def run_offline(directory, replicates: int, csv=None, out=print) -> pd.DataFrame:
+    """The table of :func:`compare` for a calibrate-field ``directory`` (written to ``csv`` when given),
+    one printed line per row; ValueError for a directory without histories.csv."""
+    path = Path(directory) / "histories.csv"
     if not path.is_file():
-        print(f"error: {path} not found (run rockfrag calibrate-field --out {a.dir} first)", file=sys.stderr)
-        return 2
-    if a.replicates < 1:
-        print(f"error: --replicates must be >= 1, got {a.replicates}", file=sys.stderr)
-        return 2
-    t = compare(records_from_histories(path), a.replicates)
-    if a.csv:
-        t.to_csv(a.csv, index=False)
+        raise ValueError(f"{path} not found (run rockfrag calibrate-field --out {directory} first)")
+    if replicates < 1:
+        raise ValueError(f"--replicates must be >= 1, got {replicates}")
+    t = compare(records_from_histories(path), replicates)
+    if csv:
+        t.to_csv(csv, index=False)
     for r in t.itertuples():
-        print(f"{r.t10_rule:16s} {r.fit:38s} {r.event:10s} d0 {r.d0_m:.3g} m {_ci(r.d0_ci95):22s} blocks "
-              f"{r.median_blocks:6.0f} [{r.p05_blocks:.0f}, {r.p95_blocks:.0f}] (field {r.reported_blocks:.0f}), "
-              f"largest {r.median_largest_m3:.3g} m3 (field {r.reported_largest_m3:g}), within both "
-              f"tolerances {100 * r.share_within_tolerance:.0f} % of replicates")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        out(f"{r.t10_rule:16s} {r.fit:38s} {r.event:10s} d0 {r.d0_m:.3g} m {_ci(r.d0_ci95):22s} blocks "
+            f"{r.median_blocks:6.0f} [{r.p05_blocks:.0f}, {r.p95_blocks:.0f}] (field {r.reported_blocks:.0f}), "
+            f"largest {r.median_largest_m3:.3g} m3 (field {r.reported_largest_m3:g}), within both "
+            f"tolerances {100 * r.share_within_tolerance:.0f} % of replicates")
+    return t

@@ -51,10 +51,11 @@ from ..core.atomic_io import write_text_atomic
 from ..core.physics import d_eq_from_volume
 from ..present.validation_figure import plot_validation
 from ..run.rundir import read_run_json
+from ..scene.kinds import rockfall
 from ..sweep import state as st
 from ..sweep.driver import run_sweep
 from ..sweep.executors import LocalExecutor
-from ..sweep.sweepfile import MAX_POINTS, Sweep, SweepPoint, params_hash, run_name, spec_identity
+from ..sweep.sweepfile import MAX_POINTS, Sweep, SweepPoint
 
 __all__ = ["VALIDATION_FIDELITY", "DEFAULT_SEEDS", "DEFAULT_REPLICATES", "LHS_STRATA", "check_replicates", "block_seed", "stratified_strengths",
            "event_points", "event_sweep", "collect_blocks", "read_block_result", "ensemble_row", "run_validation", "ValidationResult"]
@@ -222,11 +223,7 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
                 f = {**f, "initial_strength": float(strengths[i][r])}
             axes = {"block_size_m": d, "height_m": h}
             s = block_seed(seed, i)
-            proto = SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s)
-            spec = proto.make_spec().validate()
-            ph = params_hash(spec_identity("rockfall", spec))
-            points.append(SweepPoint("rockfall", event.lithology, axes, s, f, timeout_s,
-                                     name=run_name("rockfall", event.lithology, axes, s, ph), params_hash=ph))
+            points.append(SweepPoint(rockfall.NAME, event.lithology, axes, s, f, timeout_s).named())
     return points
 
 
@@ -238,7 +235,7 @@ def event_sweep(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = "
     pts = points if points is not None else event_points(event, ibsd, seed, bed, timeout_s, fidelity,
                                                          min_fragment_fraction, replicates)
     sweep = Sweep(
-        name=f"validate_{event.name}", kind="rockfall", lithologies=[event.lithology],
+        name=f"validate_{event.name}", kind=rockfall.NAME, lithologies=[event.lithology],
         grid={"block_size_m": [p.axes["block_size_m"] for p in pts], "height_m": [float(event.total_impact_height_m)]},
         seeds=[p.seed for p in pts], fidelity=dict(pts[0].fidelity) if pts else {}, timeout_s=timeout_s,
         description=(f"field validation, {event.location} (Table 1 case {event.case}): one rockfall run per "
@@ -383,11 +380,53 @@ def _parse_seeds(seed, seeds) -> list:
     return out
 
 
+def _plan_event(ev, ibsd_csv, seeds: list, replicates: int, bed: str, timeout_s, fidelity, min_fragment_fraction,
+                ibsd_rule) -> tuple:
+    """(event, its members [(IBSD seed, replicate, IBSD, points)], the one sweep of all their points)."""
+    members = []
+    for s in seeds:
+        ibsd = fv.ibsd_for_event(ev, ibsd_csv, seed=s, **(ibsd_rule or {}))
+        n_runs = len(ibsd.volumes_m3) * replicates * len(seeds)
+        if n_runs > MAX_POINTS:   # before a point is planned: each is a run of its own
+            raise ValueError(f"{ev.name}: {len(ibsd.volumes_m3):,} blocks x {len(seeds)} seed(s) x {replicates} "
+                             f"replicate(s) = {n_runs:,} runs, more than a sweep's {MAX_POINTS:,} points")
+        pts = event_points(ev, ibsd, seed=s, bed=bed, timeout_s=timeout_s, fidelity=fidelity,
+                           min_fragment_fraction=min_fragment_fraction, replicates=replicates)
+        n = len(pts) // replicates
+        members += [(s, r, ibsd, pts[r * n:(r + 1) * n]) for r in range(replicates)]
+    sweep = event_sweep(ev, members[0][2], bed=bed, timeout_s=timeout_s, points=[p for *_, pts in members for p in pts])
+    return ev, members, sweep
+
+
+def _runs_wall_s(points, sweep_dir) -> float:
+    """The sum of the runs' own wall times (run.json ``wall_s``; a run without one counts 0)."""
+    total = 0.0
+    for p in points:
+        info = read_run_json(st.runs_dir(sweep_dir) / p.name) or {}
+        try:
+            total += float(info.get("wall_s") or 0.0)
+        except (TypeError, ValueError):
+            pass
+    return total
+
+
+def _compare_members(ev, members: list, sweep_dir) -> tuple:
+    """(one validation row per member, (event, IBSD, blocks) of the first member, the completed runs used)."""
+    density = load_material(ev.lithology).density_kg_per_m3
+    rows, first, used = [], None, set()
+    for s, r, ibsd, pts in members:
+        blocks = collect_blocks(pts, sweep_dir, density)
+        used |= {Path(b.run_dir).name for b in blocks if b.status == "completed"}
+        rows.append(fv.compare_event(ev, ibsd, blocks, wall_time_s=_runs_wall_s(pts, sweep_dir)))
+        first = first or (ev, ibsd, blocks)
+    return rows, first, used
+
+
 def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None, executor=None, bed: str = "shared",
                    timeout_s: float | None = 7200.0, fidelity: dict | None = None, retry_failed: bool = False,
                    progress: bool = True, ibsd_rule: dict | None = None,
                    min_fragment_fraction: float | None = DEFAULT_MIN_FRAGMENT_FRACTION,
-                   crash_retries: int = 2, seeds=None, replicates: int = 1) -> ValidationResult:
+                   seeds=None, replicates: int = 1) -> ValidationResult:
     """Validate ``events`` (names from data/field_events.toml); see the module docstring.
 
     ``seeds`` (IBSD seeds; ``seed`` is one of them) times ``replicates`` (stratified strengths)
@@ -395,8 +434,9 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
     seed, marked when synthetic; ``<event>/ibsd.csv`` for a user's), ``<event>/sweep/`` (the
     runs and manifest of all members), ``validation.csv`` (one row per event: the ensemble's
     medians), ``validation_members.csv`` (one row per member), ``validation.json`` (settings,
-    wall times) and the figure ``validation.png``/``.svg``. Runs in which YADE died on a signal
-    are run again, at most ``crash_retries`` times.
+    wall times) and the figure ``validation.png``/``.svg``. A run in which YADE crashed is relaunched
+    by the runner (``run.retry``, the one retry policy); nothing here runs a failed point again
+    unless ``retry_failed``.
     """
     t0 = time.monotonic()
     out_dir = Path(out_dir)
@@ -410,23 +450,8 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
     if not isinstance(replicates, int):
         raise ValueError(f"replicates must be an integer >= 1, got {replicates!r}")
     check_replicates(replicates)
-    plans = []
-    for name in events:
-        ev = known[name]
-        members = []   # (seed, replicate, ibsd, points)
-        for s in seeds:
-            ibsd = fv.ibsd_for_event(ev, ibsd_csv, seed=s, **(ibsd_rule or {}))
-            n_runs = len(ibsd.volumes_m3) * replicates * len(seeds)
-            if n_runs > MAX_POINTS:   # before a point is planned: each is a run of its own
-                raise ValueError(f"{name}: {len(ibsd.volumes_m3):,} blocks x {len(seeds)} seed(s) x {replicates} "
-                                 f"replicate(s) = {n_runs:,} runs, more than a sweep's {MAX_POINTS:,} points")
-            pts = event_points(ev, ibsd, seed=s, bed=bed, timeout_s=timeout_s, fidelity=fidelity,
-                               min_fragment_fraction=min_fragment_fraction, replicates=replicates)
-            n = len(pts) // replicates
-            members += [(s, r, ibsd, pts[r * n:(r + 1) * n]) for r in range(replicates)]
-        sweep = event_sweep(ev, members[0][2], bed=bed, timeout_s=timeout_s,
-                            points=[p for *_, pts in members for p in pts])
-        plans.append((ev, members, sweep))
+    plans = [_plan_event(known[name], ibsd_csv, seeds, replicates, bed, timeout_s, fidelity, min_fragment_fraction,
+                         ibsd_rule) for name in events]
     rows, member_rows, results, failed, walls = [], [], [], [], {}
     for ev, members, sweep in plans:
         edir = out_dir / ev.name
@@ -436,35 +461,13 @@ def run_validation(events: list, out_dir, ibsd_csv=None, seed: int | None = None
             for s in seeds:
                 fv.write_ibsd_csv(next(m[2] for m in members if m[0] == s), edir / f"ibsd_seed{s}.csv")
         te = time.monotonic()
+        # a run whose YADE crashed was relaunched by the runner (run.retry); a failure here is final
         res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=retry_failed,
                         progress=progress)
-        for _ in range(crash_retries):
-            # YADE dying on a signal (seen: SIGABRT "malloc(): unaligned fastbin chunk", SIGSEGV) is not
-            # a property of the inputs: run the failed points again (retry_failed), at most crash_retries times
-            crashed = [n for n, _ in res.failed
-                       if ((read_run_json(st.runs_dir(edir / "sweep") / n) or {}).get("exit_code") or 0) < 0]
-            if not crashed:
-                break
-            res = run_sweep(sweep, edir / "sweep", executor=executor or LocalExecutor(), retry_failed=True,
-                            progress=progress)
         walls[ev.name] = time.monotonic() - te
-        density = load_material(ev.lithology).density_kg_per_m3
-        per_event, used = [], set()
-        for s, r, ibsd, pts in members:
-            blocks = collect_blocks(pts, edir / "sweep", density)
-            used |= {Path(b.run_dir).name for b in blocks if b.status == "completed"}
-            wall_runs = 0.0
-            for p in pts:
-                info = read_run_json(st.runs_dir(edir / "sweep") / p.name) or {}
-                try:
-                    wall_runs += float(info.get("wall_s") or 0.0)
-                except (TypeError, ValueError):
-                    pass
-            row = fv.compare_event(ev, ibsd, blocks, wall_time_s=wall_runs)
-            per_event.append(row)
-            member_rows.append({"ibsd_seed": s, "replicate": r + 1, **row})
-            if (s, r) == (seeds[0], 0):
-                results.append((ev, ibsd, blocks))     # the figure's panels a and b: the first member
+        per_event, first, used = _compare_members(ev, members, edir / "sweep")
+        member_rows += [{"ibsd_seed": s, "replicate": r + 1, **row} for (s, r, _, _), row in zip(members, per_event)]
+        results.append(first)     # the figure's panels a and b: the first member
         failed += [(f"{ev.name}/{n}", m) for n, m in res.failed if n not in used]
         rows.append(ensemble_row(per_event, seeds, replicates, batches=[r // LHS_STRATA for _, r, _, _ in members]))
     files = [fv.write_validation_csv(rows, out_dir / "validation.csv", extra_columns=ENSEMBLE_COLUMNS)]

@@ -229,15 +229,10 @@ def run_sweep(sweep: Sweep, out_dir, *, executor=None, retry_failed: bool = Fals
         presence.release(remove=True)
 
 
-def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, stream, after_run,
-               poll_s) -> SweepResult:
-    if sweep.source_text:
-        write_text_atomic(out_dir / "sweep.toml", sweep.source_text)
-    points = sweep.points()
-    todo, rows, states = plan(sweep, out_dir, retry_failed)
-    res = SweepResult(sweep=sweep, out_dir=out_dir, n_points=len(points))
-    seen = {"others": False}   # another sweep process was seen on the directory (sticky)
-    waiting = []   # points another sweep process is running: settled at the end
+def _book_planned(points, states: dict, rows: dict, retry_failed: bool, res: SweepResult) -> list:
+    """Book the points that will not run now (complete, failed before and not retried); return those
+    another sweep process is running (settled at the end)."""
+    waiting = []
     for p in points:
         state, _ = states[p.name]
         if state == st.COMPLETED:
@@ -246,6 +241,33 @@ def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, st
             res.skipped_failed.append((p.name, rows[p.name]["message"]))
         elif state == st.RUNNING:
             waiting.append(p.name)
+    return waiting
+
+
+def _book_outcome(outcome: dict, res: SweepResult, waiting: list) -> None:
+    """Book one executor outcome: completed by another process, now running there, or run here."""
+    name, status = outcome["name"], outcome["status"]
+    if outcome.get("elsewhere"):
+        res.completed_elsewhere.append(name)
+    elif status == st.RUNNING:
+        waiting.append(name)
+    else:
+        res.ran.append(name)
+        if status == "completed":
+            res.completed_now.append(name)
+        else:
+            res.failed_now.append((name, outcome.get("message", "")))
+
+
+def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, stream, after_run,
+               poll_s) -> SweepResult:
+    if sweep.source_text:
+        write_text_atomic(out_dir / "sweep.toml", sweep.source_text)
+    points = sweep.points()
+    todo, rows, states = plan(sweep, out_dir, retry_failed)
+    res = SweepResult(sweep=sweep, out_dir=out_dir, n_points=len(points))
+    seen = {"others": False}   # another sweep process was seen on the directory (sticky)
+    waiting = _book_planned(points, states, rows, retry_failed, res)   # points another sweep process is running
     n_interrupted = sum(1 for s, _ in states.values() if s == st.INTERRUPTED)
     _write_manifest(out_dir, sweep, rows, waiting, seen)
 
@@ -272,19 +294,9 @@ def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, st
         with _Signals():
             while batch or waiting:
                 for outcome in (executor.run([p.to_dict() for p in batch], str(out_dir), run_point) if batch else ()):
-                    name = outcome["name"]
-                    status = outcome["status"]
+                    name, status = outcome["name"], outcome["status"]
                     assert name in by_name
-                    if outcome.get("elsewhere"):
-                        res.completed_elsewhere.append(name)
-                    elif status == st.RUNNING:
-                        waiting.append(name)
-                    else:
-                        res.ran.append(name)
-                        if status == "completed":
-                            res.completed_now.append(name)
-                        else:
-                            res.failed_now.append((name, outcome.get("message", "")))
+                    _book_outcome(outcome, res, waiting)
                     if status == "completed" and after_run is not None and not outcome.get("elsewhere"):
                         _after_run(after_run, outcome["run_dir"], followups, stream)
                     rows[name] = ({k: outcome.get(k) for k in ("status", "wall_s", "exit_code", "message")}

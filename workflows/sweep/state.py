@@ -38,6 +38,7 @@ from pathlib import Path
 
 from ..core.atomic_io import write_text_atomic
 from ..run.rundir import check_outputs, read_run_json
+from ..scene import kind as kinds
 
 #: point states
 MISSING, COMPLETED, FAILED, INVALID, INTERRUPTED, RUNNING = (
@@ -232,9 +233,10 @@ def point_state(sweep_dir, name: str) -> tuple[str, str]:
 
 # ----------------------------------------------------------------------------- manifest
 
-MANIFEST_COLUMNS = ("name", "scene", "lithology", "block_size_m", "height_m", "particle_size_m",
-                    "velocity_m_per_s", "seed", "params_hash", "timeout_s", "status", "wall_s",
-                    "exit_code", "message", "run_dir")
+def manifest_columns(axes) -> tuple:
+    """The columns of points.csv: the point, its scene kind's grid ``axes``, its state."""
+    return ("name", "scene", "lithology", *axes, "seed", "params_hash", "timeout_s", "status", "wall_s",
+            "exit_code", "message", "run_dir")
 
 
 def write_manifest(sweep_dir, sweep, rows: dict) -> None:
@@ -263,8 +265,9 @@ def write_manifest(sweep_dir, sweep, rows: dict) -> None:
     }
     write_text_atomic(sweep_dir / "sweep.json", json.dumps(manifest, indent=1, default=str) + "\n")
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=MANIFEST_COLUMNS, extrasaction="ignore", lineterminator="\n")
+    columns = manifest_columns(kinds.get(sweep.kind).axes)
+    w = csv.DictWriter(buf, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for rec in points:
-        w.writerow({k: ("" if rec.get(k) is None else rec.get(k, "")) for k in MANIFEST_COLUMNS})
+        w.writerow({k: ("" if rec.get(k) is None else rec.get(k, "")) for k in columns})
     write_text_atomic(sweep_dir / "points.csv", buf.getvalue())

@@ -37,8 +37,9 @@ from ..core.paths import REPO_ROOT
 from ..run import rundir
 from ..run.outdir import claim, our_entries
 from ..run.runner import prepare_run_dir as prepare_inputs
+from ..scene import kind as kinds
 from . import state as st
-from .sweepfile import SCENE_AXES, Sweep
+from .sweepfile import Sweep
 
 DRIVER_NAME = "rockfrag_yade_batch.py"
 
@@ -150,7 +151,7 @@ def _q(v) -> str:
 
 def table_text(sweep: Sweep, table_dir: Path, out_dir: Path) -> str:
     """The yade-batch table of ``sweep`` (run directories under ``out_dir``)."""
-    axes = SCENE_AXES[sweep.kind]
+    axes = kinds.get(sweep.kind).axes
     cols = ["description", "run_dir", "scene", "lithology", *axes, "seed", "params_hash", "timeout_s"]
     rows = []
     for p in sweep.points():

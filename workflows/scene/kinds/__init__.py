@@ -1,0 +1,1 @@
+"""The scene kinds, one module each; each registers its kind with ``workflows.scene.kind``."""

@@ -1,0 +1,178 @@
+"""Scene kind "rockfall": a block of size D arriving from height h on a settled granular bed.
+
+Declared once here (``scene.kind``): the spec, the sweep axes (block size, height; the paper's
+Table 4 grid), the options of ``rockfrag run rockfall``, the scene's bodies
+(``yade_scripts/bed.py``, ``yade_scripts/rockfall.py``), its settled bed and the framing and
+title of its pictures.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from breakage_plugin import FIELD_T10_RULE, load_material
+
+from .. import bounds
+from ..kind import Option, SceneKind, ScriptParts, format_length, register
+from ..spec_base import COMMON_FIDELITY, END_CRITERIA, SceneSpec, check_choice, check_number
+
+NAME = "rockfall"
+
+#: functors of the initial bodies: bed spheres (ViscElMat) in walls, and the block (a polyhedron) on them
+_BED_AND_BLOCK = frozenset({
+    "Bo1_Sphere_Aabb", "Bo1_Polyhedra_Aabb", "Bo1_Wall_Aabb",
+    "Ig2_Sphere_Sphere_ScGeom", "Ig2_Wall_Sphere_ScGeom", "Ip2_ViscElMat_ViscElMat_ViscElPhys",
+    "Law2_ScGeom_ViscElPhys_Basic",
+    "Ig2_Sphere_Polyhedra_ScGeom", "Ip2_FrictMat_PolyhedraMat_FrictPhys", "Law2_ScGeom_FrictPhys_CundallStrack"})
+
+
+@dataclass(frozen=True)
+class RockfallSpec(SceneSpec):
+    """A block of size D (equivalent diameter, m) arriving from height h on a granular bed.
+
+    The fall is not simulated: the block starts just above the bed with v = sqrt(2 g h).
+    The bed (spheres of the lithology, diameter D / ``bed_size_ratio``) is a square of side
+    ``bed_extent_factor`` D and depth ``bed_depth_factor`` D; see docs/scenes.md for
+    the defaults and why they are smaller than the paper's 20 D.
+    """
+
+    lithology: str
+    block_size_m: float
+    height_m: float
+    seed: int = 0
+    # -- bed fidelity knobs
+    bed_size_ratio: float = 10.0           # D / bed particle diameter
+    bed_extent_factor: float = 3.0         # bed side / D
+    bed_depth_factor: float = 1.0          # bed depth / D
+    bed_far_field: str = "omitted"         # "omitted" (rigid walls at the extent) or "fixed"
+    bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
+    # -- bed physics / bookkeeping
+    bed_polydispersity: float = 0.1        # radii uniform in r (1 +- this)
+    bed_seed: int = 0                      # the bed is shared by all block seeds
+    placement_gap_fraction: float = 0.01   # gap above the bed, fraction of a bed particle
+    stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
+    # -- run end (yade_scripts/run_end.py): "max_time" runs to rest or max_time_s; "impact_over"
+    # also stops once every rock body is at rest or can no longer break (or, breakage off, flies free)
+    end_criterion: str = "impact_over"
+    end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
+    end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
+    end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
+    end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
+    # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
+    # defaults they replace (docs/sweeps.md, bench/bench_paper_grid.py); the drop-weight keeps those
+    timestep_overlap_speed: str = field(default="current", kw_only=True)
+    collider_verlet_dist: float = field(default=-0.1, kw_only=True)
+    fragment_representation: str = field(default="clump", kw_only=True)
+    # the field's t10 rule: the one under which the field calibration meets Table 1 (docs/calibration.md,
+    # "The t10 rule"); the drop-weight keeps the paper's t10 = A Pb, the form of Table 3's A and b
+    t10_rule: str = field(default=FIELD_T10_RULE, kw_only=True)
+
+    kind = NAME
+    DRAW_KEY_FIELDS = ("lithology", "block_size_m", "height_m")
+    DEFAULT_RECORD_PERIOD_STEPS = 50
+    UNITS = {"block_size_m": "m (equivalent-sphere diameter)", "height_m": "m", "bed.d_m": "m", "bed.extent_m": "m",
+             "bed.depth_m": "m"}
+    FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
+                                         "bed_far_field", "bed_free_zone_factor", "end_criterion")
+
+    def validate(self):
+        bounds.check("block_size_m", self.block_size_m)   # first: the common checks divide by it
+        super().validate()
+        bounds.check("height_m", self.height_m)
+        bounds.check("bed_size_ratio", self.bed_size_ratio)
+        bounds.check("bed_extent_factor", self.bed_extent_factor)
+        bounds.check("bed_depth_factor", self.bed_depth_factor)
+        n_bed = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor, self.bed_depth_factor)
+        if n_bed > bounds.MAX_BED_SPHERES:
+            raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
+                             f"{self.bed_extent_factor:g}, {self.bed_depth_factor:g}) give about {n_bed:,.0f} bed "
+                             f"spheres, more than {bounds.MAX_BED_SPHERES:,} (the paper's 20 D bed holds about "
+                             "900,000; settling 1e6 takes about two days here)")
+        check_choice("bed_far_field", self.bed_far_field, ("omitted", "fixed"))
+        check_number("bed_free_zone_factor", self.bed_free_zone_factor, lo=1.0, hi=self.bed_extent_factor)
+        check_number("bed_polydispersity", self.bed_polydispersity, lo=0, hi=0.5)
+        bounds.check_count("bed_seed", self.bed_seed)
+        check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
+        check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
+        check_choice("end_criterion", self.end_criterion, END_CRITERIA)
+        check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
+        bounds.check_count("end_checks", self.end_checks)
+        check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
+        check_number("end_peak_fraction", self.end_peak_fraction, lo=0, hi=1.0, lo_open=True)
+        return self
+
+    def rock_size_m(self) -> float:
+        return float(self.block_size_m)
+
+    def impact_velocity_m_per_s(self) -> float:
+        return math.sqrt(2.0 * self.gravity_m_per_s2 * self.height_m)
+
+    def bed_params(self) -> dict:
+        """The bed's own parameters (what its cache key hashes, with the material)."""
+        D = float(self.block_size_m)
+        return {"d_m": D / self.bed_size_ratio, "extent_m": D * self.bed_extent_factor,
+                "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
+                "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
+
+    def default_max_time_s(self) -> float:
+        """Time to travel 2 D at the impact speed, at least 0.02 s: the block has come to rest
+        (or left) well before in every case seen (docs/scenes.md)."""
+        v = self.impact_velocity_m_per_s()
+        return max(0.02, 2.0 * self.block_size_m / v) if v > 0 else 0.02
+
+    def own_params(self) -> dict:
+        bed = self.bed_params()
+        bed.update({"far_field": self.bed_far_field, "free_zone_m": self.block_size_m * self.bed_free_zone_factor,
+                    "file": "bed.npz"})
+        return {
+            "block_size_m": float(self.block_size_m),
+            "height_m": float(self.height_m),
+            "bed": bed,
+            "placement_gap_fraction": float(self.placement_gap_fraction),
+            "stop_ke_fraction": float(self.stop_ke_fraction),
+            "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
+                    "rest_speed_m_per_s": float(self.end_rest_speed_fraction) * max(self.impact_velocity_m_per_s(), 1e-3),
+                    "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor),
+                    "peak_fraction": float(self.end_peak_fraction)},
+            "fidelity": {"bed_size_ratio": float(self.bed_size_ratio),
+                         "bed_extent_factor": float(self.bed_extent_factor),
+                         "bed_depth_factor": float(self.bed_depth_factor),
+                         "bed_far_field": self.bed_far_field,
+                         "bed_free_zone_factor": float(self.bed_free_zone_factor),
+                         "end_criterion": self.end_criterion},
+        }
+
+    def cost_terms(self) -> tuple[list, int]:
+        """The smallest bed sphere; the block and the bed's spheres (an upper estimate)."""
+        mat = load_material(self.lithology)
+        d_bed = self.block_size_m / self.bed_size_ratio
+        n = 1 + int(math.ceil(bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor,
+                                                      self.bed_depth_factor)))
+        return [(d_bed * (1.0 - self.bed_polydispersity), math.sqrt(mat.young_pa / mat.density_kg_per_m3))], n
+
+
+def script(params: dict) -> ScriptParts:
+    """The settled bed (bed.npz, installed by the host) and the block above it; the run ends by
+    ``yade_scripts/rockfall.py``'s monitor (``params["end"]``)."""
+    brk = params["breakage"]["enabled"]
+    bodies = ('    xyzr = bed.load(params["bed"]["file"])  # settled once, cached by the host\n'
+              "    bed_ids = bed.add_bed(params, xyzr)\n"
+              "    rock_id = rockfall.add_block(params, registry, rng, xyzr)\n")
+    return ScriptParts(modules=("bed", "rockfall"), bodies=bodies,
+                       functors=_BED_AND_BLOCK,
+                       monitor=f"rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''})",
+                       sphere_ids='bed_ids["spheres"]', bed_ids='bed_ids["free"]')
+
+
+def headline(params: dict) -> str:
+    return (f"Rockfall, {params.get('lithology', '?')}: D = {format_length(float(params['block_size_m']))}, "
+            f"h = {float(params['height_m']):g} m")
+
+
+KIND = register(SceneKind(
+    name=NAME, spec_class=RockfallSpec, help="a block of size D from height h onto a granular bed",
+    axes=("block_size_m", "height_m"), axis_letters={"block_size_m": "D", "height_m": "h"}, name_prefix="rockfall",
+    options=(Option("--block-size", "block_size_m", "equivalent diameter D (m)"),
+             Option("--height", "height_m", "fall height h (m)")),
+    script=script, headline=headline, size_field="block_size_m", zero_axes=("height_m",), settled_bed=True,
+    frame_on_bed=True))
