@@ -1,0 +1,214 @@
+"""The contacts of the rock bodies at one step, from LIGGGHTS' atom data (docs/engines.md).
+
+Every step the rock bodies may touch something, the scene reads the local atoms (positions,
+velocities, radii, types, ``molecule``: the multisphere body of each atom) and finds each rock
+ball's overlaps with the other atoms (bed spheres, the ball of the drop-weight test, the balls
+of other rock bodies; a cKDTree of the atoms near the rocks) and with the flat walls. A contact's
+elastic normal force is the Hertz force of its overlap delta (the law LIGGGHTS applies,
+``contact_model.hertz_force_n``: the same numbers as LIGGGHTS' own elastic term, without its
+dashpot, which dissipates and stores nothing), its approach the growth of the overlap since the
+previous step, (delta_n - delta_{n-1}) / dt (a new contact: delta_n / dt), so that the event
+tracker's trapezoid rule integrates the force over the exact overlap increments
+(``velocity_leads=False``: the velocity that brought the bodies there). A rock ball touching two
+spheres of one body, or a sphere touching two balls of a rock, gives one contact per pair of
+atoms: the tracker keys its contacts by ``other_id``, here the pair.
+
+The pairs are taken from a Verlet list of candidates (closer than their radii plus a skin), made
+again once an atom has moved half the skin or atoms came or went: the rock bodies of a breaking
+run have hundreds of balls, and a cKDTree query of all of them every step cost as much as
+LIGGGHTS' step itself (1.5 ms a step for a 425-ball block in a bed of 8,787 spheres, measured).
+Why not ``compute pair/gran/local``: it re-evaluates every pair of the scene (the whole bed's
+contacts) at each call, and it leaves out primitive walls.
+"""
+from __future__ import annotations
+
+import ctypes
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from breakage_plugin.events import ContactSample, stiffness_share
+
+from .contact_model import BED_TYPE, hertz_energy_j, hertz_force_n
+
+#: other_id of a wall contact: WALL_KEY_BASE * (wall index + 1) + atom tag (atom tags stay below it)
+WALL_KEY_BASE = 1 << 40
+#: other_id of an atom pair: PAIR_KEY_BASE * rock atom tag + other atom tag
+PAIR_KEY_BASE = 1 << 24
+
+
+@dataclass
+class Plane:
+    """A flat wall: the points x with normal . x >= offset are on the free side (normal inward, unit)."""
+
+    normal: np.ndarray
+    offset: float
+
+
+@dataclass
+class Atoms:
+    """The local atoms at one step (copies)."""
+
+    tag: np.ndarray
+    type: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    r: np.ndarray
+    mass: np.ndarray
+    omega: np.ndarray
+    body: np.ndarray       # multisphere id of each atom, -1 for a single sphere
+
+    @classmethod
+    def read(cls, lmp) -> "Atoms":
+        n = lmp.nlocal
+        return cls(tag=lmp.atom("id", dtype=ctypes.c_int, n=n), type=lmp.atom("type", dtype=ctypes.c_int, n=n),
+                   x=lmp.atom("x", 3, n=n), v=lmp.atom("v", 3, n=n), r=lmp.atom("radius", n=n),
+                   mass=lmp.atom("rmass", n=n), omega=lmp.atom("omega", 3, n=n),
+                   body=lmp.atom("molecule", dtype=ctypes.c_int, n=n))
+
+
+@dataclass
+class ContactSet:
+    """The rock bodies' contacts at one step, as arrays (one entry per contact and rock body)."""
+
+    body: np.ndarray        # registry id of the rock body
+    key: np.ndarray         # the contact's key (module doc)
+    i: np.ndarray           # index of the rock ball in Atoms
+    j: np.ndarray           # index of the other atom (-1: a wall)
+    wall: np.ndarray        # index of the wall (-1: an atom)
+    delta_m: np.ndarray
+    point: np.ndarray       # (k, 3) contact points
+    force_n: np.ndarray     # elastic (Hertz) normal force
+    energy_j: np.ndarray    # elastic energy
+    share: np.ndarray       # the rock body's share of the work
+
+    def bodies(self) -> list:
+        return sorted(set(int(b) for b in self.body))
+
+    def of(self, bid: int) -> np.ndarray:
+        return np.nonzero(self.body == bid)[0]
+
+
+def _empty() -> ContactSet:
+    z, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
+    return ContactSet(zi, zi, zi, zi, zi, z, np.zeros((0, 3)), z, z, z)
+
+
+class ContactFinder:
+    """Contacts of the rock balls with everything else (module doc)."""
+
+    def __init__(self, contact_map, planes: list, young_rock_pa: float, frozen_tags=(), skin_m: float = 0.0):
+        self.cmap = contact_map
+        self.planes = list(planes)
+        self.young_rock = float(young_rock_pa)
+        self.frozen = np.array(sorted(int(t) for t in frozen_tags), dtype=np.int64)
+        self.skin_m = float(skin_m)
+        ntypes = max(contact_map.materials) + 1
+        self._y = np.zeros((ntypes, ntypes))
+        self._share = np.zeros(ntypes)
+        for a in contact_map.materials:
+            self._share[a] = stiffness_share(self.young_rock, contact_map.young(a))
+            for b in contact_map.materials:
+                self._y[a, b] = contact_map.y_eff(a, b)
+        self._prev: dict = {}       # contact key -> overlap at the previous sample (m)
+        self._prev_step = None
+        self._pairs = None          # candidate pairs (rock atom tag, other atom tag) within the skin
+        self._built_at = None       # (tags, positions) when the candidates were listed
+        self.n_builds = 0
+
+    def _candidates(self, atoms: Atoms, rock: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rock atom indices, other atom indices) of the pairs closer than their radii plus the skin.
+
+        A Verlet list: kept while no atom has moved half the skin since it was made and no atom came
+        or went; else made again with a cKDTree of the atoms near the rocks.
+        """
+        tags = atoms.tag
+        ok = self._pairs is not None and self.skin_m > 0 and np.array_equal(self._built_at[0], tags)
+        if ok:    # the atoms that can come into range: the rocks' and those near them when the list was made
+            watch = self._built_at[2]
+            moved = float(((atoms.x[watch] - self._built_at[1]) ** 2).sum(axis=1).max())
+            ok = moved < (0.5 * self.skin_m) ** 2
+        if not ok:
+            xr, rr = atoms.x[rock], atoms.r[rock]
+            r_max = float(atoms.r.max())
+            reach = float(rr.max()) + r_max + self.skin_m
+            lo, hi = xr.min(axis=0) - reach, xr.max(axis=0) + reach
+            near = np.nonzero(np.all((atoms.x >= lo) & (atoms.x <= hi), axis=1))[0]
+            pairs = cKDTree(xr).sparse_distance_matrix(cKDTree(atoms.x[near]), reach, output_type="ndarray")
+            a, j = rock[pairs["i"]], near[pairs["j"]]
+            keep = (atoms.body[j] != atoms.body[a]) & (pairs["v"] < atoms.r[a] + atoms.r[j] + self.skin_m)
+            self._pairs = (a[keep], j[keep])
+            watch = np.union1d(rock, near)
+            self._built_at = (tags.copy(), atoms.x[watch].copy(), watch)
+            self.n_builds += 1
+        return self._pairs
+
+    def find(self, atoms: Atoms, body_of_ms: dict) -> ContactSet:
+        """Every contact of a rock ball now (a rock-rock contact once for each of its two bodies)."""
+        rock = np.nonzero(atoms.body >= 0)[0]
+        if rock.size == 0:
+            return _empty()
+        ms_ids = np.array(sorted(body_of_ms), dtype=np.int64)
+        reg_ids = np.array([body_of_ms[m] for m in ms_ids], dtype=np.int64)
+        a, j = self._candidates(atoms, rock)
+        d = atoms.x[j] - atoms.x[a]
+        dist = np.sqrt((d * d).sum(axis=1))
+        delta = atoms.r[a] + atoms.r[j] - dist
+        ok = (delta > 0.0) & (dist > 0.0)
+        a, j, dist, delta, d = a[ok], j[ok], dist[ok], delta[ok], d[ok]
+        n = d / dist[:, None]
+        r_eff = atoms.r[a] * atoms.r[j] / (atoms.r[a] + atoms.r[j])
+        y = self._y[atoms.type[a], atoms.type[j]]
+        share = self._share[atoms.type[j]]
+        if self.frozen.size:
+            share = np.where(np.isin(atoms.tag[j], self.frozen), 1.0, share)
+        parts = [(a, j, np.full(len(a), -1), delta, atoms.x[a] + (atoms.r[a] - 0.5 * delta)[:, None] * n, r_eff, y,
+                  share, PAIR_KEY_BASE * atoms.tag[a].astype(np.int64) + atoms.tag[j])]
+        xr, rr = atoms.x[rock], atoms.r[rock]
+        for w, pl in enumerate(self.planes):
+            h = xr @ pl.normal - pl.offset
+            dw = rr - h
+            hit = dw > 0.0
+            if hit.any():
+                aw = rock[hit]
+                parts.append((aw, np.full(len(aw), -1), np.full(len(aw), w), dw[hit],
+                              atoms.x[aw] - h[hit][:, None] * pl.normal, atoms.r[aw],
+                              self._y[atoms.type[aw], BED_TYPE], np.ones(len(aw)),
+                              WALL_KEY_BASE * (w + 1) + atoms.tag[aw].astype(np.int64)))
+        cat = [np.concatenate([p[k] for p in parts]) for k in range(9)]
+        a, j, wall, delta, point, r_eff, y, share, key = cat
+        keep = np.isin(atoms.body[a], ms_ids)
+        if not keep.all():
+            a, j, wall, delta, point, r_eff, y, share, key = (x[keep] for x in (a, j, wall, delta, point, r_eff, y,
+                                                                               share, key))
+        body = reg_ids[np.searchsorted(ms_ids, atoms.body[a])]
+        return ContactSet(body=body, key=key.astype(np.int64), i=a, j=j, wall=wall, delta_m=delta, point=point,
+                          force_n=hertz_force_n(delta, r_eff, y), energy_j=hertz_energy_j(delta, r_eff, y),
+                          share=share)
+
+    def samples(self, cs: ContactSet, step: int, dt_s: float) -> dict:
+        """{body id: [ContactSample]} with approach = overlap growth per step (module doc)."""
+        prev = self._prev if self._prev_step == step - 1 else {}
+        d0 = np.array([prev.get(int(k), 0.0) for k in cs.key]) if len(cs.key) else np.zeros(0)
+        approach = (cs.delta_m - d0) / dt_s
+        self._prev = dict(zip((int(k) for k in cs.key), (float(d) for d in cs.delta_m)))
+        self._prev_step = step
+        out: dict = {}
+        for k in range(len(cs.key)):
+            out.setdefault(int(cs.body[k]), []).append(ContactSample(
+                other_id=int(cs.key[k]), force_n=float(cs.force_n[k]), approach_m_per_s=float(approach[k]),
+                share=float(cs.share[k]), point=(float(cs.point[k, 0]), float(cs.point[k, 1]), float(cs.point[k, 2]))))
+        return out
+
+    @staticmethod
+    def elastic_energy_j(cs: ContactSet) -> float:
+        """Elastic energy (J) in the rock bodies' contacts (Hertz, 2/5 F delta); a rock-rock contact
+        appears once per body, and counts once."""
+        if not len(cs.key):
+            return 0.0
+        atom_pair = cs.j >= 0
+        lo = np.where(atom_pair, np.minimum(cs.i, cs.j), cs.i)
+        hi = np.where(atom_pair, np.maximum(cs.i, cs.j), -1 - cs.wall)
+        _, first = np.unique(np.stack([lo, hi], axis=1), axis=0, return_index=True)
+        return float(cs.energy_j[first].sum())

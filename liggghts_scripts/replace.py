@@ -1,0 +1,121 @@
+"""A broken rock body's fragments, ready for LIGGGHTS (numpy + scipy; docs/engines.md).
+
+The same placement rules as the YADE scenes (yade_scripts/breakage/replace.py, there for YADE's
+bodies): the cells of ``breakage_plugin.fragment_polyhedron`` tile the parent; one of them may be
+the fines lump (not simulated); a cell smaller than the minimum fragment size goes to the fines;
+every cell is scaled by 1 - ``gap_rel`` about its vertex mean (neighbours do not touch), then
+clipped against whatever lies inside the parent's cell but is not the parent: a sphere (bed
+sphere, drop-weight ball, a ball of another rock body) by the plane tangent to it on the side of
+the parent (normal from the sphere's centre towards the parent's centroid), a wall by its
+plane. A cell clipped below ``crush_fraction`` of its volume is crushed: its mass goes to the
+fines. Mass is exact: fragment k has m_k = M V_cell,k / V_parent, the mass of its whole cell,
+at the clipped cell's centroid and with its inertia scaled to m_k (the density factor is
+recorded); the fines get M - fsum(m_k). Motion: the parent's rigid-body field, v_k = v + w x
+(c_k - c), w_k = w. The fragment's balls lie inside its clipped cell, so they overlap nothing.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from yade_scripts.breakage import clip
+from yade_scripts.breakage.clump_geometry import mass_properties
+
+from .bodies import NewBody
+
+
+@dataclass
+class Obstacle:
+    """A sphere (centre, radius) or a plane (normal inward, offset) near the parent."""
+
+    kind: str
+    centre: np.ndarray = None
+    radius: float = 0.0
+    normal: np.ndarray = None
+    offset: float = 0.0
+
+    def clip(self, verts, parent_centroid):
+        """(vertices or None, clipped?) of a convex cell against this obstacle (module doc)."""
+        if self.kind == "sphere":
+            if clip.distance_point_polytope(self.centre, verts) >= self.radius:
+                return verts, False
+            n = np.asarray(parent_centroid, dtype=float) - self.centre
+            norm = float(np.linalg.norm(n))
+            n = n / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
+            h = float(n @ self.centre) + self.radius
+        else:
+            n, h = self.normal, self.offset
+            if np.all(verts @ n >= h):
+                return verts, False
+        size = float(np.ptp(verts, axis=0).max())
+        return clip.clip_keep_above(verts, n, h + 1e-9 * size), True
+
+
+@dataclass
+class Replacement:
+    """The fragments of one parent and its mass balance (kg)."""
+
+    bodies: list = field(default_factory=list)    # NewBody, in cell order
+    fragment_masses_kg: list = field(default_factory=list)
+    fines_mass_kg: float = 0.0
+    crushed_mass_kg: float = 0.0
+    fines_lump_mass_kg: float = 0.0
+    n_clipped: int = 0
+    max_density_factor: float = 1.0
+
+
+def obstacles_near(verts, atoms, exclude_body: int, planes) -> list:
+    """The spheres (atoms not of the parent's multisphere body ``exclude_body``) whose bounding box
+    meets the parent cell's, and every wall plane."""
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    r = atoms.r
+    near = np.all((atoms.x + r[:, None] >= lo) & (atoms.x - r[:, None] <= hi), axis=1) & (atoms.body != exclude_body)
+    out = [Obstacle("sphere", centre=atoms.x[k].copy(), radius=float(r[k])) for k in np.nonzero(near)[0]]
+    out += [Obstacle("plane", normal=np.asarray(p.normal, dtype=float), offset=float(p.offset)) for p in planes]
+    return out
+
+
+def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, density_kg_per_m3: float,
+                 parent_centroid, velocity, omega, obstacles, min_size_m: float, crush_fraction: float,
+                 parent_id: int, generation: int, gap_rel: float = 1e-6) -> Replacement:
+    """The NewBody list of a parent's cells (module doc)."""
+    vols = [float(v) for v in cell_volumes_m3]
+    v_parent = math.fsum(vols)
+    c_p = np.asarray(parent_centroid, dtype=float)
+    v_p, w_p = np.asarray(velocity, dtype=float), np.asarray(omega, dtype=float)
+    res = Replacement()
+    for k, cell in enumerate(cells):
+        m_k = parent_mass_kg * vols[k] / v_parent
+        if k == fines_index:
+            res.fines_lump_mass_kg += m_k
+            continue
+        if (6.0 * vols[k] / math.pi) ** (1.0 / 3.0) < min_size_m:
+            continue
+        cell = np.asarray(cell, dtype=float)
+        mid = cell.mean(axis=0)
+        verts = mid + (1.0 - gap_rel) * (cell - mid)
+        reach = float(np.sqrt(((verts - mid) ** 2).sum(axis=1)).max())
+        clipped = False
+        for ob in obstacles:
+            if ob.kind == "sphere" and float(np.linalg.norm(ob.centre - mid)) >= ob.radius + reach:
+                continue
+            verts, was = ob.clip(verts, c_p)
+            if verts is None:
+                break
+            clipped |= was
+        kept = float(ConvexHull(verts).volume) if verts is not None else 0.0
+        if verts is None or kept < crush_fraction * vols[k]:
+            res.crushed_mass_kg += m_k
+            continue
+        res.n_clipped += int(clipped)
+        _, c_k, _ = mass_properties(verts)
+        res.max_density_factor = max(res.max_density_factor, m_k / (density_kg_per_m3 * kept))
+        res.bodies.append(NewBody(vertices_m=verts, mass_kg=m_k, velocity=tuple(v_p + np.cross(w_p, c_k - c_p)),
+                                  omega=tuple(w_p), parent_id=parent_id, generation=generation + 1,
+                                  volume_m3=m_k / density_kg_per_m3))
+        res.fragment_masses_kg.append(m_k)
+    res.fines_mass_kg = parent_mass_kg - math.fsum(res.fragment_masses_kg)
+    return res

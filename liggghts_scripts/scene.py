@@ -1,0 +1,226 @@
+"""What every LIGGGHTS scene shares: the set-up, the bed import, the step loop with the breakage model,
+the energy rows and the VTK frames (docs/engines.md).
+
+:class:`Scene` holds one LIGGGHTS instance with the rock bodies (``bodies.RockBodies``), the
+spheres that are not rock (bed, ball: atoms with ``molecule`` -1), the walls, the contact finder
+and the breakage model. :meth:`Scene.advance` runs the next stretch: one step while a rock body
+touches something or has an open stressing event (every step is sampled, as the YADE callback
+with period 1), otherwise as many steps as the gap between the rock balls and everything else
+allows at the current speeds (half of it, at most up to the next record), then reads the atoms and
+the bodies and hands the contacts to the breakage model.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from yade_scripts.registry import RockRegistry
+
+from . import contact_model
+from .bodies import RockBodies
+from .contact_model import BED_TYPE, ContactMap
+from .contacts import Atoms, ContactFinder, Plane
+from .engine import Liggghts
+
+
+HEADER = """atom_style granular
+atom_modify map array sort 0 0
+boundary f f f
+newton off
+communicate single vel yes
+units si"""
+
+
+def write_data_file(path: str, spheres: list, box) -> None:
+    """A LIGGGHTS data file (atom line: id type diameter density x y z) of ``spheres``, a list of
+    (type, radius, density, x, y, z); ``box``: (lo (3,), hi (3,))."""
+    lo, hi = box
+    lines = ["LIGGGHTS data file (rockfrag liggghts_scripts)", "", f"{len(spheres)} atoms",
+             f"{contact_model.N_TYPES} atom types", "",
+             f"{lo[0]!r} {hi[0]!r} xlo xhi", f"{lo[1]!r} {hi[1]!r} ylo yhi", f"{lo[2]!r} {hi[2]!r} zlo zhi", "",
+             "Atoms", ""]
+    lines += [f"{k} {int(t)} {2.0 * r!r} {rho!r} {x!r} {y!r} {z!r}" for k, (t, r, rho, x, y, z) in enumerate(spheres, 1)]
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+
+
+class Scene:
+    """One LIGGGHTS scene (module doc). ``ball_cap_m``: largest ball of a rock body; ``skin_m``: the
+    neighbour skin."""
+
+    def __init__(self, params: dict, data_file: str, box, planes: list, ball_cap_m: float, skin_m: float,
+                 frozen_tags=(), id_offset: int = 0):
+        self.params = params
+        self.lmp = Liggghts()
+        self.cmap = ContactMap(params)
+        self.planes = [Plane(np.asarray(n, dtype=float), float(o)) for n, o in planes]
+        g = float(params.get("gravity_m_per_s2", 9.81))
+        self.g = g
+        lmp = self.lmp
+        lmp.commands(HEADER)
+        lmp.command(f"read_data {data_file}")
+        lmp.command(f"neighbor {skin_m!r} bin")
+        lmp.command("neigh_modify delay 0")
+        lmp.commands(self.cmap.commands())
+        lmp.command(f"fix gravi all gravity {g!r} vector 0.0 0.0 -1.0")
+        names = {(0, 0, 1): "zplane", (1, 0, 0): "xplane", (-1, 0, 0): "xplane", (0, 1, 0): "yplane",
+                 (0, -1, 0): "yplane", (0, 0, -1): "zplane"}
+        for k, p in enumerate(self.planes):
+            axis = names[tuple(int(round(c)) for c in p.normal)]
+            pos = p.offset * float(p.normal @ np.abs(p.normal))     # normal . x >= offset: the plane at +-offset
+            lmp.command(self.cmap.wall_command(f"wall{k}", axis, pos))
+        lmp.command(f"group spheres type {BED_TYPE} {contact_model.STEEL_TYPE}")
+        frozen = sorted(int(t) for t in frozen_tags)
+        if frozen:
+            lmp.command("group frozen id " + " ".join(map(str, frozen)))
+            lmp.command("group moving subtract spheres frozen")
+            lmp.command("fix frz frozen freeze")
+            lmp.command("fix integr moving nve/sphere")
+        else:
+            lmp.command("fix integr spheres nve/sphere")
+        lmp.command("fix ms all multisphere allow_group_and_set yes")
+        lmp.command("thermo 1000000000")
+        lmp.command("thermo_modify lost error")
+        self.registry = RockRegistry()
+        self.bodies = RockBodies(lmp, params, self.registry, ball_cap_m, id_offset=id_offset)
+        self.finder = ContactFinder(self.cmap, self.planes, params["material"]["young_pa"], frozen,
+                                    skin_m=4.0 * skin_m)
+        self.frozen = np.array(frozen, dtype=np.int64)
+        self.breakage = None
+        self.time_s = 0.0
+        self.step = 0
+        self.dt_s = None
+        self.atoms = None
+        self.state = None
+        self.contacts = None
+        self.touched = False
+        self.first_contact_time_s = None
+        self._last_sample_time = 0.0
+
+    # ------------------------------------------------------------------ time step
+    def set_timestep(self, v_ref_m_per_s: float) -> dict:
+        """The time step rule of yade_scripts/timestep.py over the spheres and the rock bodies."""
+        atoms = self.atoms if self.atoms is not None else Atoms.read(self.lmp)
+        single = atoms.body < 0
+        if self.frozen.size:
+            single &= ~np.isin(atoms.tag, self.frozen)
+        mats = self.cmap.materials
+        c_of = np.zeros(max(mats) + 1)
+        for t, m in mats.items():
+            c_of[t] = contact_model.wave_speed_m_per_s(m)
+        c = c_of[atoms.type[single]]
+        d_rock = [self.registry[i].d_eq_m for i in self.registry.ids()]
+        sizes = np.concatenate([2.0 * atoms.r[single], d_rock])
+        speeds = np.concatenate([c, np.full(len(d_rock), contact_model.wave_speed_m_per_s(self.params["material"]))])
+        terms = contact_model.timestep_s(self.params, sizes, speeds, v_ref_m_per_s)
+        if self.dt_s is None or terms["dt_s"] != self.dt_s:
+            self.lmp.command(f"timestep {terms['dt_s']!r}")
+            self.dt_s = terms["dt_s"]
+        return terms
+
+    # ------------------------------------------------------------------ reading
+    def read(self) -> None:
+        """Read the atoms, the bodies and the contacts; the step count and the time follow LIGGGHTS'
+        own step counter (the breakage model's insertions make a step of their own)."""
+        n = self.lmp.time_step - self.step
+        self.step += n
+        self.time_s += n * self.dt_s
+        self.atoms = Atoms.read(self.lmp)
+        self.state = self.bodies.state()
+        self.contacts = self.finder.find(self.atoms, self.bodies.body_of_ms)
+
+    def _safe_steps(self, limit: int) -> int:
+        """Steps the rock balls surely make without touching anything (module doc), 1 to ``limit``."""
+        a = self.atoms
+        rock = np.nonzero(a.body >= 0)[0]
+        if rock.size == 0 or limit <= 1:
+            return max(1, min(limit, 1 if rock.size else limit))
+        w_max = float(np.sqrt((self.state["w"] ** 2).sum(axis=1)).max()) if len(self.state.rows) else 0.0
+        others = a.body < 0
+        v_rel = (float(np.sqrt((a.v[rock] ** 2).sum(axis=1)).max()) + w_max * float(a.r[rock].max())
+                 + (float(np.sqrt((a.v[others] ** 2).sum(axis=1)).max()) if others.any() else 0.0))
+        if not v_rel > 0:
+            return limit
+        reach = 2.0 * v_rel * self.dt_s * limit
+        xr, rr = a.x[rock], a.r[rock]
+        gap = reach
+        for pl in self.planes:
+            gap = min(gap, float((xr @ pl.normal - pl.offset - rr).min()))
+        r_max = float(a.r.max())
+        lo, hi = xr.min(axis=0) - reach - 2.0 * r_max, xr.max(axis=0) + reach + 2.0 * r_max
+        near = np.nonzero(np.all((a.x >= lo) & (a.x <= hi), axis=1))[0]
+        pairs = cKDTree(xr).sparse_distance_matrix(cKDTree(a.x[near]), float(rr.max()) + r_max + reach,
+                                                   output_type="ndarray")
+        i, j = rock[pairs["i"]], near[pairs["j"]]
+        other = a.body[j] != a.body[i]
+        if other.any():
+            gap = min(gap, float((pairs["v"][other] - a.r[i][other] - a.r[j][other]).min()))
+        if gap <= 0:
+            return 1
+        return int(max(1, min(limit, math.floor(0.5 * gap / (v_rel * self.dt_s)))))
+
+    def busy(self) -> bool:
+        """A rock body touches something or has an open event: sample every step."""
+        if len(self.contacts.key):
+            return True
+        b = self.breakage
+        return b is not None and (bool(b.tracker.open_ids()) or bool(b.compare_tracker.open_ids()))
+
+    def advance(self, limit: int) -> int:
+        """Run the next stretch of at most ``limit`` steps (module doc); returns the steps made."""
+        n = 1 if self.busy() else self._safe_steps(limit)
+        self.lmp.run(n)
+        self.read()
+        if len(self.contacts.key) and not self.touched:
+            self.touched = True
+            self.first_contact_time_s = self.time_s
+        if self.breakage is not None:
+            samples = self.finder.samples(self.contacts, self.step, self.dt_s)
+            self.breakage.last_contacts = self.contacts
+            interval = self.time_s - self._last_sample_time
+            self._last_sample_time = self.time_s
+            if self.breakage.sample(self.time_s, self.step, self.dt_s, interval, samples, self.state, self.atoms):
+                self.read()              # after the insertion step
+                self._last_sample_time = self.time_s
+                self.after_replacement()
+        return n
+
+    def after_replacement(self) -> None:
+        """Hook: the scene sets its time step again (smaller bodies)."""
+
+    # ------------------------------------------------------------------ energies
+    def sphere_energy(self, mask) -> tuple[float, float]:
+        """(kinetic, potential) energy (J) of the single spheres selected by ``mask``."""
+        a = self.atoms
+        m = a.mass[mask]
+        ke = 0.5 * float((m * (a.v[mask] ** 2).sum(axis=1)).sum())
+        ke += 0.5 * float((0.4 * m * a.r[mask] ** 2 * (a.omega[mask] ** 2).sum(axis=1)).sum())
+        return ke, float((m * self.g * a.x[mask, 2]).sum())
+
+    def rock_energy(self) -> tuple[float, float, float]:
+        """(kinetic, potential, fastest speed) of the rock bodies."""
+        st = self.state
+        ke = math.fsum(self.bodies.kinetic_energy_j(b, st) for b in self.registry.ids())
+        pe = math.fsum(self.registry[b].mass_kg * self.g * float(st["x"][st.row(b)][2]) for b in self.registry.ids())
+        vmax = max((float(np.linalg.norm(st["v"][st.row(b)])) for b in self.registry.ids()), default=0.0)
+        return ke, pe, vmax
+
+    def scene_energies(self) -> tuple[float, float]:
+        """(kinetic energy of everything that moves, elastic energy in the rock contacts) (J): the
+        ledger's before / after values."""
+        a = self.atoms
+        single = a.body < 0
+        ke = self.sphere_energy(single)[0] + self.rock_energy()[0]
+        return ke, self.finder.elastic_energy_j(self.contacts)
+
+    def vtk_rocks(self) -> list:
+        st = self.state
+        return [(self.registry[b], self.bodies.world_vertices(b, st), st["v"][st.row(b)]) for b in self.registry.ids()]
+
+    def vtk_spheres(self, mask) -> dict:
+        a = self.atoms
+        order = np.argsort(a.tag[mask], kind="stable")
+        return {"id": a.tag[mask][order], "x": a.x[mask][order], "r": a.r[mask][order],
+                "mass": a.mass[mask][order], "v": a.v[mask][order]}
