@@ -70,11 +70,12 @@ class RockBodies:
     """The multisphere bodies of a scene and their registry entries (module doc)."""
 
     def __init__(self, lmp, params: dict, registry, ball_cap_m: float, template_dir: str = "liggghts_templates",
-                 id_offset: int = 0):
+                 id_offset: int = 0, max_balls_fragment: int | None = 40):
         self.lmp = lmp
         self.params = params
         self.registry = registry
         self.ball_cap_m = float(ball_cap_m)
+        self.max_balls_fragment = max_balls_fragment   # balls of a fragment at most (the block: no limit)
         self.template_dir = template_dir
         os.makedirs(template_dir, exist_ok=True)
         self.id_offset = int(id_offset)     # registry ids start above every bed atom id (ids stay unique in VTK)
@@ -120,7 +121,8 @@ class RockBodies:
         lmp = self.lmp
         self._define_computes()
         dt = lmp.dt_s
-        tpls = [body_template(b.vertices_m, b.mass_kg, self.ball_cap_m) for b in bodies]
+        tpls = [body_template(b.vertices_m, b.mass_kg, self.ball_cap_m,
+                              None if b.generation == 0 else self.max_balls_fragment) for b in bodies]
         for bid in delete_ids:
             self._delete_atoms(bid)
         lines = []
@@ -137,10 +139,11 @@ class RockBodies:
         lmp.command("run 0")   # set-up without a step: the neighbour lists forget the removed fixes
         state = self._raw_state()
         new_ms = [int(m) for m in state["id_multisphere"] if int(m) not in known]
-        return self._register(bodies, tpls, new_ms, state, lithology)
+        return self._register(bodies, tpls, new_ms, state, lithology, dt)
 
-    def _register(self, bodies, tpls, new_ms, state, lithology) -> list[int]:
-        """Match the new multisphere bodies to the requested ones by their mass and centroid."""
+    def _register(self, bodies, tpls, new_ms, state, lithology, dt_s) -> list[int]:
+        """Match the new multisphere bodies to the requested ones by where they were placed (the
+        centroid moved by one step) and check the match: within 1e-6 of the body's size."""
         if len(new_ms) != len(bodies):
             raise RuntimeError(f"LIGGGHTS inserted {len(new_ms)} multisphere bodies, {len(bodies)} were asked for")
         ids_ms = state["id_multisphere"].astype(int)
@@ -148,9 +151,13 @@ class RockBodies:
         free = list(new_ms)
         for b, tpl in zip(bodies, tpls):
             rows = [int(np.nonzero(ids_ms == m)[0][0]) for m in free]
-            d = [float(np.linalg.norm(state["xcm"][r] - tpl["centroid"])) + abs(state["masstotal"][r] - b.mass_kg)
-                 for r in rows]
+            where = tpl["centroid"] + np.asarray(b.velocity, dtype=float) * dt_s
+            d = [float(np.linalg.norm(state["xcm"][r] - where)) for r in rows]
             j = int(np.argmin(d))
+            size = float(np.ptp(np.asarray(b.vertices_m), axis=0).max())
+            if d[j] > 1e-6 * size or abs(state["masstotal"][rows[j]] - b.mass_kg) > 1e-9 * b.mass_kg:
+                raise RuntimeError(f"a new multisphere body is {d[j]:.3g} m from where it was placed, mass "
+                                   f"{state['masstotal'][rows[j]]!r} kg for {b.mass_kg!r} kg")
             m, r = free.pop(j), rows[j]
             rot0 = np.column_stack([state["ex_space"][r], state["ey_space"][r], state["ez_space"][r]])
             local = (np.asarray(b.vertices_m, dtype=float) - state["xcm"][r]) @ rot0

@@ -7,9 +7,10 @@ of other rock bodies; a cKDTree of the atoms near the rocks) and with the flat w
 elastic normal force is the Hertz force of its overlap delta (the law LIGGGHTS applies,
 ``contact_model.hertz_force_n``: the same numbers as LIGGGHTS' own elastic term, without its
 dashpot, which dissipates and stores nothing), its approach the growth of the overlap since the
-previous step, (delta_n - delta_{n-1}) / dt (a new contact: delta_n / dt), so that the event
-tracker's trapezoid rule integrates the force over the exact overlap increments
-(``velocity_leads=False``: the velocity that brought the bodies there). A rock ball touching two
+previous sample over the time since it, (delta_n - delta_prev) / interval (a contact new since then:
+delta_n / interval), so that the event tracker's trapezoid rule integrates the force over the
+exact overlap increments (``velocity_leads=False``: the velocity that brought the bodies there;
+every step is sampled while a rock body touches something, so the interval is one step then). A rock ball touching two
 spheres of one body, or a sphere touching two balls of a rock, gives one contact per pair of
 atoms: the tracker keys its contacts by ``other_id``, here the pair.
 
@@ -112,7 +113,6 @@ class ContactFinder:
             for b in contact_map.materials:
                 self._y[a, b] = contact_map.y_eff(a, b)
         self._prev: dict = {}       # contact key -> overlap at the previous sample (m)
-        self._prev_step = None
         self._pairs = None          # candidate pairs (rock atom tag, other atom tag) within the skin
         self._built_at = None       # (tags, positions) when the candidates were listed
         self.n_builds = 0
@@ -187,13 +187,13 @@ class ContactFinder:
                           force_n=hertz_force_n(delta, r_eff, y), energy_j=hertz_energy_j(delta, r_eff, y),
                           share=share)
 
-    def samples(self, cs: ContactSet, step: int, dt_s: float) -> dict:
-        """{body id: [ContactSample]} with approach = overlap growth per step (module doc)."""
-        prev = self._prev if self._prev_step == step - 1 else {}
+    def samples(self, cs: ContactSet, interval_s: float) -> dict:
+        """{body id: [ContactSample]} with approach = the overlap's growth since the previous sample
+        over the time since it, ``interval_s`` (module doc; a contact new since then grew from 0)."""
+        prev = self._prev
         d0 = np.array([prev.get(int(k), 0.0) for k in cs.key]) if len(cs.key) else np.zeros(0)
-        approach = (cs.delta_m - d0) / dt_s
+        approach = (cs.delta_m - d0) / interval_s
         self._prev = dict(zip((int(k) for k in cs.key), (float(d) for d in cs.delta_m)))
-        self._prev_step = step
         out: dict = {}
         for k in range(len(cs.key)):
             out.setdefault(int(cs.body[k]), []).append(ContactSample(

@@ -69,7 +69,7 @@ def build(params: dict, xyzr: np.ndarray) -> Scene:
     cap = float(lig.get("ball_radius_factor", 1.0)) * bed["d_m"]
     skin = float(lig.get("skin_fraction", 0.1)) * bed["d_m"]
     return Scene(params, "bed.data", box, planes, ball_cap_m=cap, skin_m=skin, frozen_tags=frozen,
-                 id_offset=len(xyzr) + 10)
+                 id_offset=len(xyzr) + 10, max_balls_fragment=int(lig.get("max_balls_fragment", 40)))
 
 
 def _impact_speed(params: dict) -> float:

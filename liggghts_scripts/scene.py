@@ -51,7 +51,7 @@ class Scene:
     neighbour skin."""
 
     def __init__(self, params: dict, data_file: str, box, planes: list, ball_cap_m: float, skin_m: float,
-                 frozen_tags=(), id_offset: int = 0):
+                 frozen_tags=(), id_offset: int = 0, max_balls_fragment: int | None = 40):
         self.params = params
         self.lmp = Liggghts()
         self.cmap = ContactMap(params)
@@ -84,7 +84,8 @@ class Scene:
         lmp.command("thermo 1000000000")
         lmp.command("thermo_modify lost error")
         self.registry = RockRegistry()
-        self.bodies = RockBodies(lmp, params, self.registry, ball_cap_m, id_offset=id_offset)
+        self.bodies = RockBodies(lmp, params, self.registry, ball_cap_m, id_offset=id_offset,
+                                 max_balls_fragment=max_balls_fragment)
         self.finder = ContactFinder(self.cmap, self.planes, params["material"]["young_pa"], frozen,
                                     skin_m=4.0 * skin_m)
         self.frozen = np.array(frozen, dtype=np.int64)
@@ -177,13 +178,12 @@ class Scene:
             self.touched = True
             self.first_contact_time_s = self.time_s
         if self.breakage is not None:
-            samples = self.finder.samples(self.contacts, self.step, self.dt_s)
-            self.breakage.last_contacts = self.contacts
             interval = self.time_s - self._last_sample_time
             self._last_sample_time = self.time_s
+            samples = self.finder.samples(self.contacts, interval)
+            self.breakage.last_contacts = self.contacts
             if self.breakage.sample(self.time_s, self.step, self.dt_s, interval, samples, self.state, self.atoms):
-                self.read()              # after the insertion step
-                self._last_sample_time = self.time_s
+                self.read()              # after the insertion step (the next sample spans it)
                 self.after_replacement()
         return n
 

@@ -6,8 +6,8 @@ inertia_tensor ... use_density``) and are the cell's exactly (:func:`body_templa
 only carry the shape, so they are laid out on its surface (:func:`surface_spheres`): on a
 triangular grid over every face, the largest ball of radius at most ``r_cap_m`` that touches the
 face at the grid point from inside and stays inside the cell (closed form for a convex polytope,
-below); balls are then taken largest first, each kept only if it brings a grid point of its own
-within ``tol`` of the body's surface. The surface of the union lies inside the cell and within
+below); balls are then picked greedily, the one that brings most grid points within ``tol`` of
+its surface first, until 95 % of the points any ball can reach are so covered (set cover). The surface of the union lies inside the cell and within
 about spacing^2 / (8 r) of the faces away from edges; edges and corners are rounded by the balls.
 
 Why capped radii: LIGGGHTS bins its neighbour lists by the largest interaction distance, so one
@@ -22,19 +22,22 @@ r = min(r_cap, min_j g_j(p) / (1 - n_j . n)) over the facets with n_j . n < 1.
 """
 from __future__ import annotations
 
+import heapq
 import math
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, cKDTree
 
 from yade_scripts.breakage.clump_geometry import mass_properties
 
 #: grid spacing on the faces, as a fraction of the capped radius
 SPACING_FRACTION = 1.0
 #: smallest ball kept, as a fraction of the capped radius
-MIN_RADIUS_FRACTION = 0.25
+MIN_RADIUS_FRACTION = 0.3
 #: a grid point is covered when it lies within this fraction of the capped radius of a kept ball
-COVER_TOL_FRACTION = 0.1
+COVER_TOL_FRACTION = 0.25
+#: balls are added until this share of the grid points they can cover is covered
+COVERAGE = 0.95
 
 
 def _face_points(tri: np.ndarray, spacing: float) -> np.ndarray:
@@ -64,9 +67,39 @@ def tangent_radii(points: np.ndarray, normal: np.ndarray, equations: np.ndarray,
     return np.minimum(r, r_cap_m)
 
 
+def _greedy_cover(c, r, p, tol, coverage, max_balls) -> list:
+    """Indices of the balls picked greedily (the one covering most uncovered grid points first; lazy
+    evaluation: a ball's gain only falls) until ``coverage`` of the coverable points is covered or
+    ``max_balls`` are picked. A grid point is covered by a ball within ``tol`` of its surface."""
+    tree = cKDTree(p)
+    covers = [np.asarray(ix, dtype=np.int64) for ix in tree.query_ball_point(c, r + tol)]
+    coverable = np.zeros(len(p), dtype=bool)
+    for ix in covers:
+        coverable[ix] = True
+    target = coverage * int(coverable.sum())
+    covered = np.zeros(len(p), dtype=bool)
+    # ties broken by radius, then by index (a fixed order: the same cell gives the same balls)
+    heap = [(-len(ix), -float(r[k]), k) for k, ix in enumerate(covers)]
+    heapq.heapify(heap)
+    kept, n_cov = [], 0
+    while heap and n_cov < target and (max_balls is None or len(kept) < max_balls):
+        neg, neg_r, k = heapq.heappop(heap)
+        gain = int((~covered[covers[k]]).sum())
+        if gain == 0:
+            continue
+        if heap and gain < -heap[0][0]:
+            heapq.heappush(heap, (-gain, neg_r, k))
+            continue
+        kept.append(k)
+        covered[covers[k]] = True
+        n_cov += gain
+    return kept
+
+
 def surface_spheres(verts, r_cap_m: float, spacing_fraction: float = SPACING_FRACTION,
                     min_radius_fraction: float = MIN_RADIUS_FRACTION,
-                    tol_fraction: float = COVER_TOL_FRACTION) -> tuple[np.ndarray, np.ndarray]:
+                    tol_fraction: float = COVER_TOL_FRACTION, coverage: float = COVERAGE,
+                    max_balls: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(centres (k, 3), radii (k,)) of the balls of a convex cell (module doc), k >= 2.
 
     A cell smaller than the cap gets a cap of its own size (half its smallest width), so small
@@ -76,7 +109,7 @@ def surface_spheres(verts, r_cap_m: float, spacing_fraction: float = SPACING_FRA
     hull = ConvexHull(v)
     eq = hull.equations
     centre = v[hull.vertices].mean(axis=0)
-    depth = float(-(eq[:, :3] @ centre + eq[:, 3]).min())          # a width scale of the cell
+    depth = float((-(eq[:, :3] @ centre + eq[:, 3])).min())        # radius of the largest ball at the vertex mean
     r_cap = min(float(r_cap_m), max(depth, 1e-12))
     spacing = spacing_fraction * r_cap
     cand_c, cand_r, cand_p = [], [], []
@@ -90,19 +123,9 @@ def surface_spheres(verts, r_cap_m: float, spacing_fraction: float = SPACING_FRA
     c = np.vstack(cand_c)
     r = np.concatenate(cand_r)
     p = np.vstack(cand_p)
-    order = np.lexsort((p[:, 2], p[:, 1], p[:, 0], -r))            # largest first, ties in a fixed order
-    tol = tol_fraction * r_cap
-    kept_c = np.zeros((len(order), 3))
-    kept_r = np.zeros(len(order))
-    n = 0
-    for i in order:
-        if n:
-            gap = np.sqrt(((kept_c[:n] - p[i]) ** 2).sum(axis=1)) - kept_r[:n]
-            if gap.min() <= tol:
-                continue
-        kept_c[n], kept_r[n] = c[i], r[i]
-        n += 1
-    kept_c, kept_r = kept_c[:n], kept_r[:n]
+    kept = _greedy_cover(c, r, p, tol_fraction * r_cap, coverage, max_balls)
+    kept_c, kept_r = c[kept], r[kept]
+    n = len(kept)
     if n < 2:      # LIGGGHTS wants two spheres at least: a smaller twin at the same centre
         if n == 0:
             kept_c, kept_r = centre[None, :], np.array([0.5 * depth])
@@ -111,7 +134,7 @@ def surface_spheres(verts, r_cap_m: float, spacing_fraction: float = SPACING_FRA
     return kept_c, kept_r
 
 
-def body_template(verts, mass_kg: float, r_cap_m: float) -> dict:
+def body_template(verts, mass_kg: float, r_cap_m: float, max_balls: int | None = None) -> dict:
     """Everything a multisphere template of the cell ``verts`` needs: its volume centroid (m), its
     inertia tensor about it for mass ``mass_kg`` (kg m^2, world axes), the balls' centres relative
     to the centroid and their radii (:func:`surface_spheres`)."""
@@ -119,6 +142,6 @@ def body_template(verts, mass_kg: float, r_cap_m: float) -> dict:
     vol, centroid, g_unit = mass_properties(v)
     g = g_unit * (mass_kg / vol)
     inertia = np.trace(g) * np.eye(3) - g
-    centres, radii = surface_spheres(v, r_cap_m)
+    centres, radii = surface_spheres(v, r_cap_m, max_balls=max_balls)
     return {"volume_m3": vol, "centroid": centroid, "inertia_tensor_kg_m2": inertia,
             "rel_centres": centres - centroid, "radii": radii, "mass_kg": float(mass_kg)}
