@@ -160,7 +160,8 @@ class RockBodies:
                                    f"{state['masstotal'][rows[j]]!r} kg for {b.mass_kg!r} kg")
             m, r = free.pop(j), rows[j]
             rot0 = np.column_stack([state["ex_space"][r], state["ey_space"][r], state["ez_space"][r]])
-            local = (np.asarray(b.vertices_m, dtype=float) - state["xcm"][r]) @ rot0
+            # the cell moved with the body by its one step of velocity (``_template_lines``)
+            local = (np.asarray(b.vertices_m, dtype=float) + (where - tpl["centroid"]) - state["xcm"][r]) @ rot0
             bid = self.id_offset + self.n_inserted + 1
             self.n_inserted += 1
             vol = b.volume_m3 if b.volume_m3 is not None else tpl["volume_m3"]

@@ -72,11 +72,10 @@ class ContactMap:
         return effective_modulus_pa(self.young(t1), self.poisson(t1), self.young(t2), self.poisson(t2))
 
     def restitution(self, t1: int, t2: int) -> float:
-        if ROCK_TYPE in (t1, t2) or (t1 == BED_TYPE and t2 == BED_TYPE):
-            return float(self.rock["restitution"])
-        if BED_TYPE in (t1, t2):
-            return float(self.rock["restitution"])
-        return float(self.materials[STEEL_TYPE]["restitution"])
+        """The rock's e for any pair with the lithology (bed or rock), steel's for steel on steel."""
+        if t1 == STEEL_TYPE and t2 == STEEL_TYPE:
+            return float(self.materials[STEEL_TYPE]["restitution"])
+        return float(self.rock["restitution"])
 
     def friction(self, t1: int, t2: int) -> float:
         return min(float(self.materials[t1]["friction_static"]), float(self.materials[t2]["friction_static"]))
