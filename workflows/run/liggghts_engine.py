@@ -22,7 +22,15 @@ NAME = "liggghts"
 #: the interpreter that drives LIGGGHTS (Debian's: numpy 1.24, scipy 1.10, as inside YADE)
 PYTHON = "/usr/bin/python3.11"
 #: the scene kinds LIGGGHTS runs and the liggghts_scripts module of each
-KIND_MODULES = {"rockfall": "rockfall", "drop-weight": "drop_weight"}
+KIND_MODULES = {"rockfall": "rockfall"}
+
+
+def check_spec(spec, monitors=()) -> None:
+    """ValueError, before anything is written, for what the LIGGGHTS engine does not run."""
+    if spec.kind not in KIND_MODULES:
+        raise ValueError(f"engine liggghts runs the scene kinds {', '.join(KIND_MODULES)}, not {spec.kind!r}")
+    if monitors:
+        raise ValueError("engine liggghts takes no monitor hooks (they are YADE scene hooks)")
 
 
 def scene_script(params: dict, repo_root=None, monitors=()) -> str:
@@ -73,6 +81,18 @@ def version(program: str = "liggghts") -> str | None:
         return None
     m = re.search(r"LIGGGHTS-PUBLIC [0-9.]+", out)
     return m.group(0) if m else None
+
+
+def last_error(run_dir) -> str | None:
+    """The last ``ERROR`` line LIGGGHTS wrote in a run directory (its screen file, or the condensed
+    log of a run that ended), None without one."""
+    for name in ("liggghts.screen", "liggghts.log"):
+        p = Path(run_dir) / name
+        if p.is_file():
+            lines = [ln.strip() for ln in p.read_text(errors="replace").splitlines() if ln.startswith("ERROR")]
+            if lines:
+                return lines[-1]
+    return None
 
 
 def available() -> str | None:

@@ -28,7 +28,7 @@ from .rundir import RUN_OUTPUTS, RUN_JSON, STATUSES, is_kept, read_run_json
 #: what a run leaves beside RUN_OUTPUTS: the sweep's error log of a point that raised
 EXTRA_NAMES = ("sweep_error.log",)
 #: directories of a run (everything else of ours is a regular file)
-OUR_DIRS = ("vtk", "figures")
+OUR_DIRS = ("vtk", "figures", "liggghts_templates")   # the last: the LIGGGHTS engine's body templates
 #: our file names that vary: crashed attempts' logs, atomic writes' and the bed's temporary files
 _PATTERNS = (re.compile(r"log\.crash-\d+\.txt"), re.compile(r"\..+\.tmp"), re.compile(r"\.bed\.npz\.tmp\d+\.npz"))
 #: most names a refusal lists

@@ -27,7 +27,9 @@ COMPLETION_MARKER = "completed.json"
 FAILURE_MARKER = "failed.json"
 #: what YADE writes in a run directory (cleared before every attempt)
 SCENE_OUTPUTS = ("fragments.csv", "energy.csv", COMPLETION_MARKER, FAILURE_MARKER, "ledger.csv", "fines.csv",
-                 "events.csv", "event_rules.csv", "breakage.json", "vtk")
+                 "events.csv", "event_rules.csv", "breakage.json", "vtk",
+                 # LIGGGHTS' own (docs/engines.md): its input record, messages, screen, bed data, body templates
+                 "in.liggghts", "liggghts.log", "liggghts.screen", "bed.data", "liggghts_templates")
 #: the pictures of a run (written by the host after YADE, docs/pictures.md)
 FIGURES_DIR = "figures"
 #: everything a run writes (cleared before a forced re-run)
