@@ -10,18 +10,21 @@ insert/pack`` into a box of 1e-12 m at the centroid (``orientation template`` ke
 axes; ``vel`` and ``omega constant`` give the body its motion), then one step with set-up, then
 the fixes are removed (the bodies keep their data; template types restart at 1 with every batch,
 as LIGGGHTS wants them consecutive) and ``run 0`` sets the run up again (without it the next
-``run N pre no`` crashes in Neighbor::decide on the removed insertion fixes: measured). Deletion: ``delete_atoms`` of the body's atoms; fix
-multisphere drops a body that lost its atoms at the next neighbour build (the set-up of the
-next run).
+``run N pre no`` crashes in Neighbor::decide on the removed insertion fixes: measured). Deletion:
+``delete_atoms`` of the body's atoms; fix multisphere drops a body that lost its atoms at the
+next neighbour build (the set-up of the next run).
 
-State: ``compute multisphere property xcm|vcm|omega|ex_space|ey_space|ez_space|inertia|
-id_multisphere`` (one row per body), the per-atom ``molecule`` array (fix multisphere keeps the
-body id of each atom there, -1 for a bed sphere). A body's cell in the world at any time is
-xcm + R local, R = [ex ey ez], ``local`` = R0^T (v - c0) stored at insertion.
+State (:meth:`RockBodies.state`), the same on every process: from the rock balls (gathered from
+all processes, ``contacts.Atoms.gather``). LIGGGHTS places every ball of a body at x_k = x_cm + R
+d_k, with d_k its offset in the body frame, which here is the world frame at insertion (d_k =
+the ball's position then minus the centroid's). So R is the rotation that best maps the d_k on
+the balls' positions about their mean (Kabsch's SVD, exact for a rigid body to rounding), x_cm =
+mean(x_k) - R mean(d_k); every ball carries the body's angular velocity w (fix multisphere sets
+it), and v_cm = mean(v_k) - w x (mean(x_k) - x_cm). The mass and the inertia tensor (I0 at
+insertion, R I0 R^T now) are the cell's, from the registry. A body's cell is x_cm + R (v - c_0).
 """
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 from dataclasses import dataclass
@@ -31,12 +34,13 @@ import numpy as np
 from yade_scripts.registry import RockInfo
 
 from .contact_model import ROCK_TYPE
+from .mpi import world
 from .sphere_layout import body_template
 
 #: primes above 10,000 (LIGGGHTS wants them): template, distribution and insertion seeds
 SEEDS = (15485863, 15485867, 32452843)
-_PROPS = (("xcm", 3), ("vcm", 3), ("omega", 3), ("ex_space", 3), ("ey_space", 3), ("ez_space", 3),
-          ("inertia", 3), ("masstotal", 1), ("id_multisphere", 1))
+#: columns of the gathered rock balls: tag, then these (contacts.Atoms.gather)
+BALL_FIELDS = ("body", "x", "v", "omega", "r")
 
 
 @dataclass
@@ -53,7 +57,8 @@ class NewBody:
 
 
 class BodyState:
-    """The rock bodies' state at one step: per registry id, its row in the arrays below."""
+    """The rock bodies' state at one step: per registry id, its row in the arrays x, v, w (n, 3),
+    R (n, 3, 3), mass (n,)."""
 
     def __init__(self, rows: dict, data: dict):
         self.rows = rows
@@ -66,38 +71,56 @@ class BodyState:
         return self.rows[body_id]
 
 
+def balls_by_body(balls: np.ndarray) -> dict:
+    """{multisphere id: rows of ``balls``} of gathered ball rows (tag, body, x, v, omega, r)."""
+    if not len(balls):
+        return {}
+    ms = balls[:, 1].astype(np.int64)
+    order = np.argsort(ms, kind="stable")
+    ids, first = np.unique(ms[order], return_index=True)
+    return {int(m): order[a:b] for m, a, b in zip(ids, first, list(first[1:]) + [len(order)])}
+
+
+def kabsch(d: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The rotation R minimising |x_k - mean(x) - R (d_k - mean(d))| (Kabsch)."""
+    p, q = d - d.mean(axis=0), x - x.mean(axis=0)
+    u, _, vt = np.linalg.svd(p.T @ q)
+    s = np.sign(np.linalg.det(vt.T @ u.T))
+    return vt.T @ np.diag([1.0, 1.0, s]) @ u.T
+
+
 class RockBodies:
     """The multisphere bodies of a scene and their registry entries (module doc)."""
 
     def __init__(self, lmp, params: dict, registry, ball_cap_m: float, template_dir: str = "liggghts_templates",
-                 id_offset: int = 0, max_balls_fragment: int | None = 40):
+                 id_offset: int = 0, max_balls_fragment: int | None = 40, gather=None):
         self.lmp = lmp
         self.params = params
         self.registry = registry
         self.ball_cap_m = float(ball_cap_m)
         self.max_balls_fragment = max_balls_fragment   # balls of a fragment at most (the block: no limit)
         self.template_dir = template_dir
-        os.makedirs(template_dir, exist_ok=True)
+        if lmp.rank == 0:
+            os.makedirs(template_dir, exist_ok=True)
         self.id_offset = int(id_offset)     # registry ids start above every bed atom id (ids stay unique in VTK)
         self.ms_of: dict = {}               # registry id -> multisphere id
         self.body_of_ms: dict = {}          # multisphere id -> registry id
+        self.gather = gather or self._gather  # callable () -> gathered ball rows (tag, body, x, v, omega, r)
         self.n_inserted = 0
         self.n_templates = 0
-        self._computes = False
-        self._settled = False       # False until the body count after an insertion has been read
 
-    def _define_computes(self):
-        if not self._computes:
-            for name, _ in _PROPS:
-                self.lmp.command(f"compute ms_{name} all multisphere property {name}")
-            self._computes = True
+    def _gather(self) -> np.ndarray:
+        from .contacts import Atoms
+        a = Atoms.read(self.lmp)
+        return a.gather(a.rock(), *BALL_FIELDS)
 
     # ------------------------------------------------------------------ insertion
     def _template_lines(self, k: int, tpl: dict, body: NewBody, dt_s: float) -> list[str]:
         rho = self.params["material"]["density_kg_per_m3"]
         path = os.path.join(self.template_dir, f"body{self.n_templates + 1:06d}.txt")
         self.n_templates += 1
-        np.savetxt(path, np.column_stack([tpl["rel_centres"], tpl["radii"]]), fmt="%.17g")
+        if self.lmp.rank == 0:
+            np.savetxt(path, np.column_stack([tpl["rel_centres"], tpl["radii"]]), fmt="%.17g")
         inr = tpl["inertia_tensor_kg_m2"]
         # inserted during the next step, after its position update: place it where that step takes it
         c = tpl["centroid"] + np.asarray(body.velocity, dtype=float) * dt_s
@@ -119,7 +142,6 @@ class RockBodies:
         """Delete the registry bodies ``delete_ids`` and insert ``bodies`` (NewBody) in one step with
         set-up; register the new ones and return their registry ids (in the order given)."""
         lmp = self.lmp
-        self._define_computes()
         dt = lmp.dt_s
         tpls = [body_template(b.vertices_m, b.mass_kg, self.ball_cap_m,
                               None if b.generation == 0 else self.max_balls_fragment) for b in bodies]
@@ -128,115 +150,130 @@ class RockBodies:
         lines = []
         for k, (tpl, b) in enumerate(zip(tpls, bodies), start=1):
             lines += self._template_lines(k, tpl, b, dt)
+        world().allreduce([0.0])      # every process waits for the first to have written the template files
         for line in lines:
             lmp.command(line)
-        known = set(self.body_of_ms)
         lmp.run(1, setup=True)
-        self._settled = False
         for k in range(1, len(bodies) + 1):
             for cmd in (f"unfix ins{k}", f"unfix pdd{k}", f"unfix tpl{k}", f"region ins{k} delete"):
                 lmp.command(cmd)
         lmp.command("run 0")   # set-up without a step: the neighbour lists forget the removed fixes
-        state = self._raw_state()
-        new_ms = [int(m) for m in state["id_multisphere"] if int(m) not in known]
-        return self._register(bodies, tpls, new_ms, state, lithology, dt)
+        return self._register(bodies, tpls, lithology, dt)
 
-    def _register(self, bodies, tpls, new_ms, state, lithology, dt_s) -> list[int]:
+    def _register(self, bodies, tpls, lithology, dt_s) -> list[int]:
         """Match the new multisphere bodies to the requested ones by where they were placed (the
         centroid moved by one step) and check the match: within 1e-6 of the body's size."""
-        if len(new_ms) != len(bodies):
-            raise RuntimeError(f"LIGGGHTS inserted {len(new_ms)} multisphere bodies, {len(bodies)} were asked for")
-        ids_ms = state["id_multisphere"].astype(int)
+        balls = self.read_balls()
+        groups = {m: rows for m, rows in balls_by_body(balls).items() if m not in self.body_of_ms}
+        if len(groups) != len(bodies):
+            raise RuntimeError(f"LIGGGHTS inserted {len(groups)} multisphere bodies, {len(bodies)} were asked for")
+        means = {m: balls[rows, 2:5].mean(axis=0) for m, rows in groups.items()}
         out = []
-        free = list(new_ms)
         for b, tpl in zip(bodies, tpls):
-            rows = [int(np.nonzero(ids_ms == m)[0][0]) for m in free]
             where = tpl["centroid"] + np.asarray(b.velocity, dtype=float) * dt_s
-            d = [float(np.linalg.norm(state["xcm"][r] - where)) for r in rows]
-            j = int(np.argmin(d))
+            want = where + tpl["rel_centres"].mean(axis=0)
+            m = min(means, key=lambda k: float(np.linalg.norm(means[k] - want)))
             size = float(np.ptp(np.asarray(b.vertices_m), axis=0).max())
-            if d[j] > 1e-6 * size or abs(state["masstotal"][rows[j]] - b.mass_kg) > 1e-9 * b.mass_kg:
-                raise RuntimeError(f"a new multisphere body is {d[j]:.3g} m from where it was placed, mass "
-                                   f"{state['masstotal'][rows[j]]!r} kg for {b.mass_kg!r} kg")
-            m, r = free.pop(j), rows[j]
-            rot0 = np.column_stack([state["ex_space"][r], state["ey_space"][r], state["ez_space"][r]])
-            # the cell moved with the body by its one step of velocity (``_template_lines``)
-            local = (np.asarray(b.vertices_m, dtype=float) + (where - tpl["centroid"]) - state["xcm"][r]) @ rot0
+            rows = groups[m]
+            if float(np.linalg.norm(means[m] - want)) > 1e-6 * size or len(rows) != len(tpl["radii"]):
+                raise RuntimeError(f"a new multisphere body ({len(rows)} balls) is not where it was placed")
+            means.pop(m)
             bid = self.id_offset + self.n_inserted + 1
             self.n_inserted += 1
             vol = b.volume_m3 if b.volume_m3 is not None else tpl["volume_m3"]
-            rho = b.mass_kg / vol
-            self.registry.add(RockInfo(body_id=bid, lithology=lithology, volume_m3=float(vol), density_kg_per_m3=rho,
-                                       parent_id=b.parent_id, generation=b.generation, representation="multisphere",
-                                       extra={"local_vertices": local, "n_balls": int(len(tpl["radii"])),
-                                              "ball_radius_max_m": float(tpl["radii"].max()),
-                                              "shape_volume_m3": float(tpl["volume_m3"]),
-                                              "principal_inertia_kg_m2": state["inertia"][r].copy()}))
+            # the body frame is the world frame at insertion, the cell moved by its one step with the body
+            local = np.asarray(b.vertices_m, dtype=float) + (where - tpl["centroid"]) - where
+            self.registry.add(RockInfo(
+                body_id=bid, lithology=lithology, volume_m3=float(vol), density_kg_per_m3=b.mass_kg / vol,
+                parent_id=b.parent_id, generation=b.generation, representation="multisphere",
+                extra={"local_vertices": local, "n_balls": int(len(tpl["radii"])),
+                       "ball_radius_max_m": float(tpl["radii"].max()), "shape_volume_m3": float(tpl["volume_m3"]),
+                       "ball_tags": balls[rows, 0].astype(np.int64), "ball_offsets": balls[rows, 2:5] - where,
+                       "inertia0_kg_m2": tpl["inertia_tensor_kg_m2"], "mass_kg": float(b.mass_kg)}))
             self.ms_of[bid] = m
             self.body_of_ms[m] = bid
             out.append(bid)
         return out
 
+    def read_balls(self) -> np.ndarray:
+        self._last_balls = self.gather()
+        return self._last_balls
+
     def _delete_atoms(self, bid: int) -> None:
         ms = self.ms_of.pop(bid)
         self.body_of_ms.pop(ms, None)
-        mol = self.lmp.atom("molecule", dtype=ctypes.c_int)
-        tags = self.lmp.atom("id", dtype=ctypes.c_int)
-        mine = tags[mol == ms]
-        if len(mine) == 0:
-            raise RuntimeError(f"rock body {bid} (multisphere {ms}) has no atoms to delete")
-        self.lmp.command(f"group gone id {' '.join(str(int(t)) for t in sorted(mine))}")
+        tags = self.registry[bid].extra["ball_tags"]
+        self.lmp.command(f"group gone id {' '.join(str(int(t)) for t in sorted(tags))}")
         self.lmp.command("delete_atoms group gone compress no")
         self.lmp.command("group gone delete")
         self.registry.remove(bid)
 
     # ------------------------------------------------------------------ state
-    def _raw_state(self) -> dict:
-        n = len(self.body_of_ms) if self._computes else 0
-        # the number of bodies LIGGGHTS holds is what the compute gives: read it from id_multisphere's rows
-        n = self._n_bodies_guess(n)
-        return {name: self.lmp.compute_local(f"ms_{name}", ncol, n) for name, ncol in _PROPS}
+    def _layout(self, tags: np.ndarray):
+        """(rows of the gathered balls in registry order, segment starts, offsets d, their per-body
+        means), made again when the gathered tags change (an insertion or a deletion)."""
+        key = (tuple(self.registry.ids()), len(tags), int(tags.sum()) if len(tags) else 0)
+        if getattr(self, "_layout_key", None) == key:
+            return self._layout_val
+        pos = {int(t): k for k, t in enumerate(tags)}
+        rows, starts, offs = [], [], []
+        for bid in self.registry.ids():
+            ex = self.registry[bid].extra
+            starts.append(len(rows))
+            try:
+                rows += [pos[int(t)] for t in ex["ball_tags"]]
+            except KeyError:
+                raise RuntimeError(f"rock body {bid} has lost balls in LIGGGHTS") from None
+            offs.append(ex["ball_offsets"])
+        starts = np.array(starts, dtype=np.int64)
+        d = np.vstack(offs) if offs else np.zeros((0, 3))
+        counts = np.diff(np.append(starts, len(rows)))
+        dm = np.add.reduceat(d, starts, axis=0) / counts[:, None] if len(starts) else np.zeros((0, 3))
+        self._layout_key = key
+        self._layout_val = (np.array(rows, dtype=np.int64), starts, counts, d, dm)
+        return self._layout_val
 
-    def _n_bodies_guess(self, n_known: int) -> int:
-        """Bodies now in LIGGGHTS: the registry's, except right after an insertion (then the distinct
-        ``molecule`` values of the atoms)."""
-        if self._settled:
-            return n_known
-        mol = self.lmp.atom("molecule", dtype=ctypes.c_int)
-        self._settled = True
-        return int(len(np.unique(mol[mol >= 0])))
-
-    def state(self) -> BodyState:
-        """Every registry body's xcm, vcm, omega, rotation R (3, 3), principal inertia, mass."""
-        raw = self._raw_state()
-        ids = raw["id_multisphere"].astype(int)
-        rows = {}
-        for r, m in enumerate(ids):
-            bid = self.body_of_ms.get(int(m))
-            if bid is not None:
-                rows[bid] = r
-        missing = [b for b in self.registry.ids() if b not in rows]
-        if missing:
-            raise RuntimeError(f"rock bodies {missing} are no longer in LIGGGHTS (lost atoms?)")
-        rot = np.stack([raw["ex_space"], raw["ey_space"], raw["ez_space"]], axis=2)   # (n, 3, 3), columns
-        return BodyState(rows, {"x": raw["xcm"], "v": raw["vcm"], "w": raw["omega"], "R": rot,
-                                "inertia": raw["inertia"], "mass": raw["masstotal"]})
+    def state(self, balls: np.ndarray | None = None) -> BodyState:
+        """Every registry body's x_cm, v_cm, w, R and mass from the gathered balls (module doc):
+        Kabsch's rotation for all bodies at once (batched SVD of their 3 x 3 covariances)."""
+        balls = self.read_balls() if balls is None else balls
+        ids = self.registry.ids()
+        if not ids:
+            z = np.zeros((0, 3))
+            return BodyState({}, {"x": z, "v": z, "w": z, "R": np.zeros((0, 3, 3)), "mass": np.zeros(0)})
+        if len(balls) != sum(len(self.registry[b].extra["ball_tags"]) for b in ids):
+            raise RuntimeError(f"LIGGGHTS holds {len(balls)} rock balls, the rock bodies have "
+                               f"{sum(len(self.registry[b].extra['ball_tags']) for b in ids)}")
+        rows, starts, counts, d, dm = self._layout(balls[:, 0])
+        seg = np.repeat(np.arange(len(starts)), counts)
+        xb, vb = balls[rows, 2:5], balls[rows, 5:8]
+        w = balls[rows[starts], 8:11]
+        xm = np.add.reduceat(xb, starts, axis=0) / counts[:, None]
+        p, q = d - dm[seg], xb - xm[seg]
+        h = np.add.reduceat(p[:, :, None] * q[:, None, :], starts, axis=0)
+        u, _, vt = np.linalg.svd(h)
+        v_ = np.transpose(vt, (0, 2, 1))
+        sgn = np.sign(np.linalg.det(v_ @ np.transpose(u, (0, 2, 1))))
+        dia = np.ones((len(starts), 3))
+        dia[:, 2] = sgn
+        rot = (v_ * dia[:, None, :]) @ np.transpose(u, (0, 2, 1))
+        x = xm - np.einsum("nij,nj->ni", rot, dm)
+        v = np.add.reduceat(vb, starts, axis=0) / counts[:, None] - np.cross(w, xm - x)
+        mass = np.array([self.registry[b].extra["mass_kg"] for b in ids])
+        return BodyState({b: k for k, b in enumerate(ids)}, {"x": x, "v": v, "w": w, "R": rot, "mass": mass})
 
     def world_vertices(self, bid: int, state: BodyState) -> np.ndarray:
         r = state.row(bid)
         return state["x"][r] + self.registry[bid].extra["local_vertices"] @ state["R"][r].T
 
     def kinetic_energy_j(self, bid: int, state: BodyState) -> float:
-        """Translation + rotation (principal frame) kinetic energy (J) of one body."""
+        """Translation + rotation kinetic energy (J) of one body: m v^2 / 2 + w . (R I0 R^T) w / 2."""
         r = state.row(bid)
         m = float(state["mass"][r])
-        wl = state["R"][r].T @ state["w"][r]
-        return 0.5 * m * float(state["v"][r] @ state["v"][r]) + 0.5 * float((state["inertia"][r] * wl * wl).sum())
-
-
-def principal_inertia(inertia_tensor) -> np.ndarray:
-    """Sorted principal moments (kg m^2) of a symmetric inertia tensor."""
-    return np.sort(np.linalg.eigvalsh(0.5 * (np.asarray(inertia_tensor) + np.asarray(inertia_tensor).T)))
+        rot = state["R"][r]
+        wb = rot.T @ state["w"][r]
+        i0 = self.registry[bid].extra["inertia0_kg_m2"]
+        return 0.5 * m * float(state["v"][r] @ state["v"][r]) + 0.5 * float(wb @ i0 @ wb)
 
 
 def equivalent_diameter_m(volume_m3: float) -> float:

@@ -26,6 +26,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
 from yade_scripts.breakage.ledger import BreakageLedger
 
+from .mpi import world
 from .replace import fragments_of, obstacles_near
 
 #: the rule "impact" with a body broken within its open impact (as the YADE callback's)
@@ -71,6 +72,8 @@ class LiggghtsBreakage:
         other = next(r for r in EVENT_RULES if r != self.event_rule)
         self.compare_tracker = EventTracker(rule=other, **ends)
         self.ledger = BreakageLedger(out_dir)
+        if world().rank != 0:         # every process keeps the same rows; the first writes them
+            self.ledger.flush = lambda summary=None: None
         self.initial_mass_kg = math.fsum(registry[i].mass_kg for i in registry.ids())
         self.fines_mass_kg = 0.0
         self.n_calls = 0

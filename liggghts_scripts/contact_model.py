@@ -108,22 +108,19 @@ def wave_speed_m_per_s(material: dict) -> float:
     return math.sqrt(float(material["young_pa"]) / float(material["density_kg_per_m3"]))
 
 
-def timestep_s(params: dict, sizes_m, wave_speeds_m_per_s, v_ref_m_per_s: float) -> dict:
+def timestep_s(params: dict, pwave_step_s: float, d_min_m: float, v_ref_m_per_s: float) -> dict:
     """The time step and its terms, by the rule of yade_scripts/timestep.py (the same numbers for the
     same bodies): dt = min(safety x min_i (d_i / 2) / c_i, overlap_fraction x min_i d_i / v).
 
-    ``sizes_m``: the equivalent diameter of every moving body (a sphere: 2 r; a rock body: its
-    d_eq); ``wave_speeds_m_per_s``: its material's sqrt(E / rho); ``v_ref_m_per_s``: the speed of the
-    overlap bound (the impact speed, or with overlap_speed "current" the fastest body now).
+    ``pwave_step_s``: min over the moving bodies of half their equivalent diameter (a sphere: its
+    radius; a rock body: d_eq / 2) over their material's sqrt(E / rho); ``d_min_m``: the smallest of
+    those diameters; ``v_ref_m_per_s``: the speed of the overlap bound (the impact speed, or with
+    overlap_speed "current" the fastest body now).
     """
     fid = params["fidelity"]
-    d = np.asarray(sizes_m, dtype=float)
-    c = np.asarray(wave_speeds_m_per_s, dtype=float) * np.ones_like(d)
-    pwave = float((0.5 * d / c).min()) if d.size else math.inf
-    d_min = float(d.min()) if d.size else math.inf
-    overlap = fid["overlap_per_step_fraction"] * d_min / v_ref_m_per_s if v_ref_m_per_s > 0 else math.inf
-    dt = min(fid["timestep_safety"] * pwave, overlap)
+    overlap = fid["overlap_per_step_fraction"] * d_min_m / v_ref_m_per_s if v_ref_m_per_s > 0 else math.inf
+    dt = min(fid["timestep_safety"] * pwave_step_s, overlap)
     if not (dt > 0 and math.isfinite(dt)):
-        raise RuntimeError(f"time step is not a positive finite number (P-wave {pwave}, overlap {overlap})")
-    return {"pwave_step_s": pwave, "safety": fid["timestep_safety"], "d_min_m": d_min,
+        raise RuntimeError(f"time step is not a positive finite number (P-wave {pwave_step_s}, overlap {overlap})")
+    return {"pwave_step_s": pwave_step_s, "safety": fid["timestep_safety"], "d_min_m": d_min_m,
             "overlap_speed_m_per_s": v_ref_m_per_s, "overlap_step_s": overlap, "dt_s": dt}

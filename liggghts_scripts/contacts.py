@@ -1,17 +1,18 @@
 """The contacts of the rock bodies at one step, from LIGGGHTS' atom data (docs/engines.md).
 
-Every step the rock bodies may touch something, the scene reads the local atoms (positions,
-velocities, radii, types, ``molecule``: the multisphere body of each atom) and finds each rock
-ball's overlaps with the other atoms (bed spheres, the ball of the drop-weight test, the balls
-of other rock bodies; a cKDTree of the atoms near the rocks) and with the flat walls. A contact's
-elastic normal force is the Hertz force of its overlap delta (the law LIGGGHTS applies,
-``contact_model.hertz_force_n``: the same numbers as LIGGGHTS' own elastic term, without its
-dashpot, which dissipates and stores nothing), its approach the growth of the overlap since the
-previous sample over the time since it, (delta_n - delta_prev) / interval (a contact new since then:
-delta_n / interval), so that the event tracker's trapezoid rule integrates the force over the
-exact overlap increments (``velocity_leads=False``: the velocity that brought the bodies there;
-every step is sampled while a rock body touches something, so the interval is one step then). A rock ball touching two
-spheres of one body, or a sphere touching two balls of a rock, gives one contact per pair of
+Every step the rock bodies may touch something, each process reads its atoms and their ghosts
+(positions, velocities, radii, types, ``molecule``: the multisphere body of each atom) and finds
+the overlaps of the rock balls it owns with the other atoms (bed spheres, the drop-weight ball,
+the balls of other rock bodies) and with the flat walls; the contacts of all processes are then
+gathered, so every process holds the same list (``mpi``). A contact's elastic normal force is
+the Hertz force of its overlap delta (the law LIGGGHTS applies, ``contact_model.hertz_force_n``:
+LIGGGHTS' own elastic term, without its dashpot, which dissipates and stores nothing), its
+approach the growth of the overlap since the previous sample over the time since it,
+(delta_n - delta_prev) / interval (a contact new since then: delta_n / interval), so that the
+event tracker's trapezoid rule integrates the force over the exact overlap increments
+(``velocity_leads=False``: the velocity that brought the bodies there; every step is sampled
+while a rock body touches something, so the interval is one step then). A rock ball touching
+two spheres of one body, or a sphere touching two balls of a rock, gives one contact per pair of
 atoms: the tracker keys its contacts by ``other_id``, here the pair.
 
 The pairs are taken from a Verlet list of candidates (closer than their radii plus a skin), made
@@ -31,7 +32,8 @@ from scipy.spatial import cKDTree
 
 from breakage_plugin.events import ContactSample, stiffness_share
 
-from .contact_model import BED_TYPE, hertz_energy_j, hertz_force_n
+from .contact_model import BED_TYPE, ROCK_TYPE, hertz_energy_j, hertz_force_n
+from .mpi import world
 
 #: other_id of a wall contact: WALL_KEY_BASE * (wall index + 1) + atom tag (atom tags stay below it)
 WALL_KEY_BASE = 1 << 40
@@ -49,7 +51,7 @@ class Plane:
 
 @dataclass
 class Atoms:
-    """The local atoms at one step (copies)."""
+    """This process's atoms at one step (copies): the ``n_owned`` it owns first, then its ghosts."""
 
     tag: np.ndarray
     type: np.ndarray
@@ -59,24 +61,54 @@ class Atoms:
     mass: np.ndarray
     omega: np.ndarray
     body: np.ndarray       # multisphere id of each atom, -1 for a single sphere
+    n_owned: int
 
     @classmethod
     def read(cls, lmp) -> "Atoms":
-        n = lmp.nlocal
+        n = lmp.nlocal + lmp.nghost
         return cls(tag=lmp.atom("id", dtype=ctypes.c_int, n=n), type=lmp.atom("type", dtype=ctypes.c_int, n=n),
                    x=lmp.atom("x", 3, n=n), v=lmp.atom("v", 3, n=n), r=lmp.atom("radius", n=n),
                    mass=lmp.atom("rmass", n=n), omega=lmp.atom("omega", 3, n=n),
-                   body=lmp.atom("molecule", dtype=ctypes.c_int, n=n))
+                   body=lmp.atom("molecule", dtype=ctypes.c_int, n=n), n_owned=lmp.nlocal)
+
+    def rock(self) -> np.ndarray:
+        """Mask of the rock balls (atom type 2; ``molecule`` is not set before the first run)."""
+        return self.type == ROCK_TYPE
+
+    def single(self) -> np.ndarray:
+        """Mask of the single spheres (bed, drop-weight ball)."""
+        return self.type != ROCK_TYPE
+
+    def owned(self) -> np.ndarray:
+        """Mask of the atoms this process owns."""
+        m = np.zeros(len(self.tag), dtype=bool)
+        m[:self.n_owned] = True
+        return m
+
+    def gather(self, mask, *fields) -> np.ndarray:
+        """The rows (tag, then ``fields``) of the owned atoms in ``mask``, of every process, sorted by tag."""
+        sel = np.nonzero(mask & self.owned())[0]
+        cols = [self.tag[sel].astype(float)[:, None]]
+        for f in fields:
+            a = getattr(self, f)[sel].astype(float)
+            cols.append(a if a.ndim == 2 else a[:, None])
+        rows = world().allgather_rows(np.hstack(cols) if sel.size else np.zeros((0, sum(c.shape[1] for c in cols))))
+        return rows[np.argsort(rows[:, 0], kind="stable")]
+
+
+#: columns of a gathered contact set
+_COLS = ("body", "key", "ti", "tj", "wall", "delta_m", "px", "py", "pz", "force_n", "energy_j", "share")
 
 
 @dataclass
 class ContactSet:
-    """The rock bodies' contacts at one step, as arrays (one entry per contact and rock body)."""
+    """The rock bodies' contacts at one step (every process's), one entry per contact and rock body,
+    sorted by body and key."""
 
     body: np.ndarray        # registry id of the rock body
     key: np.ndarray         # the contact's key (module doc)
-    i: np.ndarray           # index of the rock ball in Atoms
-    j: np.ndarray           # index of the other atom (-1: a wall)
+    ti: np.ndarray          # tag of the rock ball
+    tj: np.ndarray          # tag of the other atom (-1: a wall)
     wall: np.ndarray        # index of the wall (-1: an atom)
     delta_m: np.ndarray
     point: np.ndarray       # (k, 3) contact points
@@ -84,16 +116,17 @@ class ContactSet:
     energy_j: np.ndarray    # elastic energy
     share: np.ndarray       # the rock body's share of the work
 
-    def bodies(self) -> list:
-        return sorted(set(int(b) for b in self.body))
+    @classmethod
+    def from_rows(cls, rows: np.ndarray) -> "ContactSet":
+        rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))] if len(rows) else rows
+        c = {name: rows[:, k] for k, name in enumerate(_COLS)}
+        ints = {k: c[k].astype(np.int64) for k in ("body", "key", "ti", "tj", "wall")}
+        return cls(point=rows[:, 6:9].copy(), delta_m=c["delta_m"], force_n=c["force_n"], energy_j=c["energy_j"],
+                   share=c["share"], **ints)
 
-    def of(self, bid: int) -> np.ndarray:
-        return np.nonzero(self.body == bid)[0]
 
-
-def _empty() -> ContactSet:
-    z, zi = np.zeros(0), np.zeros(0, dtype=np.int64)
-    return ContactSet(zi, zi, zi, zi, zi, z, np.zeros((0, 3)), z, z, z)
+def _empty_rows() -> np.ndarray:
+    return np.zeros((0, len(_COLS)))
 
 
 class ContactFinder:
@@ -113,21 +146,21 @@ class ContactFinder:
             for b in contact_map.materials:
                 self._y[a, b] = contact_map.y_eff(a, b)
         self._prev: dict = {}       # contact key -> overlap at the previous sample (m)
-        self._pairs = None          # candidate pairs (rock atom tag, other atom tag) within the skin
-        self._built_at = None       # (tags, positions) when the candidates were listed
+        self._pairs = None          # candidate pairs (rock atom index, other atom index) within the skin
+        self._built_at = None       # (tags, watched positions, watched indices) when the candidates were listed
         self.n_builds = 0
 
     def _candidates(self, atoms: Atoms, rock: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rock atom indices, other atom indices) of the pairs closer than their radii plus the skin.
 
         A Verlet list: kept while no atom has moved half the skin since it was made and no atom came
-        or went; else made again with a cKDTree of the atoms near the rocks.
+        or went (ghosts included); else made again with a cKDTree of the atoms near the rocks.
         """
         tags = atoms.tag
         ok = self._pairs is not None and self.skin_m > 0 and np.array_equal(self._built_at[0], tags)
         if ok:    # the atoms that can come into range: the rocks' and those near them when the list was made
             watch = self._built_at[2]
-            moved = float(((atoms.x[watch] - self._built_at[1]) ** 2).sum(axis=1).max())
+            moved = float(((atoms.x[watch] - self._built_at[1]) ** 2).sum(axis=1).max()) if watch.size else 0.0
             ok = moved < (0.5 * self.skin_m) ** 2
         if not ok:
             xr, rr = atoms.x[rock], atoms.r[rock]
@@ -144,13 +177,13 @@ class ContactFinder:
             self.n_builds += 1
         return self._pairs
 
-    def find(self, atoms: Atoms, body_of_ms: dict) -> ContactSet:
-        """Every contact of a rock ball now (a rock-rock contact once for each of its two bodies)."""
-        rock = np.nonzero(atoms.body >= 0)[0]
+    def _local_rows(self, atoms: Atoms, ms_ids: np.ndarray, reg_ids: np.ndarray) -> np.ndarray:
+        """This process's contact rows (columns :data:`_COLS`) of the rock balls it owns."""
+        own = atoms.owned()
+        rock = np.nonzero(own & np.isin(atoms.body, ms_ids))[0]
         if rock.size == 0:
-            return _empty()
-        ms_ids = np.array(sorted(body_of_ms), dtype=np.int64)
-        reg_ids = np.array([body_of_ms[m] for m in ms_ids], dtype=np.int64)
+            self._pairs = None
+            return _empty_rows()
         a, j = self._candidates(atoms, rock)
         d = atoms.x[j] - atoms.x[a]
         dist = np.sqrt((d * d).sum(axis=1))
@@ -163,8 +196,9 @@ class ContactFinder:
         share = self._share[atoms.type[j]]
         if self.frozen.size:
             share = np.where(np.isin(atoms.tag[j], self.frozen), 1.0, share)
-        parts = [(a, j, np.full(len(a), -1), delta, atoms.x[a] + (atoms.r[a] - 0.5 * delta)[:, None] * n, r_eff, y,
-                  share, PAIR_KEY_BASE * atoms.tag[a].astype(np.int64) + atoms.tag[j])]
+        ta = atoms.tag[a].astype(np.int64)
+        parts = [(a, atoms.tag[j].astype(np.int64), np.full(len(a), -1), delta,
+                  atoms.x[a] + (atoms.r[a] - 0.5 * delta)[:, None] * n, r_eff, y, share, PAIR_KEY_BASE * ta + atoms.tag[j])]
         xr, rr = atoms.x[rock], atoms.r[rock]
         for w, pl in enumerate(self.planes):
             h = xr @ pl.normal - pl.offset
@@ -176,16 +210,17 @@ class ContactFinder:
                               atoms.x[aw] - h[hit][:, None] * pl.normal, atoms.r[aw],
                               self._y[atoms.type[aw], BED_TYPE], np.ones(len(aw)),
                               WALL_KEY_BASE * (w + 1) + atoms.tag[aw].astype(np.int64)))
-        cat = [np.concatenate([p[k] for p in parts]) for k in range(9)]
-        a, j, wall, delta, point, r_eff, y, share, key = cat
-        keep = np.isin(atoms.body[a], ms_ids)
-        if not keep.all():
-            a, j, wall, delta, point, r_eff, y, share, key = (x[keep] for x in (a, j, wall, delta, point, r_eff, y,
-                                                                               share, key))
+        a, tj, wall, delta, point, r_eff, y, share, key = (np.concatenate([p[k] for p in parts]) for k in range(9))
         body = reg_ids[np.searchsorted(ms_ids, atoms.body[a])]
-        return ContactSet(body=body, key=key.astype(np.int64), i=a, j=j, wall=wall, delta_m=delta, point=point,
-                          force_n=hertz_force_n(delta, r_eff, y), energy_j=hertz_energy_j(delta, r_eff, y),
-                          share=share)
+        return np.column_stack([body, key, atoms.tag[a], tj, wall, delta, point, hertz_force_n(delta, r_eff, y),
+                                hertz_energy_j(delta, r_eff, y), share]).astype(float)
+
+    def find(self, atoms: Atoms, body_of_ms: dict) -> ContactSet:
+        """Every contact of a rock ball now, of every process (a rock-rock contact once for each body)."""
+        ms_ids = np.array(sorted(body_of_ms), dtype=np.int64)
+        reg_ids = np.array([body_of_ms[m] for m in ms_ids], dtype=np.int64)
+        rows = self._local_rows(atoms, ms_ids, reg_ids) if ms_ids.size else _empty_rows()
+        return ContactSet.from_rows(world().allgather_rows(rows))
 
     def samples(self, cs: ContactSet, interval_s: float) -> dict:
         """{body id: [ContactSample]} with approach = the overlap's growth since the previous sample
@@ -207,8 +242,8 @@ class ContactFinder:
         appears once per body, and counts once."""
         if not len(cs.key):
             return 0.0
-        atom_pair = cs.j >= 0
-        lo = np.where(atom_pair, np.minimum(cs.i, cs.j), cs.i)
-        hi = np.where(atom_pair, np.maximum(cs.i, cs.j), -1 - cs.wall)
+        atom_pair = cs.tj >= 0
+        lo = np.where(atom_pair, np.minimum(cs.ti, cs.tj), cs.ti)
+        hi = np.where(atom_pair, np.maximum(cs.ti, cs.tj), -1 - cs.wall)
         _, first = np.unique(np.stack([lo, hi], axis=1), axis=0, return_index=True)
         return float(cs.energy_j[first].sum())

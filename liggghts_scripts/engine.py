@@ -115,6 +115,10 @@ class Liggghts:
         return int(self._global("nlocal", ctypes.c_int))
 
     @property
+    def nghost(self) -> int:
+        return int(self._global("nghost", ctypes.c_int))
+
+    @property
     def time_step(self) -> int:
         """The current step number (LIGGGHTS's ``ntimestep``, a 64-bit integer)."""
         return int(self._global("ntimestep", ctypes.c_int64))

@@ -106,9 +106,11 @@ class VtkSeries:
     """VTK snapshots under ``vtk/`` (module doc). ``write(time_s, rocks, spheres)``: ``rocks`` a list of
     (registry info, world vertices, velocity); ``spheres`` a dict of arrays (id, x, r, mass, v)."""
 
-    def __init__(self, directory: str = "vtk"):
+    def __init__(self, directory: str = "vtk", write_files: bool = True):
         self.dir = directory
-        os.makedirs(directory, exist_ok=True)
+        self.write_files = write_files      # False on the processes of a parallel run but the first
+        if write_files:
+            os.makedirs(directory, exist_ok=True)
         self.frames: list = []
         self._tris: dict = {}
 
@@ -151,6 +153,9 @@ class VtkSeries:
 
     def write(self, time_s: float, rocks, spheres: dict | None) -> None:
         n = len(self.frames) + 1
+        if not self.write_files:
+            self.frames.append((float(time_s), "", ""))
+            return
         poly = self._write_file(f"scene-polyhedra-{n:08d}.vtp", self._polyhedra(rocks)) if rocks else ""
         sph = (self._write_file(f"scene-spheres-{n:08d}.vtp", self._spheres(spheres))
                if spheres is not None and len(spheres["r"]) else "")

@@ -68,12 +68,13 @@ class Replacement:
 
 
 def obstacles_near(verts, atoms, exclude_body: int, planes) -> list:
-    """The spheres (atoms not of the parent's multisphere body ``exclude_body``) whose bounding box
-    meets the parent cell's, and every wall plane."""
+    """The spheres (atoms not of the parent's multisphere body ``exclude_body``, of every process, in
+    tag order) whose bounding box meets the parent cell's, and every wall plane."""
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     r = atoms.r
     near = np.all((atoms.x + r[:, None] >= lo) & (atoms.x - r[:, None] <= hi), axis=1) & (atoms.body != exclude_body)
-    out = [Obstacle("sphere", centre=atoms.x[k].copy(), radius=float(r[k])) for k in np.nonzero(near)[0]]
+    rows = atoms.gather(near, "x", "r")
+    out = [Obstacle("sphere", centre=row[1:4].copy(), radius=float(row[4])) for row in rows]
     out += [Obstacle("plane", normal=np.asarray(p.normal, dtype=float), offset=float(p.offset)) for p in planes]
     return out
 

@@ -20,11 +20,12 @@ import numpy as np
 from yade_scripts import draws
 from yade_scripts.shapes import perturbed_sphere_hull, random_rotation
 
-from . import contact_model, runtime
+from . import runtime
 from .bodies import NewBody
 from .breakage import LiggghtsBreakage
 from .contact_model import BED_TYPE
 from .contacts import Atoms
+from .mpi import world
 from .outputs import EnergyRecorder, VtkSeries, write_fragments_csv
 from .run_end import EndCheck
 from .scene import Scene, write_data_file
@@ -88,11 +89,7 @@ class Rockfall:
         verts = block_vertices(params, rng, self.xyzr)
         D, rho = params["block_size_m"], params["material"]["density_kg_per_m3"]
         sc.atoms = Atoms.read(sc.lmp)
-        speeds = [contact_model.wave_speed_m_per_s(params["material"])] * (len(self.xyzr) + 1)
-        first = contact_model.timestep_s(params, np.concatenate([2.0 * self.xyzr[:, 3], [D]]), speeds,
-                                         _impact_speed(params))
-        sc.lmp.command(f"timestep {first['dt_s']!r}")
-        sc.dt_s = first["dt_s"]
+        sc.set_timestep(_impact_speed(params), extra_sizes_m=[D])
         mass = rho * math.pi / 6.0 * D ** 3
         self.rock_id = sc.bodies.insert([NewBody(verts, mass, (0.0, 0.0, -_impact_speed(params)), (0.0, 0.0, 0.0),
                                                  volume_m3=math.pi / 6.0 * D ** 3)], lithology=params["lithology"])[0]
@@ -105,7 +102,8 @@ class Rockfall:
                                            energies=sc.scene_energies, planes=sc.planes, refresh=sc.read)
         self.end = EndCheck(params, sc.breakage, self.top)
         self.recorder = EnergyRecorder()
-        self.vtk = VtkSeries()
+        self.rank0 = sc.lmp.rank == 0
+        self.vtk = VtkSeries(write_files=self.rank0)
         self.z0 = float(sc.state["x"][sc.state.row(self.rock_id)][2])
         self.ke0 = sc.rock_energy()[0]
         self.half = params["bed"]["extent_m"] / 2.0
@@ -125,7 +123,7 @@ class Rockfall:
 
     def record(self) -> dict:
         sc = self.scene
-        single = sc.atoms.body < 0
+        single = sc.atoms.single()
         ke_b, pe_b = sc.sphere_energy(single)
         ke_r, pe_r, vmax = sc.rock_energy()
         return self.recorder.record(step=sc.step, time_s=sc.time_s, ke_rock_j=ke_r, ke_impactor_j=0.0, ke_bed_j=ke_b,
@@ -135,7 +133,7 @@ class Rockfall:
 
     def write_frame(self):
         sc = self.scene
-        self.vtk.write(sc.time_s, sc.vtk_rocks(), sc.vtk_spheres(sc.atoms.body < 0))
+        self.vtk.write(sc.time_s, sc.vtk_rocks(), sc.vtk_spheres(sc.atoms.single()))
 
     def _guards(self) -> list:
         """Each body's (id, info, state, ke, touching, outside); YADE's guards raise for the old criteria."""
@@ -203,8 +201,9 @@ class Rockfall:
             sc.breakage.finish(sc.time_s, sc.step, sc.state, sc.atoms)
             sc.read()      # a breakage made at the end inserted its fragments
         self.write_frame()
-        write_fragments_csv("fragments.csv", sc.registry, sc.state)
-        self.recorder.write("energy.csv")
+        if self.rank0:
+            write_fragments_csv("fragments.csv", sc.registry, sc.state)
+            self.recorder.write("energy.csv")
         reason = self.summary["end_reason"]
         cut = self.end.cut(reason)
         self.summary["cut"] = cut
@@ -221,3 +220,4 @@ def main():
     loop = rf.run()
     rf.finish(t_wall0, loop)
     runtime.Progress()(rf.scene.step, rf.scene.time_s, "done", force=True)
+    world().finalize()

@@ -19,10 +19,11 @@ from scipy.spatial import cKDTree
 from yade_scripts.registry import RockRegistry
 
 from . import contact_model
-from .bodies import RockBodies
+from .bodies import BALL_FIELDS, RockBodies
 from .contact_model import BED_TYPE, ContactMap
 from .contacts import Atoms, ContactFinder, Plane
 from .engine import Liggghts
+from .mpi import world
 
 
 HEADER = """atom_style granular
@@ -84,8 +85,10 @@ class Scene:
         lmp.command("thermo 1000000000")
         lmp.command("thermo_modify lost error")
         self.registry = RockRegistry()
+        self.comm = world()
+        self._stale = True
         self.bodies = RockBodies(lmp, params, self.registry, ball_cap_m, id_offset=id_offset,
-                                 max_balls_fragment=max_balls_fragment)
+                                 max_balls_fragment=max_balls_fragment, gather=self.gather_balls)
         self.finder = ContactFinder(self.cmap, self.planes, params["material"]["young_pa"], frozen,
                                     skin_m=4.0 * skin_m)
         self.frozen = np.array(frozen, dtype=np.int64)
@@ -101,27 +104,43 @@ class Scene:
         self._last_sample_time = 0.0
 
     # ------------------------------------------------------------------ time step
-    def set_timestep(self, v_ref_m_per_s: float) -> dict:
-        """The time step rule of yade_scripts/timestep.py over the spheres and the rock bodies."""
+    def sphere_terms(self) -> tuple[float, float]:
+        """(min r / c, min d) over the moving single spheres (bed, ball) of every process."""
         atoms = self.atoms if self.atoms is not None else Atoms.read(self.lmp)
-        single = atoms.body < 0
+        single = atoms.single() & atoms.owned()
         if self.frozen.size:
             single &= ~np.isin(atoms.tag, self.frozen)
-        mats = self.cmap.materials
-        c_of = np.zeros(max(mats) + 1)
-        for t, m in mats.items():
+        c_of = np.zeros(max(self.cmap.materials) + 1)
+        for t, m in self.cmap.materials.items():
             c_of[t] = contact_model.wave_speed_m_per_s(m)
-        c = c_of[atoms.type[single]]
-        d_rock = [self.registry[i].d_eq_m for i in self.registry.ids()]
-        sizes = np.concatenate([2.0 * atoms.r[single], d_rock])
-        speeds = np.concatenate([c, np.full(len(d_rock), contact_model.wave_speed_m_per_s(self.params["material"]))])
-        terms = contact_model.timestep_s(self.params, sizes, speeds, v_ref_m_per_s)
+        r = atoms.r[single]
+        pw = float((r / c_of[atoms.type[single]]).min()) if r.size else math.inf
+        d = float(2.0 * r.min()) if r.size else math.inf
+        return tuple(self.comm.allreduce([pw, d], "min"))
+
+    def set_timestep(self, v_ref_m_per_s: float, extra_sizes_m=()) -> dict:
+        """The time step rule of yade_scripts/timestep.py over the spheres and the rock bodies (and
+        ``extra_sizes_m``: rock bodies about to be inserted)."""
+        pw, d_min = self.sphere_terms()
+        d_rock = [self.registry[i].d_eq_m for i in self.registry.ids()] + list(extra_sizes_m)
+        if d_rock:
+            c = contact_model.wave_speed_m_per_s(self.params["material"])
+            pw, d_min = min(pw, 0.5 * min(d_rock) / c), min(d_min, min(d_rock))
+        terms = contact_model.timestep_s(self.params, pw, d_min, v_ref_m_per_s)
         if self.dt_s is None or terms["dt_s"] != self.dt_s:
             self.lmp.command(f"timestep {terms['dt_s']!r}")
+            # the integrators keep the step they were set up with (fix multisphere, nve/sphere: dtv, dtf
+            # at init): without a set-up the bodies went on with the old one (measured: 11 x too far a step)
+            self.lmp.command("run 0")
             self.dt_s = terms["dt_s"]
         return terms
 
     # ------------------------------------------------------------------ reading
+    def gather_balls(self) -> np.ndarray:
+        """The rock balls of every process: rows (tag, multisphere id, x, v, omega, r), sorted by tag."""
+        a = Atoms.read(self.lmp) if self.atoms is None or self._stale else self.atoms
+        return a.gather(a.rock(), *BALL_FIELDS)
+
     def read(self) -> None:
         """Read the atoms, the bodies and the contacts; the step count and the time follow LIGGGHTS'
         own step counter (the breakage model's insertions make a step of their own)."""
@@ -129,35 +148,43 @@ class Scene:
         self.step += n
         self.time_s += n * self.dt_s
         self.atoms = Atoms.read(self.lmp)
-        self.state = self.bodies.state()
+        self._stale = False
+        self.state = self.bodies.state(self.gather_balls())
         self.contacts = self.finder.find(self.atoms, self.bodies.body_of_ms)
+        self._stale = True     # until the next read: LIGGGHTS may have moved on
 
     def _safe_steps(self, limit: int) -> int:
-        """Steps the rock balls surely make without touching anything (module doc), 1 to ``limit``."""
+        """Steps the rock balls surely make without touching anything (module doc), 1 to ``limit``;
+        each process looks at the balls it owns, the smallest answer counts."""
         a = self.atoms
-        rock = np.nonzero(a.body >= 0)[0]
-        if rock.size == 0 or limit <= 1:
-            return max(1, min(limit, 1 if rock.size else limit))
-        w_max = float(np.sqrt((self.state["w"] ** 2).sum(axis=1)).max()) if len(self.state.rows) else 0.0
-        others = a.body < 0
-        v_rel = (float(np.sqrt((a.v[rock] ** 2).sum(axis=1)).max()) + w_max * float(a.r[rock].max())
-                 + (float(np.sqrt((a.v[others] ** 2).sum(axis=1)).max()) if others.any() else 0.0))
+        if not len(self.registry) or limit <= 1:
+            return max(1, min(limit, 1 if len(self.registry) else limit))
+        own = a.owned()
+        rock = np.nonzero(own & a.rock())[0]
+        others = own & a.single()
+        w_max = float(np.sqrt((self.state["w"] ** 2).sum(axis=1)).max())
+        v_rock = float(np.sqrt((self.state["v"] ** 2).sum(axis=1)).max()) + w_max * max(
+            0.5 * self.registry[b].d_eq_m for b in self.registry.ids())
+        v_other = float(np.sqrt((a.v[others] ** 2).sum(axis=1)).max()) if others.any() else 0.0
+        v_rel = v_rock + float(self.comm.allreduce([v_other], "max")[0])
         if not v_rel > 0:
             return limit
         reach = 2.0 * v_rel * self.dt_s * limit
-        xr, rr = a.x[rock], a.r[rock]
         gap = reach
-        for pl in self.planes:
-            gap = min(gap, float((xr @ pl.normal - pl.offset - rr).min()))
-        r_max = float(a.r.max())
-        lo, hi = xr.min(axis=0) - reach - 2.0 * r_max, xr.max(axis=0) + reach + 2.0 * r_max
-        near = np.nonzero(np.all((a.x >= lo) & (a.x <= hi), axis=1))[0]
-        pairs = cKDTree(xr).sparse_distance_matrix(cKDTree(a.x[near]), float(rr.max()) + r_max + reach,
-                                                   output_type="ndarray")
-        i, j = rock[pairs["i"]], near[pairs["j"]]
-        other = a.body[j] != a.body[i]
-        if other.any():
-            gap = min(gap, float((pairs["v"][other] - a.r[i][other] - a.r[j][other]).min()))
+        if rock.size:
+            xr, rr = a.x[rock], a.r[rock]
+            for pl in self.planes:
+                gap = min(gap, float((xr @ pl.normal - pl.offset - rr).min()))
+            r_max = float(a.r.max())
+            lo, hi = xr.min(axis=0) - reach - 2.0 * r_max, xr.max(axis=0) + reach + 2.0 * r_max
+            near = np.nonzero(np.all((a.x >= lo) & (a.x <= hi), axis=1))[0]
+            pairs = cKDTree(xr).sparse_distance_matrix(cKDTree(a.x[near]), float(rr.max()) + r_max + reach,
+                                                       output_type="ndarray")
+            i, j = rock[pairs["i"]], near[pairs["j"]]
+            other = a.body[j] != a.body[i]
+            if other.any():
+                gap = min(gap, float((pairs["v"][other] - a.r[i][other] - a.r[j][other]).min()))
+        gap = float(self.comm.allreduce([gap], "min")[0])
         if gap <= 0:
             return 1
         return int(max(1, min(limit, math.floor(0.5 * gap / (v_rel * self.dt_s)))))
@@ -192,12 +219,16 @@ class Scene:
 
     # ------------------------------------------------------------------ energies
     def sphere_energy(self, mask) -> tuple[float, float]:
-        """(kinetic, potential) energy (J) of the single spheres selected by ``mask``."""
+        """(kinetic, potential) energy (J) of the single spheres selected by ``mask`` (those each
+        process owns, summed over the processes)."""
         a = self.atoms
+        mask = mask & a.owned()
         m = a.mass[mask]
         ke = 0.5 * float((m * (a.v[mask] ** 2).sum(axis=1)).sum())
         ke += 0.5 * float((0.4 * m * a.r[mask] ** 2 * (a.omega[mask] ** 2).sum(axis=1)).sum())
-        return ke, float((m * self.g * a.x[mask, 2]).sum())
+        pe = float((m * self.g * a.x[mask, 2]).sum())
+        ke, pe = self.comm.allreduce([ke, pe], "sum")
+        return float(ke), float(pe)
 
     def rock_energy(self) -> tuple[float, float, float]:
         """(kinetic, potential, fastest speed) of the rock bodies."""
@@ -211,7 +242,7 @@ class Scene:
         """(kinetic energy of everything that moves, elastic energy in the rock contacts) (J): the
         ledger's before / after values."""
         a = self.atoms
-        single = a.body < 0
+        single = a.single()
         ke = self.sphere_energy(single)[0] + self.rock_energy()[0]
         return ke, self.finder.elastic_energy_j(self.contacts)
 
@@ -220,7 +251,7 @@ class Scene:
         return [(self.registry[b], self.bodies.world_vertices(b, st), st["v"][st.row(b)]) for b in self.registry.ids()]
 
     def vtk_spheres(self, mask) -> dict:
-        a = self.atoms
-        order = np.argsort(a.tag[mask], kind="stable")
-        return {"id": a.tag[mask][order], "x": a.x[mask][order], "r": a.r[mask][order],
-                "mass": a.mass[mask][order], "v": a.v[mask][order]}
+        """The single spheres selected by ``mask`` of every process (tag order), for the VTK frames."""
+        rows = self.atoms.gather(mask, "x", "r", "mass", "v")
+        return {"id": rows[:, 0].astype(np.int64), "x": rows[:, 1:4], "r": rows[:, 4], "mass": rows[:, 5],
+                "v": rows[:, 6:9]}

@@ -126,12 +126,21 @@ def surface_spheres(verts, r_cap_m: float, spacing_fraction: float = SPACING_FRA
     kept = _greedy_cover(c, r, p, tol_fraction * r_cap, coverage, max_balls)
     kept_c, kept_r = c[kept], r[kept]
     n = len(kept)
-    if n < 2:      # LIGGGHTS wants two spheres at least: a smaller twin at the same centre
-        if n == 0:
-            kept_c, kept_r = centre[None, :], np.array([0.5 * depth])
-        kept_c = np.vstack([kept_c, kept_c[:1]])
-        kept_r = np.concatenate([kept_r, 0.5 * kept_r[:1]])
-    return kept_c, kept_r
+    if n == 0:     # no face point takes a ball of the smallest radius: the ball at the vertex mean
+        kept_c, kept_r = centre[None, :], np.array([0.5 * depth])
+    return with_markers(kept_c, kept_r)
+
+
+def with_markers(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The balls and two marker balls inside the largest one (half its radius from its centre, along
+    two directions at right angles, radius a hundredth of it): every body then has at least three
+    ball centres off one line, so its rotation can be read from its balls (``bodies``), and at
+    least two balls (LIGGGHTS' minimum). A marker touches only what has reached half-way into the
+    largest ball."""
+    k = int(np.argmax(radii))
+    c, r = centres[k], float(radii[k])
+    marks = np.array([c + [0.5 * r, 0.0, 0.0], c + [0.0, 0.5 * r, 0.0]])
+    return np.vstack([centres, marks]), np.concatenate([radii, [0.01 * r, 0.01 * r]])
 
 
 def body_template(verts, mass_kg: float, r_cap_m: float, max_balls: int | None = None) -> dict:

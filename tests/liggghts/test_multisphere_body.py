@@ -1,5 +1,6 @@
-"""A rock body inserted in LIGGGHTS has its cell's exact mass, centroid and inertia, and its balls lie
-inside the cell (real LIGGGHTS under Debian's python3.11)."""
+"""A rock body inserted in LIGGGHTS has its cell's exact mass, centroid and inertia (LIGGGHTS' own
+record of it, compute multisphere), its balls lie inside the cell, and the state the scenes read
+back from the balls is LIGGGHTS' own (real LIGGGHTS under Debian's python3.11)."""
 from __future__ import annotations
 
 import json
@@ -38,6 +39,12 @@ SCRIPT = textwrap.dedent("""
     (bid,) = rb.insert([NewBody(v, mass, (1.0, 0.0, -2.0), (0.0, 3.0, 0.0))], lithology="limestone")
     st = rb.state()
     r = st.row(bid)
+    # LIGGGHTS' own record of the body (fix multisphere's data, through compute multisphere)
+    own = {{}}
+    for prop, n in (("masstotal", 1), ("inertia", 3), ("xcm", 3), ("vcm", 3), ("omega", 3)):
+        lmp.command(f"compute c_{{prop}} all multisphere property {{prop}}")
+        own[prop] = lmp.compute_local(f"c_{{prop}}", n, 1)
+        own[prop] = float(own[prop][0]) if n == 1 else own[prop][0].tolist()
     V, c, G = mass_properties(v)
     inertia = (np.trace(G) * np.eye(3) - G) * mass / V
     world = rb.world_vertices(bid, st)
@@ -46,11 +53,12 @@ SCRIPT = textwrap.dedent("""
     a = Atoms.read(lmp)
     balls = a.body >= 0
     out = (a.x[balls] @ hull.equations[:, :3].T + hull.equations[:, 3]).max(axis=1) + a.r[balls]
-    print(json.dumps({{"mass": float(st["mass"][r]), "mass_want": mass,
-                       "moments": sorted(float(x) for x in st["inertia"][r]),
+    print(json.dumps({{"mass": own["masstotal"], "mass_want": mass,
+                       "moments": sorted(own["inertia"]),
                        "moments_want": sorted(float(x) for x in np.linalg.eigvalsh(inertia)),
-                       "xcm": st["x"][r].tolist(), "xcm_want": (c + np.array([1.0, 0.0, -2.0]) * 1e-6).tolist(),
-                       "v": st["v"][r].tolist(), "w": st["w"][r].tolist(), "n_balls": int(balls.sum()),
+                       "xcm": own["xcm"], "xcm_want": (c + np.array([1.0, 0.0, -2.0]) * 1e-6).tolist(),
+                       "xcm_read": st["x"][r].tolist(), "v_read": st["v"][r].tolist(), "w_read": st["w"][r].tolist(),
+                       "v": own["vcm"], "w": own["omega"], "n_balls": int(balls.sum()),
                        "ball_outside_m": float(out.max())}}))
 """)
 
@@ -67,5 +75,9 @@ def test_inserted_body_has_the_cells_mass_centroid_and_inertia(tmp_path):
     for got, want in zip(d["xcm"], d["xcm_want"]):
         assert abs(got - want) <= 1e-9
     assert abs(d["v"][0] - 1.0) < 1e-9 and abs(d["w"][1] - 3.0) < 1e-9
+    # the state read back from the balls (bodies.RockBodies.state) is LIGGGHTS' own
+    for k in ("xcm", "v", "w"):
+        got = d[k + "_read" if k == "xcm" else k + "_read"]
+        assert max(abs(a - b) for a, b in zip(got, d[k])) < 1e-9, (k, got, d[k])
     assert d["n_balls"] >= 10
     assert d["ball_outside_m"] <= 1e-9      # every ball inside the cell (the layout's tangent balls)

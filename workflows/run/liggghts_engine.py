@@ -64,6 +64,9 @@ def env(threads: int = 1) -> dict:
     e = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
     e["OMP_NUM_THREADS"] = "1"
     e.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    # a waiting process yields its core instead of spinning (measured on a shared 2-core machine:
+    # 2,000 steps of a 9,000-sphere bed took 68 s of wall time spinning, 34 s yielding)
+    e.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
     if os.geteuid() == 0:   # OpenMPI refuses root unless told
         e.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
         e.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
