@@ -15,13 +15,13 @@ import shutil
 import sys
 
 from .. import __version__
-from . import (accuracy, analyze, calibrate, calibrate_field, engine_check, ensemble_precision, event_energy, render, run,
-               stability, study, surrogate_check, sweep, t10_rule_offline, validate)
+from . import (accuracy, analyze, calibrate, calibrate_field, engine_check, engine_compare, ensemble_precision, event_energy,
+               render, run, stability, study, surrogate_check, sweep, t10_rule_offline, validate)
 
 #: the sub-commands, in the order ``--help`` shows them; each module exposes ``add_parser(subparsers)``,
 #: whose parser sets ``func`` (called with the parsed args, returning an exit code)
 COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability,
-            surrogate_check, ensemble_precision, t10_rule_offline, event_energy, engine_check)
+            surrogate_check, ensemble_precision, t10_rule_offline, event_energy, engine_check, engine_compare)
 #: commands whose ``--out`` names a file (every other command's ``--out`` is a directory)
 OUT_IS_FILE = ("render", "event-energy")
 #: commands that start YADE, each with the test of its arguments saying whether this call does

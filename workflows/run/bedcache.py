@@ -79,12 +79,33 @@ def reference_bed(bed: dict) -> dict:
             "polydispersity": bed["polydispersity"], "seed": bed["seed"], "gravity_m_per_s2": bed["gravity_m_per_s2"]}
 
 
+def tile_bed(xyzr: np.ndarray, tile_extent_m: float, tiles: int) -> np.ndarray:
+    """``tiles`` x ``tiles`` copies of a bed of side ``tile_extent_m`` centred on the origin, side by side,
+    the whole centred on the origin (x, y shifted; z and radii kept)."""
+    out = []
+    for i in range(tiles):
+        for j in range(tiles):
+            shift = np.array([(i - (tiles - 1) / 2.0) * tile_extent_m, (j - (tiles - 1) / 2.0) * tile_extent_m, 0.0, 0.0])
+            out.append(xyzr + shift)
+    return np.vstack(out)
+
+
 def install_bed(bed: dict, material: dict, run_dir: Path, cache_dir: Path | None = None, yade_cmd: str = "yade",
                 progress=None, repo_root: Path | None = None, env: dict | None = None) -> dict:
-    """Write ``run_dir/bed.npz`` for ``bed`` (scaled from the cached reference bed); returns its metadata."""
-    ref = ensure_bed(reference_bed(bed), material, cache_dir, yade_cmd, progress, repo_root, env)
+    """Write ``run_dir/bed.npz`` for ``bed`` (scaled from the cached reference bed); returns its metadata.
+
+    A bed with ``tiles`` > 1 is ``tiles`` x ``tiles`` copies of the settled bed of side
+    ``tile_extent_m`` (:func:`tile_bed`): a large bed without settling one (settling 9,000 spheres
+    takes 5 to 14 minutes here, a 16 times larger bed some hours); each copy settled against the
+    walls of its own box, so the seams hold the looser packing of a wall.
+    """
+    tiles = int(bed.get("tiles", 1))
+    tile = dict(bed, extent_m=bed["tile_extent_m"]) if tiles > 1 else bed
+    ref = ensure_bed(reference_bed(tile), material, cache_dir, yade_cmd, progress, repo_root, env)
     with np.load(ref) as z:
         xyzr = np.array(z["xyzr"]) * (bed["d_m"] / REFERENCE_D_M)
+    if tiles > 1:
+        xyzr = tile_bed(xyzr, tile["extent_m"], tiles)
     tmp = Path(run_dir) / f".bed.npz.tmp{os.getpid()}.npz"
     try:
         np.savez(tmp, xyzr=xyzr)
@@ -95,7 +116,7 @@ def install_bed(bed: dict, material: dict, run_dir: Path, cache_dir: Path | None
     meta_file = Path(str(ref) + ".json")
     meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
     meta.update({"cache": str(ref.parent), "scale": bed["d_m"] / REFERENCE_D_M, "n_spheres": int(len(xyzr)),
-                 "top_z_m": float((xyzr[:, 2] + xyzr[:, 3]).max())})
+                 "top_z_m": float((xyzr[:, 2] + xyzr[:, 3]).max()), "tiles": tiles})
     return meta
 
 
