@@ -116,9 +116,14 @@ class Rockfall:
 
     def _overlap_speed(self) -> float:
         v = _impact_speed(self.params)
-        if self.params["fidelity"].get("overlap_speed", "impact") == "current":
-            a = self.scene.atoms
-            v = min(v, float(np.sqrt((a.v ** 2).sum(axis=1)).max()))
+        if self.params["fidelity"].get("overlap_speed", "impact") == "current":   # the fastest body now
+            sc = self.scene
+            a = sc.atoms
+            own = a.owned() & a.single()
+            fast = float(np.sqrt((a.v[own] ** 2).sum(axis=1)).max()) if own.any() else 0.0
+            if len(sc.registry):
+                fast = max(fast, float(np.sqrt((sc.state["v"] ** 2).sum(axis=1)).max()))
+            v = min(v, float(sc.comm.allreduce([fast], "max")[0]))
         return v
 
     def record(self) -> dict:

@@ -1,0 +1,75 @@
+"""Rockfall runs in real LIGGGHTS through the host's commands: a breaking run (mass exact, energy not
+increased at a replacement, the run directory the analysis reads), a sweep with engine = "liggghts",
+and the same run on two MPI processes."""
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from workflows.analysis.analyze import analyze_run
+from workflows.analysis.reading import read_fragments
+from workflows.cli.main import main as rockfrag
+from workflows.run.rundir import check_outputs, read_run_json
+from workflows.run.runner import run_scene
+from workflows.scene.specs import RockfallSpec
+
+QUICK = dict(bed_size_ratio=4.0, bed_extent_factor=4.0, bed_depth_factor=0.5, min_fragment_size_m=0.1)
+
+
+def test_breaking_run_keeps_mass_and_never_adds_energy(tmp_path):
+    spec = RockfallSpec("limestone", 0.5, 60.0, 1, breakage_enabled=True, max_time_s=0.012, end_criterion="max_time",
+                        engine="liggghts", **QUICK)
+    res = run_scene(spec, tmp_path / "run")
+    assert res.status == "completed", res.message
+    info = read_run_json(res.run_dir)
+    assert info["engine"] == "liggghts" and info["engine_version"].startswith("LIGGGHTS-PUBLIC 3.8")
+    assert check_outputs(res.run_dir) is None
+    done = json.loads((res.run_dir / "completed.json").read_text())
+    assert abs(done["mass_balance"]["rel"]) <= 1e-9
+    rows = list(csv.DictReader(open(res.run_dir / "ledger.csv")))
+    assert rows, "the 0.5 m block from 60 m breaks (E1 about 38 J/kg against Emin 4.5 J/kg)"
+    for r in rows:
+        before = float(r["kinetic_before_j"]) + float(r["elastic_before_j"])
+        after = float(r["kinetic_after_j"]) + float(r["elastic_after_j"])
+        assert after <= 1.01 * before, r
+        assert abs(float(r["fragments_mass_kg"]) + float(r["fines_mass_kg"]) - float(r["parent_mass_kg"])) \
+            <= 1e-9 * float(r["parent_mass_kg"])
+    frag = pd.read_csv(res.run_dir / "fragments.csv")
+    assert len(frag) == int(rows[0]["n_fragments"]) and (frag["generation"] == 1).all()
+    row, _ = analyze_run(res.run_dir)                       # the analysis reads it unchanged
+    assert 0.0 < row["Br"] <= 1.0 and row["n_fragments"] == len(frag)
+    vtk = read_fragments(res.run_dir / "vtk" / "rocks.pvd")    # the last VTK frame: the same bodies
+    assert sorted(vtk["id"]) == sorted(frag["id"])
+    assert np.allclose(sorted(vtk["volume_m3"]), sorted(frag["volume_m3"]), rtol=1e-12)
+
+
+def test_sweep_with_engine_liggghts_gives_run_directories_the_analysis_reads(tmp_path):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nscene = "rockfall"\nlithologies = ["limestone"]\ntimeout_s = 600\n'
+                     '[grid]\nblock_size_m = [0.5]\nheight_m = [4.0]\n[replicates]\nseeds = [1]\n'
+                     '[fidelity]\nengine = "liggghts"\nbreakage_enabled = true\nbed_size_ratio = 4.0\n'
+                     'bed_extent_factor = 4.0\nbed_depth_factor = 0.5\nmax_time_s = 0.01\n')
+    assert rockfrag(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1", "--no-progress",
+                     "--no-figures"]) == 0
+    (run,) = list((tmp_path / "sw" / "runs").iterdir())
+    assert read_run_json(run)["engine"] == "liggghts" and check_outputs(run) is None
+    assert rockfrag(["analyze", str(tmp_path / "sw"), "--out", str(tmp_path / "an")]) == 0
+    b = pd.read_csv(tmp_path / "an" / "breakage.csv")
+    assert len(b) == 1 and b["Br"].iloc[0] == pytest.approx(0.0)      # 4 m: the block does not break
+
+
+def test_two_mpi_processes_run_the_same_scene(tmp_path):
+    spec = RockfallSpec("limestone", 0.5, 60.0, 1, breakage_enabled=True, max_time_s=0.002, end_criterion="max_time",
+                        engine="liggghts", **QUICK)
+    one = run_scene(spec, tmp_path / "np1", threads=1)
+    two = run_scene(spec, tmp_path / "np2", threads=2)
+    assert one.status == two.status == "completed", (one.message, two.message)
+    assert json.loads((two.run_dir / "completed.json").read_text())["versions"]["mpi_processes"] == 2
+    a, b = pd.read_csv(one.run_dir / "energy.csv"), pd.read_csv(two.run_dir / "energy.csv")
+    assert list(a["step"]) == list(b["step"])
+    for col in ("ke_rock_j", "pe_rock_j", "ke_bed_j", "elastic_rock_contacts_j"):
+        assert np.allclose(a[col], b[col], rtol=1e-6, atol=1e-9 * a["ke_rock_j"].iloc[0]), col
