@@ -30,8 +30,11 @@ class SceneFailure(RuntimeError):
 
 
 def load_params(path: str = "params.json") -> dict:
-    with open(path) as fh:
-        return json.load(fh)
+    """The params of the run; their digest is remembered for the completion record."""
+    with open(path, "rb") as fh:
+        data = fh.read()
+    output_record.remember_read(path, data)
+    return json.loads(data.decode("utf-8"))
 
 
 def versions() -> dict:
@@ -80,7 +83,8 @@ def check_state(state, registry, params: dict, step: int) -> None:
 
 def write_completion(params: dict, t_wall0: float, steps: int, sim_time_s: float, dt_s: float,
                      extra: dict | None = None) -> None:
-    """``completed.json``: the last file of a run (module doc)."""
+    """``completed.json``: the last file of a run (module doc): the record of its tables and of the
+    inputs it read (params.json, scene.py, bed.npz), the params it loaded, the mass balance."""
     if mpi_rank_size()[0] != 0:
         return
     d = {"status": "completed", "steps": int(steps), "sim_time_s": float(sim_time_s), "dt_s": float(dt_s),
@@ -88,6 +92,8 @@ def write_completion(params: dict, t_wall0: float, steps: int, sim_time_s: float
          "versions": versions(), "engine": "liggghts"}
     d.update(extra or {})
     d["outputs"] = output_record.outputs_record(".")
+    d["inputs"] = output_record.inputs_record(".")
+    d["params"] = output_record.params_read(".") or params
     d["mass_balance"] = output_record.mass_balance(d["outputs"], params, ".")
     write_json_atomic("completed.json", d)
 
