@@ -14,8 +14,9 @@ friction_static (mu)          coefficientFriction                         type p
 density_kg_per_m3             atom density (bed), template density (rock) atom
 ============================  ==========================================  =========================
 
-Atom types: 1 the bed spheres and the walls (the lithology), 2 the rock bodies (the
-lithology), 3 steel (the drop-weight ball and anvil). A pair with a rock takes the rock's
+Atom types: 1 the ground, the bed spheres and the walls (the lithology) or the drop-weight
+test's anvil (steel: LIGGGHTS wants the types in use to start at 1), 2 the rock bodies (the
+lithology), 3 steel (the drop-weight ball). A pair with a rock takes the rock's
 restitution (as YADE's scenes: every rock contact is damped to the lithology's e, also against
 steel); friction is the smaller of the two (YADE's FrictMat rule). Hertz: F_n = k_n delta - gamma_n
 v_n with k_n = 4/3 Y* sqrt(R* delta), 1/Y* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2, R* = R_1 R_2 /
@@ -55,10 +56,12 @@ def hertz_energy_j(delta_m, r_eff_m, y_eff_pa):
 class ContactMap:
     """Per-type material values of one run and the LIGGGHTS commands that set them."""
 
-    def __init__(self, params: dict):
+    def __init__(self, params: dict, ground: str = "rock"):
+        """``ground``: the material of atom type 1, the bed and its walls ("rock", the rockfall) or the
+        anvil ("steel", the drop-weight test)."""
         rock = params["material"]
         steel = params.get("impactor_material") or rock
-        self.materials = {BED_TYPE: rock, ROCK_TYPE: rock, STEEL_TYPE: steel}
+        self.materials = {BED_TYPE: steel if ground == "steel" else rock, ROCK_TYPE: rock, STEEL_TYPE: steel}
         self.rock = rock
 
     def young(self, t: int) -> float:
@@ -73,7 +76,7 @@ class ContactMap:
 
     def restitution(self, t1: int, t2: int) -> float:
         """The rock's e for any pair with the lithology (bed or rock), steel's for steel on steel."""
-        if t1 == STEEL_TYPE and t2 == STEEL_TYPE:
+        if self.materials[t1] is not self.rock and self.materials[t2] is not self.rock:
             return float(self.materials[STEEL_TYPE]["restitution"])
         return float(self.rock["restitution"])
 

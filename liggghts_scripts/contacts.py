@@ -164,15 +164,29 @@ class ContactFinder:
             ok = moved < (0.5 * self.skin_m) ** 2
         if not ok:
             xr, rr = atoms.x[rock], atoms.r[rock]
-            r_max = float(atoms.r.max())
-            reach = float(rr.max()) + r_max + self.skin_m
-            lo, hi = xr.min(axis=0) - reach, xr.max(axis=0) + reach
-            near = np.nonzero(np.all((atoms.x >= lo) & (atoms.x <= hi), axis=1))[0]
-            pairs = cKDTree(xr).sparse_distance_matrix(cKDTree(atoms.x[near]), reach, output_type="ndarray")
-            a, j = rock[pairs["i"]], near[pairs["j"]]
-            keep = (atoms.body[j] != atoms.body[a]) & (pairs["v"] < atoms.r[a] + atoms.r[j] + self.skin_m)
-            self._pairs = (a[keep], j[keep])
-            watch = np.union1d(rock, near)
+            tree = cKDTree(xr)
+            pa, pj, watched = [], [], [rock]
+            # rock balls against the other rock balls, then against the spheres (bed, drop-weight ball):
+            # each with its own reach (one reach from the largest sphere made every ball of a crowd of
+            # fragments a candidate of every other: 7.8 million pairs after a drop-weight breakage)
+            for group in (atoms.rock(), atoms.single()):
+                if not group.any():
+                    continue
+                reach = float(rr.max()) + float(atoms.r[group].max()) + self.skin_m
+                lo, hi = xr.min(axis=0) - reach, xr.max(axis=0) + reach
+                near = np.nonzero(group & np.all((atoms.x >= lo) & (atoms.x <= hi), axis=1))[0]
+                if not near.size:
+                    continue
+                watched.append(near)
+                pairs = tree.sparse_distance_matrix(cKDTree(atoms.x[near]), reach, output_type="ndarray")
+                a, j = rock[pairs["i"]], near[pairs["j"]]
+                keep = (atoms.body[j] != atoms.body[a]) & (pairs["v"] < atoms.r[a] + atoms.r[j] + self.skin_m)
+                pa.append(a[keep])
+                pj.append(j[keep])
+            a = np.concatenate(pa) if pa else np.zeros(0, dtype=np.int64)
+            j = np.concatenate(pj) if pj else np.zeros(0, dtype=np.int64)
+            self._pairs = (a, j)
+            watch = np.unique(np.concatenate(watched))
             self._built_at = (tags.copy(), atoms.x[watch].copy(), watch)
             self.n_builds += 1
         return self._pairs

@@ -52,16 +52,21 @@ class Scene:
     neighbour skin."""
 
     def __init__(self, params: dict, data_file: str, box, planes: list, ball_cap_m: float, skin_m: float,
-                 frozen_tags=(), id_offset: int = 0, max_balls_fragment: int | None = 40):
+                 frozen_tags=(), id_offset: int = 0, max_balls_fragment: int | None = 40, ground: str = "rock"):
         self.params = params
         self.lmp = Liggghts()
-        self.cmap = ContactMap(params)
+        self.cmap = ContactMap(params, ground)
         self.planes = [Plane(np.asarray(n, dtype=float), float(o)) for n, o in planes]
         g = float(params.get("gravity_m_per_s2", 9.81))
         self.g = g
         lmp = self.lmp
         lmp.commands(HEADER)
-        lmp.command(f"read_data {data_file}")
+        if data_file is None:     # no sphere to start with (read_data of no atom leaves them without ids)
+            lo, hi = box
+            lmp.command("region box block " + " ".join(f"{a!r} {b!r}" for a, b in zip(lo, hi)) + " units box")
+            lmp.command(f"create_box {contact_model.N_TYPES} box")
+        else:
+            lmp.command(f"read_data {data_file}")
         lmp.command(f"neighbor {skin_m!r} bin")
         lmp.command("neigh_modify delay 0")
         lmp.commands(self.cmap.commands())
@@ -90,7 +95,7 @@ class Scene:
         self.bodies = RockBodies(lmp, params, self.registry, ball_cap_m, id_offset=id_offset,
                                  max_balls_fragment=max_balls_fragment, gather=self.gather_balls)
         self.finder = ContactFinder(self.cmap, self.planes, params["material"]["young_pa"], frozen,
-                                    skin_m=4.0 * skin_m)
+                                    skin_m=skin_m)
         self.frozen = np.array(frozen, dtype=np.int64)
         self.breakage = None
         self.time_s = 0.0

@@ -22,7 +22,7 @@ NAME = "liggghts"
 #: the interpreter that drives LIGGGHTS (Debian's: numpy 1.24, scipy 1.10, as inside YADE)
 PYTHON = "/usr/bin/python3.11"
 #: the scene kinds LIGGGHTS runs and the liggghts_scripts module of each
-KIND_MODULES = {"rockfall": "rockfall"}
+KIND_MODULES = {"rockfall": "rockfall", "drop-weight": "drop_weight"}
 
 
 def check_spec(spec, monitors=()) -> None:
