@@ -73,3 +73,22 @@ def test_two_mpi_processes_run_the_same_scene(tmp_path):
     assert list(a["step"]) == list(b["step"])
     for col in ("ke_rock_j", "pe_rock_j", "ke_bed_j", "elastic_rock_contacts_j"):
         assert np.allclose(a[col], b[col], rtol=1e-6, atol=1e-9 * a["ke_rock_j"].iloc[0]), col
+
+
+def test_drop_weight_in_liggghts_breaks_the_particle_and_the_ball_rebounds(tmp_path):
+    from workflows.scene.specs import DropWeightSpec
+
+    spec = DropWeightSpec("limestone", 0.02, 2.5, 1, breakage_enabled=True, engine="liggghts")
+    res = run_scene(spec, tmp_path / "dw")
+    assert res.status == "completed", res.message
+    assert check_outputs(res.run_dir) is None
+    done = json.loads((res.run_dir / "completed.json").read_text())
+    assert abs(done["mass_balance"]["rel"]) <= 1e-9
+    s = done["summary"]
+    assert s["end_reason"] == "separated" and 0.0 < s["rebound_ratio"] < 1.0 and s["peak_force_n"] > 0.0
+    rows = list(csv.DictReader(open(res.run_dir / "ledger.csv")))
+    # 6.9 J of the ball on 11 g of limestone, Emin 10.6 J/kg: it breaks
+    assert rows and float(rows[0]["specific_energy_j_per_kg"]) > float(rows[0]["e_min_j_per_kg"])
+    for r in rows:
+        assert float(r["kinetic_after_j"]) + float(r["elastic_after_j"]) <= \
+            1.01 * (float(r["kinetic_before_j"]) + float(r["elastic_before_j"]))
