@@ -49,27 +49,44 @@ class Plane:
     offset: float
 
 
-@dataclass
 class Atoms:
-    """This process's atoms at one step (copies): the ``n_owned`` it owns first, then its ghosts."""
+    """This process's atoms at one step: the ``n_owned`` it owns first, then its ghosts. Tags, types,
+    bodies, positions and radii are copies; velocities, angular velocities and masses are views of
+    LIGGGHTS' arrays, read on first use and refused once LIGGGHTS has had another command (a copy of
+    everything every step cost 10 ms in a bed of 140,000 spheres)."""
 
-    tag: np.ndarray
-    type: np.ndarray
-    x: np.ndarray
-    v: np.ndarray
-    r: np.ndarray
-    mass: np.ndarray
-    omega: np.ndarray
-    body: np.ndarray       # multisphere id of each atom, -1 for a single sphere
-    n_owned: int
+    def __init__(self, lmp, tag, type_, x, r, body, n_owned: int):
+        self.lmp, self.tag, self.type, self.x, self.r, self.body, self.n_owned = lmp, tag, type_, x, r, body, n_owned
+        self._n = len(tag)
+        self._gen = lmp.n_commands if lmp is not None else None
+        self._views = {}
 
     @classmethod
     def read(cls, lmp) -> "Atoms":
         n = lmp.nlocal + lmp.nghost
-        return cls(tag=lmp.atom("id", dtype=ctypes.c_int, n=n), type=lmp.atom("type", dtype=ctypes.c_int, n=n),
-                   x=lmp.atom("x", 3, n=n), v=lmp.atom("v", 3, n=n), r=lmp.atom("radius", n=n),
-                   mass=lmp.atom("rmass", n=n), omega=lmp.atom("omega", 3, n=n),
-                   body=lmp.atom("molecule", dtype=ctypes.c_int, n=n), n_owned=lmp.nlocal)
+        return cls(lmp, lmp.atom("id", dtype=ctypes.c_int, n=n), lmp.atom("type", dtype=ctypes.c_int, n=n),
+                   lmp.atom("x", 3, n=n), lmp.atom("radius", n=n), lmp.atom("molecule", dtype=ctypes.c_int, n=n),
+                   lmp.nlocal)
+
+    def _view(self, name: str, ncol):
+        got = self._views.get(name)
+        if got is None:
+            if self.lmp is None or self.lmp.n_commands != self._gen:
+                raise RuntimeError(f"atoms read before LIGGGHTS' last command: read them again for {name!r}")
+            got = self._views[name] = self.lmp.atom_view(name, ncol, self._n)
+        return got
+
+    @property
+    def v(self) -> np.ndarray:
+        return self._view("v", 3)
+
+    @property
+    def omega(self) -> np.ndarray:
+        return self._view("omega", 3)
+
+    @property
+    def mass(self) -> np.ndarray:
+        return self._view("rmass", None)
 
     def rock(self) -> np.ndarray:
         """Mask of the rock balls (atom type 2; ``molecule`` is not set before the first run)."""

@@ -145,6 +145,20 @@ class Liggghts:
         rows = ctypes.cast(p, ctypes.POINTER(ctypes.POINTER(dtype)))
         return np.ctypeslib.as_array(rows[0], shape=(n, ncol)).copy()
 
+    def atom_view(self, name: str, ncol: int | None = None, n: int | None = None) -> np.ndarray:
+        """A read-only view (no copy) of per-atom double array ``name``: valid until the next command."""
+        n = self.nlocal if n is None else int(n)
+        p = self.lib.lammps_extract_atom(self.handle, name.encode())
+        if not p or n == 0:
+            return np.zeros((0,) if ncol is None else (0, ncol))
+        if ncol is None:
+            a = np.ctypeslib.as_array(ctypes.cast(p, ctypes.POINTER(ctypes.c_double)), shape=(n,))
+        else:
+            rows = ctypes.cast(p, ctypes.POINTER(ctypes.POINTER(ctypes.c_double)))
+            a = np.ctypeslib.as_array(rows[0], shape=(n, ncol))
+        a.flags.writeable = False
+        return a
+
     def compute_local(self, compute_id: str, ncol: int, n_rows: int) -> np.ndarray:
         """A copy of the local vector (``ncol`` 1) or array of compute ``compute_id`` (``n_rows`` rows:
         the caller knows them, e.g. the number of multisphere bodies)."""

@@ -138,6 +138,8 @@ class Scene:
             # at init): without a set-up the bodies went on with the old one (measured: 11 x too far a step)
             self.lmp.command("run 0")
             self.dt_s = terms["dt_s"]
+            if self.atoms is not None:     # the same atoms, read again after the set-up
+                self.atoms = Atoms.read(self.lmp)
         return terms
 
     # ------------------------------------------------------------------ reading
