@@ -1,48 +1,42 @@
-"""The engine field: validated before anything runs, out of a YADE run's identity, on every command
-that runs scenes (no engine is started here)."""
+"""LIGGGHTS in the engine registry: its entry, its scene.py and command, what it refuses before anything
+is written, and bed_tiles out of a run's identity at 1 (no engine is started here)."""
 from __future__ import annotations
 
 import pytest
 
-from workflows.cli.main import main as rockfrag
-from workflows.run import liggghts_engine
-from workflows.scene.specs import RockfallSpec, scene_from_dict
+from workflows.run import engines, liggghts_engine
+from workflows.run.runner import run_scene
+from workflows.scene.specs import RockfallSpec
 from workflows.sweep.sweepfile import parse_sweep
 
 SWEEP = ('[sweep]\nscene = "rockfall"\nlithologies = ["limestone"]\n[grid]\nblock_size_m = [0.5]\n'
          'height_m = [4.0]\n[replicates]\nseeds = [1]\n')
 
 
-def test_the_default_engine_leaves_a_runs_identity_as_it_was():
-    yade = RockfallSpec("limestone", 0.5, 4.0, 1)
-    assert "engine" not in yade.to_dict() and "bed_tiles" not in yade.to_dict()
-    assert scene_from_dict(yade.to_dict()) == yade
-    lig = yade.replace(engine="liggghts")
-    assert lig.to_dict()["engine"] == "liggghts" and scene_from_dict(lig.to_dict()) == lig
-    a = parse_sweep(SWEEP).points()[0]
-    b = parse_sweep(SWEEP + '[fidelity]\nengine = "yade"\n').points()[0]
-    c = parse_sweep(SWEEP + '[fidelity]\nengine = "liggghts"\n').points()[0]
-    assert a.name == b.name != c.name           # yade named as before; liggghts a run of its own
-
-
-def test_a_bad_engine_is_refused_in_one_line(tmp_path, capsys):
-    with pytest.raises(ValueError, match="engine must be one of 'yade', 'liggghts', got 'lammps'"):
-        RockfallSpec("limestone", 0.5, 4.0, 1, engine="lammps").validate()
-    out = tmp_path / "run"
-    assert rockfrag(["run", "rockfall", "--lithology", "limestone", "--block-size", "0.5", "--height", "4",
-                     "--engine", "lammps", "--out", str(out)]) == 2
-    assert "--engine must be one of yade, liggghts, got 'lammps'" in capsys.readouterr().err
-    assert not (out / "run.json").exists()
-    f = tmp_path / "s.toml"
-    f.write_text(SWEEP + '[fidelity]\nengine = "yade"\n')
-    assert rockfrag(["sweep", str(f), "--engine", "liggghts", "--list"]) == 2
-    assert "conflicts with the sweep file's engine" in capsys.readouterr().err
-
-
-def test_the_liggghts_scene_py_runs_the_kinds_module_and_mpirun_takes_the_threads():
-    text = liggghts_engine.scene_script(RockfallSpec("limestone", 0.5, 4.0, 1).to_params())
+def test_liggghts_is_an_entry_of_the_engine_registry():
+    e = engines.get("liggghts")
+    assert e is engines.LIGGGHTS and e.input_name == "scene.py" and e.title == "LIGGGHTS"
+    text = e.write_input(RockfallSpec("limestone", 0.5, 4.0, 1).to_params())
     assert "from liggghts_scripts import rockfall, runtime" in text and "runtime.execute(rockfall.main)" in text
-    assert liggghts_engine.command("scene.py", 1) == [liggghts_engine.PYTHON, "scene.py"]
-    assert liggghts_engine.command("scene.py", 2)[:4] == ["mpirun", "--oversubscribe", "-np", "2"]
-    with pytest.raises(ValueError, match="no monitor hooks"):
-        liggghts_engine.check_spec(RockfallSpec("limestone", 0.5, 4.0, 1), monitors=[{"module": "m"}])
+    assert e.command("scene.py", 1) == [liggghts_engine.PYTHON, "scene.py"]
+    assert e.command("scene.py", 2)[:4] == ["mpirun", "--oversubscribe", "-np", "2"]
+    assert e.env(2)["OMP_NUM_THREADS"] == "1" and "PYTHONPATH" not in e.env(1)
+
+
+def test_what_liggghts_does_not_run_is_refused_before_anything_is_written(tmp_path):
+    spec = RockfallSpec("limestone", 0.5, 4.0, 1, engine="liggghts")
+    with pytest.raises(ValueError, match="takes no monitor hooks"):
+        run_scene(spec, tmp_path / "run", monitors=[{"module": "stability_monitor", "config_file": "m.json"}])
+    assert not (tmp_path / "run").exists()
+
+
+def test_bed_tiles_at_one_and_the_default_engine_leave_run_names_as_they_were():
+    a = parse_sweep(SWEEP).points()[0]
+    b = parse_sweep(SWEEP + '[fidelity]\nbed_tiles = 1\nengine = "yade"\n').points()[0]
+    c = parse_sweep(SWEEP + '[fidelity]\nengine = "liggghts"\n').points()[0]
+    d = parse_sweep(SWEEP + '[fidelity]\nbed_tiles = 2\n').points()[0]
+    assert a.name == b.name and len({a.name, c.name, d.name}) == 3
+    p = RockfallSpec("limestone", 0.5, 4.0, 1, bed_tiles=2).to_params()
+    assert p["bed"]["extent_m"] == pytest.approx(2 * p["bed"]["tile_extent_m"]) and p["bed"]["tiles"] == 2
+    with pytest.raises(ValueError, match="bed_tiles"):
+        RockfallSpec("limestone", 0.5, 4.0, 1, bed_tiles=9).validate()

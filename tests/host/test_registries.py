@@ -75,10 +75,10 @@ def test_a_kind_is_named_only_in_its_own_module_and_the_registry(tmp_path):
 
 # --------------------------------------------------------------------------- engines
 def test_the_engine_registry_and_a_bad_engine(tmp_path):
-    assert engines.names() == ("yade",) and engines.get("yade") is engines.YADE
+    assert engines.names() == ("yade", "liggghts") and engines.get("yade") is engines.YADE
     assert engines.YADE.command("scene.py", 1) == ["yade", "-j1", "-x", "-n", "scene.py"]
-    with pytest.raises(ValueError, match="engine must be one of 'yade', got 'liggghts'"):
-        engines.get("liggghts")
+    with pytest.raises(ValueError, match="engine must be one of 'yade', 'liggghts', got 'lammps'"):
+        engines.get("lammps")
     spec = RockfallSpec("limestone", 1.0, 10.0, engine="nope")
     with pytest.raises(ValueError, match="got 'nope'"):
         run_scene(spec, tmp_path / "run")
@@ -87,12 +87,12 @@ def test_the_engine_registry_and_a_bad_engine(tmp_path):
 
 def test_engine_is_checked_in_sweep_files_and_on_the_command_line(tmp_path, capsys):
     text = (REPO / "data" / "sweeps" / "quick.toml").read_text()
-    with pytest.raises(SweepFileError, match="fidelity.engine.*engine must be one of 'yade', got 'nope'"):
+    with pytest.raises(SweepFileError, match="fidelity.engine.*engine must be one of 'yade', 'liggghts', got 'nope'"):
         parse_sweep(text.replace("[fidelity]", '[fidelity]\nengine = "nope"'), path="q.toml")
     with pytest.raises(SweepFileError, match="but --engine asks for 'yade'"):
         parse_sweep(text.replace("[fidelity]", '[fidelity]\nengine = "other"'), path="q.toml", engine="yade")
     assert cli_main(["sweep", str(REPO / "data" / "sweeps" / "quick.toml"), "--engine", "nope", "--list"]) == 2
-    assert "--engine: engine must be one of 'yade', got 'nope'" in capsys.readouterr().err
+    assert "--engine: engine must be one of 'yade', 'liggghts', got 'nope'" in capsys.readouterr().err
     assert cli_main(["run", "rockfall", "--lithology", "limestone", "--block-size", "1", "--height", "10",
                      "--engine", "yade", "--set", "engine=yade", "--out", str(tmp_path / "r")]) == 2
     assert "--set engine conflicts with --engine yade" in capsys.readouterr().err
@@ -100,12 +100,12 @@ def test_engine_is_checked_in_sweep_files_and_on_the_command_line(tmp_path, caps
 
 def test_the_default_engine_leaves_the_run_identity_as_it_was():
     spec = RockfallSpec("limestone", 0.5, 16.5, seed=1)
-    without = {k: v for k, v in dataclasses.asdict(spec).items() if k != "engine"}
+    without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in ("engine", "bed_tiles")}
     assert spec_identity(spec) == {"scene": "rockfall", "params": _canonical(without)}
     other = spec.replace(engine="liggghts")
     assert params_hash(spec_identity(other)) != params_hash(spec_identity(spec))
     # a completed run recorded before the field existed is the same run
-    old = {k: v for k, v in spec.to_dict().items() if k != "engine"}
+    old = {k: v for k, v in spec.to_dict().items() if k not in ("engine", "bed_tiles")}
     assert _same_spec(old, spec) and not _same_spec(old, other) and not _same_spec(None, spec)
 
 

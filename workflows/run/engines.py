@@ -16,6 +16,7 @@ from typing import Callable
 from ..scene.scriptgen import scene_script
 from ..scene.spec_base import DEFAULT_ENGINE
 from ..core.paths import REPO_ROOT
+from . import liggghts_engine
 from .launcher import yade_command, yade_env
 from .rundir import SCENE_PY
 
@@ -32,6 +33,13 @@ class Engine:
     env: Callable             # threads -> the process environment
     version: Callable         # program -> its version line, or None when it cannot be run
     executable: str           # the engine's program
+    label: str = ""           # how messages name it (default: its name)
+    check: Callable | None = None     # (spec, monitors) -> None, ValueError for what it does not run
+    failure_detail: Callable | None = None   # run_dir -> the engine's own error line of a failed run, or None
+
+    @property
+    def title(self) -> str:
+        return self.label or self.name
 
 
 def _yade_version(program: str = "yade") -> str | None:
@@ -68,4 +76,13 @@ YADE = register(Engine(
     name=DEFAULT_ENGINE, input_name=SCENE_PY,
     write_input=lambda params, repo_root=None, monitors=(): scene_script(params, repo_root or REPO_ROOT, monitors),
     command=lambda input_name, threads=1, yade_cmd="yade": yade_command(input_name, threads, yade_cmd),
-    env=yade_env, version=_yade_version, executable="yade"))
+    env=yade_env, version=_yade_version, executable="yade", label="YADE"))
+
+#: LIGGGHTS-PUBLIC 3.8.0 (Debian's): scene.py from run/liggghts_engine.py, run as ``python3.11 scene.py``
+#: (``mpirun -np N`` for N > 1 processes); docs/engines.md
+LIGGGHTS = register(Engine(
+    name=liggghts_engine.NAME, input_name=SCENE_PY,
+    write_input=lambda params, repo_root=None, monitors=(): liggghts_engine.scene_script(params, repo_root, monitors),
+    command=lambda input_name, threads=1, yade_cmd="yade": liggghts_engine.command(input_name, threads),
+    env=liggghts_engine.env, version=liggghts_engine.version, executable="liggghts", label="LIGGGHTS",
+    check=liggghts_engine.check_spec, failure_detail=liggghts_engine.last_error))

@@ -112,6 +112,8 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     """
     spec.validate()
     engine = engines.get(spec.engine)
+    if engine.check is not None:
+        engine.check(spec, monitors)
     if not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     if timeout_s is not None and not (timeout_s > 0):
@@ -138,7 +140,7 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     info = {"status": "running", "scene": spec.kind, "spec": spec.to_dict(), "seed": int(spec.seed),
             "threads": threads, "rockfrag_version": __version__, "git_commit": git_commit(repo_root),
             "host": platform.node(), "pid": os.getpid(), "started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-            "exit_code": None, "command": command}
+            "exit_code": None, "command": command, "engine": engine.name}
     if extra:
         info["monitor_files"] = list(extra)
     t0 = time.time()
@@ -149,6 +151,14 @@ def run_scene(spec, out_dir, force: bool = False, timeout_s: float | None = None
     except BaseException as exc:   # an interrupt or an error after run.json said "running": never leave it so
         _interrupted(run_dir, info, t0, exc)
         raise
+
+
+def _engine(info: dict):
+    """The engine a run.json names (YADE for a record from before the field)."""
+    try:
+        return engines.get(info.get("engine", engines.YADE.name))
+    except ValueError:
+        return engines.YADE
 
 
 def _same_spec(old: dict | None, spec) -> bool:
@@ -241,7 +251,7 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
         message = "completed"
     elif rc is not None and -rc in STOP_SIGNALS and not message:   # killed from outside (a stopped sweep):
         status = "interrupted"                                     # it did not end, and may run again
-        message = f"YADE was stopped by {signal.Signals(-rc).name} from outside this run"
+        message = f"{_engine(info).title} was stopped by {signal.Signals(-rc).name} from outside this run"
         if marker.is_file():
             marker.unlink()
     else:
@@ -254,9 +264,13 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
                 except (OSError, ValueError):
                     message = "scene failed (unreadable failed.json)"
             elif rc == 0:
-                message = "YADE exited with code 0 but the scene wrote no completion marker"
+                message = f"{_engine(info).title} exited with code 0 but the scene wrote no completion marker"
             else:
-                message = f"YADE exited with code {rc}"
+                message = f"{_engine(info).title} exited with code {rc}"
+                detail = _engine(info).failure_detail
+                err = detail(run_dir) if detail is not None else None
+                if err:
+                    message += f": {err}"
         if marker.is_file():   # never leave a marker that looks valid on a failed run
             marker.unlink()
     info["status"] = status
@@ -265,8 +279,13 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
         if key in done:
             info[key] = done[key]
     if isinstance(done.get("versions"), dict):
-        info["yade_version"] = done["versions"].get("yade")
-        info["numpy_version_in_yade"] = done["versions"].get("numpy")
+        eng = _engine(info).name
+        info["engine_version"] = done["versions"].get(eng)
+        if eng == engines.YADE.name:
+            info["yade_version"] = done["versions"].get("yade")
+            info["numpy_version_in_yade"] = done["versions"].get("numpy")
+        else:
+            info["numpy_version_in_engine"] = done["versions"].get("numpy")
     if "threads" in done:
         info["threads_in_yade"] = done["threads"]
     write_run_json(run_dir, info)

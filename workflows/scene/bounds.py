@@ -117,6 +117,8 @@ COUNTS = {
                                  "rockfall's default record period"),
     "shape_n_vertices": Bound(8, 500, "points of a rock's hull: 8 make a closed body with a volume; every contact "
                                       "of two polyhedra intersects their hulls at each step"),
+    "bed_tiles": Bound(1, 8, "copies of the settled bed side by side in x and y (a large bed without settling one): "
+                             "8 x 8 copies of the default 3 D bed are 24 D wide, 562,000 spheres at D/10"),
     "clump_max_spheres": Bound(1, 7, "contact spheres of a clump fragment: the clump layout places at most 7"),
     "threads": Bound(1, CORES, f"YADE's OpenMP threads: at most the {CORES} cores of this machine (more "
                                "only share them)"),

@@ -36,7 +36,7 @@ def _canonical(obj):
 
 #: fields added after run names were first made: left out of the identity while at their
 #: default, so the names of the runs made before them (and the results that cite them) still hold
-LATER_FIELDS = {"engine": DEFAULT_ENGINE}
+LATER_FIELDS = {"engine": DEFAULT_ENGINE, "bed_tiles": 1}
 
 
 def spec_identity(spec) -> dict:

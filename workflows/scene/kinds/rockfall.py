@@ -46,6 +46,7 @@ class RockfallSpec(SceneSpec):
     bed_depth_factor: float = 1.0          # bed depth / D
     bed_far_field: str = "omitted"         # "omitted" (rigid walls at the extent) or "fixed"
     bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
+    bed_tiles: int = 1                     # the bed is bed_tiles x bed_tiles copies of the settled bed side by side
     # -- bed physics / bookkeeping
     bed_polydispersity: float = 0.1        # radii uniform in r (1 +- this)
     bed_seed: int = 0                      # the bed is shared by all block seeds
@@ -82,14 +83,17 @@ class RockfallSpec(SceneSpec):
         bounds.check("bed_size_ratio", self.bed_size_ratio)
         bounds.check("bed_extent_factor", self.bed_extent_factor)
         bounds.check("bed_depth_factor", self.bed_depth_factor)
-        n_bed = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor, self.bed_depth_factor)
+        bounds.check_count("bed_tiles", self.bed_tiles)
+        n_bed = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles,
+                                        self.bed_depth_factor)
         if n_bed > bounds.MAX_BED_SPHERES:
             raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
                              f"{self.bed_extent_factor:g}, {self.bed_depth_factor:g}) give about {n_bed:,.0f} bed "
                              f"spheres, more than {bounds.MAX_BED_SPHERES:,} (the paper's 20 D bed holds about "
                              "900,000; settling 1e6 takes about two days here)")
         check_choice("bed_far_field", self.bed_far_field, ("omitted", "fixed"))
-        check_number("bed_free_zone_factor", self.bed_free_zone_factor, lo=1.0, hi=self.bed_extent_factor)
+        check_number("bed_free_zone_factor", self.bed_free_zone_factor, lo=1.0,
+                     hi=self.bed_extent_factor * self.bed_tiles)
         check_number("bed_polydispersity", self.bed_polydispersity, lo=0, hi=0.5)
         bounds.check_count("bed_seed", self.bed_seed)
         check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
@@ -124,6 +128,9 @@ class RockfallSpec(SceneSpec):
         bed = self.bed_params()
         bed.update({"far_field": self.bed_far_field, "free_zone_m": self.block_size_m * self.bed_free_zone_factor,
                     "file": "bed.npz"})
+        if self.bed_tiles > 1:   # the settled bed is the tile (its cache key); the scene's bed is the tiling
+            bed.update({"tiles": int(self.bed_tiles), "tile_extent_m": bed["extent_m"],
+                        "extent_m": bed["extent_m"] * self.bed_tiles})
         return {
             "block_size_m": float(self.block_size_m),
             "height_m": float(self.height_m),
@@ -146,7 +153,7 @@ class RockfallSpec(SceneSpec):
         """The smallest bed sphere; the block and the bed's spheres (an upper estimate)."""
         mat = load_material(self.lithology)
         d_bed = self.block_size_m / self.bed_size_ratio
-        n = 1 + int(math.ceil(bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor,
+        n = 1 + int(math.ceil(bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles,
                                                       self.bed_depth_factor)))
         return [(d_bed * (1.0 - self.bed_polydispersity), math.sqrt(mat.young_pa / mat.density_kg_per_m3))], n
 
