@@ -16,14 +16,15 @@ import sys
 
 from .. import __version__
 from . import (accuracy, analyze, calibrate, calibrate_field, engine_check, engine_compare, ensemble_precision, event_energy,
-               render, run, stability, study, surrogate_check, sweep, t10_rule_offline, validate)
+               export, render, run, stability, study, surrogate_check, sweep, t10_rule_offline, validate)
 
 #: the sub-commands, in the order ``--help`` shows them; each module exposes ``add_parser(subparsers)``,
 #: whose parser sets ``func`` (called with the parsed args, returning an exit code)
-COMMANDS = (study, run, sweep, analyze, render, calibrate, calibrate_field, validate, accuracy, stability,
+COMMANDS = (study, run, sweep, analyze, render, export, calibrate, calibrate_field, validate, accuracy, stability,
             surrogate_check, ensemble_precision, t10_rule_offline, event_energy, engine_check, engine_compare)
-#: commands whose ``--out`` names a file (every other command's ``--out`` is a directory)
-OUT_IS_FILE = ("render", "event-energy")
+#: commands whose ``--out`` names a file, each with the test of its arguments saying whether it does
+#: in this call (every other command's ``--out`` is a directory)
+OUT_IS_FILE = {"render": lambda a: True, "event-energy": lambda a: True, "export": export.out_is_file}
 #: commands that start YADE, each with the test of its arguments saying whether this call does
 #: (``run`` checks in ``run/runner.run_scene``, after a completed run was found and kept)
 STARTS_ENGINE = {
@@ -101,8 +102,9 @@ def _call(args) -> int:
     if out is not None:  # before any work: an --out that cannot be made is one line, not a traceback
         from ..core.outpaths import usable_dir, usable_file
 
-        (usable_file if args.command in OUT_IS_FILE else usable_dir)(out, "--out")
-        if args.command not in OUT_IS_FILE:
+        is_file = OUT_IS_FILE.get(args.command, lambda a: False)(args)
+        (usable_file if is_file else usable_dir)(out, "--out")
+        if not is_file:
             _no_special_entries(out)
     starts = STARTS_ENGINE.get(args.command)
     if starts is not None and starts(args):

@@ -17,7 +17,7 @@ from pathlib import Path
 from .nodes import NotARegularFile, require_writable_target
 
 __all__ = ["NotARegularFile", "replace_into", "write_bytes_atomic", "write_csv_atomic", "write_json_atomic",
-           "write_text_atomic"]
+           "write_text_atomic", "write_with_atomic"]
 
 
 def replace_into(tmp, path) -> Path:
@@ -63,6 +63,27 @@ def _write_atomic(path, data, open_mode: str, mode: int | None) -> Path:
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        raise
+    return path
+
+
+def write_with_atomic(path, write) -> Path:
+    """``write(tmp)`` writes the file at a temporary path beside ``path`` (for a library that
+    writes only to a named file, e.g. meshio's VTU writer), then it replaces ``path`` atomically;
+    the temporary file is removed on any error. Returns the path."""
+    path = Path(path)
+    require_writable_target(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        replace_into(tmp, path)
+    except BaseException as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename in (None, tmp):   # a full disk: named by the target
+            raise OSError(exc.errno, exc.strerror, str(path)) from None
         raise
     return path
 
