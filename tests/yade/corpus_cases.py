@@ -2,6 +2,8 @@
 words its one line must hold, the damage done to the real run first (if any)."""
 from __future__ import annotations
 
+import os
+import shutil
 from dataclasses import dataclass, field
 
 import corpus_support as cs
@@ -440,4 +442,29 @@ NEW_CASES = _number_cases() + [
       damage=cs.rows_lost_no_balance),
     C("sweep-params-edited", "unchecked-input", RESUME, "invalid output: runs/{point}/params.json: differs", code=1,
       damage=cs.edit_params("height_m", 20.0)),
+    # ---- rockfrag export: a finished run with its VTK series, and files it can write, before any is written
+    C("fragments-export-not-a-run", "record", ["export", "{t}/adir", "--format", "vtu"], "RUN_DIR",
+      "is not a finished run directory (it holds no run.json", untouched=True),
+    C("fragments-export-failed-run", "record", ["export", "{run}", "--format", "vtu"],
+      "is not a finished run directory (its run.json says status 'failed'", damage=cs.set_status("failed"),
+      untouched=True),
+    C("fragments-export-no-vtk-series", "record", ["export", "{run}", "--format", "stl"], "/vtk: no run.pvd",
+      "the run wrote no VTK series", damage=lambda r: shutil.rmtree(r / "vtk"), untouched=True),
+    C("fragments-export-unknown-format", "unchecked-input", ["export", "{t}/adir", "--format", "step"], "--format",
+      "invalid choice: 'step'", untouched=True),
+    C("fragments-export-onto-a-fifo", "special-target", ["export", "{run}", "--format", "ply", "--out", "{t}/fifo.txt"],
+      "--out", "fifo.txt' is a FIFO (named pipe), not a regular file", damage=lambda r: None),
+    C("fragments-export-onto-a-device", "special-target", ["export", "{run}", "--format", "vtu", "--out", "{t}/device"],
+      "--out", "not a regular file", damage=lambda r: None),
+    C("fragments-export-default-onto-a-fifo", "special-target", ["export", "{run}", "--format", "vtu"],
+      "RUN_DIR/export", "fragments.vtu' is a FIFO",
+      damage=lambda r: (os.mkdir(r / "export"), os.mkfifo(r / "export" / "fragments.vtu")), untouched=True),
+    C("fragments-export-folder-is-a-fifo", "special-target",
+      ["export", "{run}", "--format", "stl", "--out", "{t}/fifo.txt"], "--out", "is a FIFO (named pipe), not a dir",
+      damage=lambda r: None),
+    C("fragments-export-folder-holds-a-fifo", "special-target",
+      ["export", "{run}", "--format", "obj", "--out", "{t}/out_fifo"], "--out", "holds 'breakage.csv', a FIFO",
+      damage=lambda r: None),
+    C("fragments-export-out-suffix", "out-path", ["export", "{run}", "--format", "vtu", "--out", "{t}/f.ply"],
+      "--out", "a vtu export is written as .vtu", damage=lambda r: None),
 ]

@@ -31,8 +31,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR", help="a finished run directory (completed or cut, with vtk/run.pvd)")
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="vtu or ply: one file, per-face arrays; stl or obj: one file per fragment and an index")
-    p.add_argument("--out", metavar="PATH", help="the file (vtu, ply) or folder (stl, obj) to write (default "
-                                                 "RUN_DIR/export/fragments.<format>, or RUN_DIR/export/fragments_<format>/)")
+    p.add_argument("--out", metavar="PATH", help="the file (vtu, ply) or folder (stl, obj) to write (default RUN_DIR/"
+                                                 "export/fragments.<format>, or RUN_DIR/export/fragments_<format>/)")
     p.set_defaults(func=main)
 
 
