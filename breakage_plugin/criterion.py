@@ -57,18 +57,19 @@ __all__ = [
     "stressing_outcome",
     "T10_RULES",
     "DEFAULT_T10_RULE",
-    "FIELD_T10_RULE",
     "breakage_t10",
 ]
 
 #: how a breaking body's t10 follows from its event (:func:`breakage_t10`)
-T10_RULES = ("pb", "beyond_strength")
-#: the paper's rule (Eqs. 6 and 9 share their exponent): the laboratory scene's default, the form
-#: Table 3's A and b were fitted in
-DEFAULT_T10_RULE = "pb"
-#: the field scenes' default (a block on a bed, the field events): the rule under which the field
-#: calibration's predictive medians meet Table 1's counts (docs/calibration.md, "The t10 rule")
-FIELD_T10_RULE = "beyond_strength"
+T10_RULES = ("stressing", "pb", "beyond_strength")
+#: the default of every scene: the fineness of the whole stressing. A body broken during its loading
+#: (the default event rule) first splits with t10 = A Pb(Ecum) at the moment it broke (paper Eq. 9,
+#: whose exponent is Eq. 6's; Ansys Rocky's Ab-T10 model generates the fragments "respecting the
+#: t10 value" of the e_cum with which the particle broke); once the stressing is over, its fragments
+#: are refined to A Pb of the whole stressing's energy (``breakage_plugin.families``: Table 3's A and b
+#: are fits of t10 measured on the products of whole drop-weight impacts). ``"pb"``: the first split
+#: alone (docs/breakage-model.md, "The t10 rule")
+DEFAULT_T10_RULE = "stressing"
 
 #: the size laws without parameters: "vogel_peukert" (Emin,ref*dref/d), "paper" (Emin,ref*d/dref)
 EMIN_SCALINGS = ("vogel_peukert", "paper")
@@ -222,19 +223,21 @@ def excess_t10(e_excess_j_per_kg, d_m, material, emin_scaling=DEFAULT_EMIN_SCALI
 def breakage_t10(pb: float, strength: float, material, rule: str = DEFAULT_T10_RULE) -> float:
     """t10 (fraction) of a body that breaks with Pb(Ecum) = ``pb`` >= its ``strength`` u.
 
-    * ``"pb"`` (:data:`DEFAULT_T10_RULE`, the paper): Eq. 9 with the same exponent as Eq. 6, t10 = A Pb.
+    * ``"stressing"`` (:data:`DEFAULT_T10_RULE`) and ``"pb"`` (the paper): Eq. 9 with the same exponent
+      as Eq. 6, t10 = A Pb; under "stressing" the fragments are refined once the stressing is over
+      (``breakage_plugin.families``, the breakage callback).
     * ``"beyond_strength"``: t10 = A (Pb - u) / (1 - u) = A [1 - exp(-S g (Ecum - E_u))],
       E_u the energy at which Pb reaches u: the fineness follows the energy beyond the
       body's own breakage energy (a body that just reaches its strength splits into a few
       large pieces), as Tavares's model takes the progeny from the ratio of the stressing
-      energy to the particle's own fracture energy. :data:`FIELD_T10_RULE`, the rockfall
-      scene's default: the evidence is in docs/calibration.md ("The t10 rule").
+      energy to the particle's own fracture energy. Not a default: a body broken at the moment
+      its strength is reached gets t10 of one step's overshoot, about 0 (docs/breakage-model.md).
     """
     mat = rock_material(material)
     p, u = float(pb), float(strength)
     if not (0.0 <= p <= 1.0 and 0.0 <= u <= 1.0):
         raise ValueError(f"pb={pb!r} and strength={strength!r} must lie in [0, 1]")
-    if rule == "pb":
+    if rule in ("pb", "stressing"):
         return float(mat.t10_max * p)
     if rule == "beyond_strength":
         return float(mat.t10_max * max(p - u, 0.0) / (1.0 - u)) if u < 1.0 else 0.0

@@ -153,3 +153,48 @@ def shrink_about_centroid(vertices, factor: float) -> np.ndarray:
         raise ValueError(f"factor must be finite and > 0, got {factor!r}")
     c = _hull_centroid(_hull(arr, "vertices"))
     return c + f * (arr - c)
+
+
+def tipping_resistance(verts, hull=None) -> float:
+    """The rolling-resistance coefficient mu_r that makes a round-membered clump resist rolling as
+    its convex cell does (dimensionless; the torque is mu_r |F_n| h, h the contact's lever).
+
+    A convex polyhedron resting on face k starts to roll only when the torque about the face's
+    nearest edge exceeds m g a_k, a_k the distance from the centroid's projection on the face to
+    the face's boundary; its centroid is h_k above the face. A clump's contact spheres roll
+    freely, so the clump gets mu_r = median over its stable faces (those the projection falls
+    in) of a_k / h_k. Faces are Qhull's facets merged by plane; a sphere-like cell of many
+    faces tends to 0.
+
+    >>> cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    >>> round(tipping_resistance(cube), 9)     # a = h = L / 2 on every face
+    1.0
+    """
+    v = np.asarray(verts, dtype=float)
+    hull = hull if hull is not None else ConvexHull(v)
+    c = _hull_centroid(hull)
+    eq = np.round(hull.equations, 9)
+    ratios = []
+    for plane in np.unique(eq, axis=0):
+        n, off = plane[:3], plane[3]
+        n = n / np.linalg.norm(n)
+        h = -(float(n @ c) + off)                      # centroid's height above the face (> 0 inside)
+        if not h > 0:
+            continue
+        on = np.abs(v @ n + off) <= 1e-7 * max(float(np.ptp(v, axis=0).max()), 1e-300)
+        face = v[on]
+        if len(face) < 3:
+            continue
+        p = c + h * n                                  # the centroid's projection on the face
+        u = face[1] - face[0]
+        u /= np.linalg.norm(u)
+        w = np.cross(n, u)
+        pts2 = np.stack([(face - p) @ u, (face - p) @ w], axis=1)
+        ring = pts2[ConvexHull(pts2).vertices]         # the face's polygon, counter-clockwise
+        edges = np.roll(ring, -1, axis=0) - ring
+        cross = edges[:, 0] * (-ring[:, 1]) - edges[:, 1] * (-ring[:, 0])
+        if np.any(cross < 0):                          # the projection falls outside: not a stable face
+            continue
+        a = float(np.min(np.abs(cross) / np.linalg.norm(edges, axis=1)))
+        ratios.append(a / h)
+    return float(np.median(ratios)) if ratios else 0.0

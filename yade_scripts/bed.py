@@ -14,7 +14,9 @@ reaching above ``depth_m`` are removed (flat top), and the bed relaxes once more
 result holds the positions and radii only, at rest under the real stiffness, so a scene
 built from it starts in equilibrium.
 
-In a scene (:func:`add_bed`) the bed keeps its bottom wall; ``far_field`` says what
+In a scene (:func:`add_bed`) the bed keeps its bottom wall (collision masks of
+yade_scripts/ground.py: the lateral walls hold the bed spheres only, rock bodies meet the
+apron's slabs there instead); ``far_field`` says what
 surrounds the impact zone: ``"omitted"`` (default): nothing beyond the bed's extent, the
 lateral walls of the settling box stay as rigid frictional walls; ``"fixed"``: spheres
 farther than ``free_zone_m / 2`` from the impact axis (in x or y) are fixed
@@ -33,19 +35,20 @@ from yade.wrapper import (Bo1_Sphere_Aabb, Bo1_Wall_Aabb, ForceResetter, Ig2_Sph
                           Ig2_Wall_Sphere_ScGeom, InsertionSortCollider, InteractionLoop,
                           Ip2_ViscElMat_ViscElMat_ViscElPhys, Law2_ScGeom_ViscElPhys_Basic, NewtonIntegrator)
 
+from . import ground
 from .contact import bed_material
 
 BED_ALGORITHM_VERSION = 2   # part of the cache key (workflows/run/bedcache.py): bump when settling changes
 
 
-def _walls(O, mat, extent_m: float, lateral: bool) -> list[int]:
-    ids = [O.bodies.append(utils.wall(0.0, axis=2, sense=1, material=mat))]
+def _walls(O, mat, extent_m: float, lateral: bool, bottom_mask: int = 1, lateral_mask: int = 1) -> list[int]:
+    ids = [O.bodies.append(utils.wall(0.0, axis=2, sense=1, material=mat, mask=bottom_mask))]
     if lateral:
         h = extent_m / 2.0
-        ids += [O.bodies.append(utils.wall(-h, axis=0, sense=1, material=mat)),
-                O.bodies.append(utils.wall(h, axis=0, sense=-1, material=mat)),
-                O.bodies.append(utils.wall(-h, axis=1, sense=1, material=mat)),
-                O.bodies.append(utils.wall(h, axis=1, sense=-1, material=mat))]
+        ids += [O.bodies.append(utils.wall(-h, axis=0, sense=1, material=mat, mask=lateral_mask)),
+                O.bodies.append(utils.wall(h, axis=0, sense=-1, material=mat, mask=lateral_mask)),
+                O.bodies.append(utils.wall(-h, axis=1, sense=1, material=mat, mask=lateral_mask)),
+                O.bodies.append(utils.wall(h, axis=1, sense=-1, material=mat, mask=lateral_mask))]
     return ids
 
 
@@ -129,11 +132,12 @@ def add_bed(params: dict, xyzr: np.ndarray, O=None) -> dict:
     bed = params["bed"]
     mat = bed_material(params, O)
     far = bed["far_field"]
-    walls = _walls(O, mat, bed["extent_m"], lateral=(far == "omitted"))
+    walls = _walls(O, mat, bed["extent_m"], lateral=(far == "omitted"), bottom_mask=ground.BOTTOM_WALL_MASK,
+                   lateral_mask=ground.LATERAL_WALL_MASK)
     half = bed["free_zone_m"] / 2.0
     spheres, free, fixed = [], [], []
     for x, y, z, r in xyzr:
-        b = utils.sphere((float(x), float(y), float(z)), float(r), material=mat)
+        b = utils.sphere((float(x), float(y), float(z)), float(r), material=mat, mask=ground.BED_SPHERE_MASK)
         if far == "fixed" and (abs(x) > half or abs(y) > half):
             b.dynamic = False
             bid = O.bodies.append(b)

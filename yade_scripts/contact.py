@@ -116,6 +116,13 @@ def _movable(b) -> bool:
     return b.dynamic and b.state.blockedDOFs != "xyzXYZ"
 
 
+def _inverse_inertia_times(state, torque):
+    """I^-1 torque in the world frame for a body of principal inertia ``state.inertia``."""
+    local = state.ori.conjugate() * torque
+    ine = state.inertia
+    return state.ori * Vector3(*(local[k] / ine[k] if ine[k] > 0 else 0.0 for k in range(3)))
+
+
 def motion_body(bodies, b):
     """The body whose state moves ``b``: its clump for a clump member, else ``b`` itself."""
     return bodies[b.clumpId] if b.isClumpMember else b
@@ -139,9 +146,17 @@ class RockContactLaw:
         self.young_pa = m["young_pa"]
         self.poisson = m["poisson"]
         self.dissipated_j = 0.0
+        #: work of rock contacts on the bodies that are not rocks (bed spheres; fixed bodies do none), J:
+        #: the energy the rock hands to the ground (the run's energy budget, docs/scenes.md)
+        self.work_on_others_j = 0.0
+        self.rolling_dissipated_j = 0.0   # work of the rolling resistance of round-membered rock bodies (J)
+        self._roll: dict = {}             # rock id -> the rolling torque asked for this step
         self._delta = {}      # (id1, id2) -> (normal approach since first touch (m), F_n (N), k (N/m))
         self._work = {}       # (id1, id2) -> elastic work of the normal force (J)
         self._stiff = set()   # sphere-rock contacts whose kn/ks were set
+        #: fixed ground bodies a rock sphere can touch (the rockfall's apron): id -> the radius the
+        #: sphere rule gives them (yade_scripts/ground.py: a rock of size D, radius D / 2)
+        self.ground_radius_m: dict[int, float] = {}
 
     def __call__(self):
         O = self.O
@@ -168,6 +183,8 @@ class RockContactLaw:
                 p1, p2 = b1.state.pos, b2.state.pos   # torques act about the contact bodies' centres
                 b1, b2 = motion_body(bodies, b1), motion_body(bodies, b2)   # clump members move with their clump
                 s1, s2 = b1.state, b2.state
+                if isinstance(geom, ScGeom):
+                    self._rolling_resistance(b1, b2, n, c, phys.normalForce.norm())
                 v1 = s1.vel + s1.angVel.cross(c - s1.pos)
                 v2 = s2.vel + s2.angVel.cross(c - s2.pos)
                 vn = (v2 - v1).dot(n)
@@ -192,10 +209,9 @@ class RockContactLaw:
                     phys.ks = self.poisson * k    # shear stiffness follows the normal one (module doc)
                 delta_new[key] = (d, fel, k)
                 work_new[key] = self._work.get(key, 0.0) + 0.5 * (fel + f_old) * (d - d_old)
-                if k <= 0.0:
-                    continue
                 inv_m = (1.0 / s1.mass if _movable(b1) else 0.0) + (1.0 / s2.mass if _movable(b2) else 0.0)
-                if inv_m <= 0.0:
+                if k <= 0.0 or inv_m <= 0.0:
+                    self._work_on_others(b1, b2, v1, v2, phys, Vector3(0.0, 0.0, 0.0), dt)
                     continue
                 # explicit stability of the dashpot term: c dt / m_eff <= 1 (see the module doc)
                 cn = min(2.0 * self.zeta * math.sqrt(k / inv_m), 1.0 / (inv_m * dt))
@@ -205,15 +221,74 @@ class RockContactLaw:
                 O.forces.addT(i.id2, (c - p2).cross(f))
                 O.forces.addT(i.id1, (c - p1).cross(-f))
                 self.dissipated_j += cn * vn * vn * dt
+                self._work_on_others(b1, b2, v1, v2, phys, f, dt)
+        self._apply_rolling(dt)
         self._delta, self._work = delta_new, work_new
         self._stiff &= seen    # a contact that ended gets YADE's phys again when it re-forms
 
+    def _rolling_resistance(self, b1, b2, n, c, fn) -> None:
+        """Ask for the torque by which a rock body of round members (a clump or sphere fragment)
+        resists rolling as its polyhedral cell would: mu_r |F_n| h against the rolling part of its
+        own spin (its spin less the part about the contact normal; h the lever from its centroid
+        to the contact, mu_r from its cell, yade_scripts/breakage/clump_geometry.tipping_resistance).
+        :meth:`_apply_rolling` applies the sum over the body's contacts."""
+        if not fn > 0.0:
+            return
+        for rock in (b1, b2):
+            info = self.registry[rock.id] if rock.id in self.registry else None
+            mu = info.extra.get("rolling_mu") if info is not None else None
+            if not mu:
+                continue
+            w = rock.state.angVel
+            w_roll = w - n * w.dot(n)
+            wr = w_roll.norm()
+            if wr > 0.0:
+                self._roll.setdefault(rock.id, Vector3(0.0, 0.0, 0.0))
+                self._roll[rock.id] += w_roll * (-mu * fn * (c - rock.state.pos).norm() / wr)
+            return
+
+    def _apply_rolling(self, dt) -> None:
+        """Apply the rolling torques asked for this step, their sum on each body capped so that it
+        at most stops the body's spin within the step (it never reverses it). The torque acts on
+        the rock body alone (it stands for its own shape, not for a couple with the other body),
+        so it only ever takes rotational energy from it: ``rolling_dissipated_j``, the torque
+        times the mean of the spins before and after the step (the spin it changes, I^-1 t dt,
+        counts half; counting the spin before the step alone doubles the work where the cap acts)."""
+        bodies = self.O.bodies
+        for rid, total in self._roll.items():
+            st = bodies[rid].state
+            w = st.angVel.norm()
+            i_min = min(st.inertia[0], st.inertia[1], st.inertia[2])
+            cap = i_min * w / dt if dt > 0 else math.inf
+            t = total * (min(1.0, cap / total.norm()) if total.norm() > 0 else 0.0)
+            self.O.forces.addT(rid, t)
+            self.rolling_dissipated_j -= t.dot(st.angVel + 0.5 * _inverse_inertia_times(st, t) * dt) * dt
+        self._roll = {}
+
+    def _work_on_others(self, b1, b2, v1, v2, phys, f_dashpot, dt) -> None:
+        """Add the work of this contact's force on its body that is not a rock (YADE applies
+        normal + shear force on id2 and its opposite on id1; ``f_dashpot`` acts on id2)."""
+        r1, r2 = b1.id in self.registry, b2.id in self.registry
+        if r1 == r2:
+            return
+        f2 = phys.normalForce + phys.shearForce + f_dashpot
+        if r1 and _movable(b2):
+            self.work_on_others_j += f2.dot(v2) * dt
+        elif r2 and _movable(b1):
+            self.work_on_others_j -= f2.dot(v1) * dt
+
     def _set_sphere_rock_stiffness(self, i, b1, b2):
         sph, rock = (b1, b2) if isinstance(b1.shape, Sphere) else (b2, b1)
-        if not (isinstance(sph.shape, Sphere) and isinstance(rock.shape, Polyhedra) and rock.id in self.registry):
+        if not (isinstance(sph.shape, Sphere) and isinstance(rock.shape, Polyhedra)):
+            return
+        if rock.id in self.registry:
+            r2 = 0.5 * self.registry[rock.id].d_eq_m
+        elif rock.id in self.ground_radius_m:      # a rock sphere on the ground (the apron)
+            r2 = self.ground_radius_m[rock.id]
+        else:
             return
         e1, r1 = sph.mat.young, sph.shape.radius
-        e2, r2 = self.young_pa, 0.5 * self.registry[rock.id].d_eq_m
+        e2 = self.young_pa
         kn = 2.0 * e1 * r1 * e2 * r2 / (e1 * r1 + e2 * r2)
         i.phys.kn = kn
         i.phys.ks = self.poisson * kn

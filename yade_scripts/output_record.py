@@ -25,7 +25,8 @@ import math
 import os
 
 #: the tables a scene may write; each present one is recorded
-TABLES = ("fragments.csv", "energy.csv", "fines.csv", "ledger.csv", "events.csv", "event_rules.csv", "breakage.json")
+TABLES = ("fragments.csv", "energy.csv", "fines.csv", "ledger.csv", "events.csv", "event_rules.csv", "families.csv",
+          "breakage.json")
 #: tables holding rock mass (a ``mass_kg`` column): their total is recorded
 MASS_TABLES = ("fragments.csv", "fines.csv")
 #: the inputs a run reads; each present one is recorded

@@ -25,7 +25,13 @@ from yade.wrapper import Polyhedra, Sphere
 from . import vtk_xml
 
 FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m",
-                    "x_m", "y_m", "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s")
+                    "x_m", "y_m", "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s", "speed_m_per_s",
+                    "state", "travel_m", "exit_time_s", "exit_x_m", "exit_y_m", "exit_z_m", "exit_speed_m_per_s")
+#: a body's ``state`` at the end: "rest" (touching something, slower than the run's rest speed),
+#: "moving" (a cut run), "run_out" (it left the bed and ran out as a lumped mass: x, y, z where it
+#: came to rest, velocity zero, exit_* where and how fast it left the bed, yade_scripts/ground.py),
+#: or "left_domain" (run_out "dem": parked where it left the domain, with the velocity it had)
+FRAGMENT_STATES = ("rest", "moving", "run_out", "left_domain")
 
 
 def write_text_atomic(path: str, text: str) -> None:
@@ -53,17 +59,46 @@ def kinetic_energy_j(b) -> float:
     return 0.5 * s.mass * s.vel.squaredNorm() + 0.5 * sum(s.inertia[k] * w[k] ** 2 for k in range(3))
 
 
-def write_fragments_csv(path: str, registry, O=None) -> int:
-    """Write fragments.csv (one row per rock body, sorted by id); returns the number of rows."""
+def _touching(O, registry, bid) -> bool:
+    return any(i.isReal for cid in registry.contact_ids(bid) for i in O.bodies[cid].intrs())
+
+
+def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None, rest_speed_m_per_s=None) -> int:
+    """Write fragments.csv (one row per rock body, sorted by id); returns the number of rows.
+
+    ``parked``: body id -> its exit record (yade_scripts/ground.py) for the bodies that left the
+    domain: their row gives the exit position and velocity. ``origin_xy``: the block's first
+    contact point; ``travel_m`` is the horizontal distance from it (empty without it).
+    ``rest_speed_m_per_s``: the run's rest speed (without it, every body in the domain is "moving"
+    unless its speed is 0)."""
     O = O or yade.O
+    parked = parked or {}
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(FRAGMENT_COLUMNS)
     for info in registry.infos():
         s = O.bodies[info.body_id].state
+        ex = parked.get(info.body_id)
+        exit_cols = ["", "", "", ""]
+        if ex is not None and "rest_x_m" in ex:
+            pos, vel = (ex["rest_x_m"], ex["rest_y_m"], ex["rest_z_m"]), (0.0, 0.0, 0.0)
+            state, t_exit = "run_out", repr(float(ex["time_s"]))
+            exit_cols = [repr(float(ex[k])) for k in ("x_m", "y_m", "z_m", "speed_m_per_s")]
+        elif ex is not None:
+            pos = (ex["x_m"], ex["y_m"], ex["z_m"])
+            vel = (ex["vx_m_per_s"], ex["vy_m_per_s"], ex["vz_m_per_s"])
+            state, t_exit = "left_domain", repr(float(ex["time_s"]))
+            exit_cols = [repr(float(ex[k])) for k in ("x_m", "y_m", "z_m", "speed_m_per_s")]
+        else:
+            pos = tuple(float(s.pos[k]) for k in range(3))
+            vel = tuple(float(s.vel[k]) for k in range(3))
+            fast = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
+            slow = fast < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast == 0.0
+            state, t_exit = ("rest" if slow and _touching(O, registry, info.body_id) else "moving"), ""
+        travel = repr(math.hypot(pos[0] - origin_xy[0], pos[1] - origin_xy[1])) if origin_xy is not None else ""
         w.writerow([info.body_id, info.parent_id, info.generation, repr(info.volume_m3), repr(info.mass_kg),
-                    repr(info.d_eq_m)] + [repr(float(s.pos[k])) for k in range(3)]
-                   + [repr(float(s.vel[k])) for k in range(3)])
+                    repr(info.d_eq_m)] + [repr(float(x)) for x in pos] + [repr(float(x)) for x in vel]
+                   + [repr(math.sqrt(sum(x * x for x in vel))), state, travel, t_exit] + exit_cols)
     write_text_atomic(path, buf.getvalue())
     return len(registry)
 
@@ -77,7 +112,9 @@ class EnergyRecorder:
     origin); elastic_rock_contacts_j (stored in the contacts of rock bodies, from
     RockContactLaw); dashpot_dissipated_j (cumulative work of the rock dashpot);
     poly_friction_dissipated_j (cumulative friction work of the polyhedron-polyhedron
-    law, which YADE keeps out of O.energy);
+    law, which YADE keeps out of O.energy); work_on_ground_j (cumulative work of the rock
+    contacts on the bed spheres: the energy the rock hands to the ground); rolling_dissipated_j
+    (cumulative work of the rolling resistance of round-membered fragments, contact.py);
     yade_<name> for every entry of YADE's O.energy (e.g. plastDissip: friction work,
     viscDamp: bed viscosity, elastPotential, gravWork) when O.trackEnergy is on;
     n_rock (number of rock bodies); v_rock_max_m_per_s (fastest rock body's speed).
@@ -138,6 +175,8 @@ class EnergyRecorder:
                "elastic_rock_contacts_j": self.law.elastic_energy_j() if self.law else 0.0,
                "dashpot_dissipated_j": self.law.dissipated_j if self.law else 0.0,
                "poly_friction_dissipated_j": sum(f.plasticDissipation() for f in self._poly_laws),
+               "work_on_ground_j": getattr(self.law, "work_on_others_j", 0.0) if self.law else 0.0,
+               "rolling_dissipated_j": getattr(self.law, "rolling_dissipated_j", 0.0) if self.law else 0.0,
                "n_rock": len(self.registry), "v_rock_max_m_per_s": vmax}
         if O.trackEnergy:
             for k, v in O.energy.items():
@@ -149,8 +188,8 @@ class EnergyRecorder:
 
     def write(self, path: str) -> None:
         cols = ["step", "time_s", "ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j",
-                "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "poly_friction_dissipated_j", "n_rock",
-                "v_rock_max_m_per_s"]
+                "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "poly_friction_dissipated_j",
+                "work_on_ground_j", "rolling_dissipated_j", "n_rock", "v_rock_max_m_per_s"]
         cols += ["yade_" + k for k in self._yade_keys]
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
@@ -162,6 +201,45 @@ class EnergyRecorder:
 
 def _fmt(x):
     return x if isinstance(x, int) else repr(float(x))
+
+
+#: the parts of a rockfall's energy budget (:func:`energy_budget`), in the order a figure stacks them
+BUDGET_PARTS = ("kinetic_j", "elastic_j", "left_bed_j", "contact_losses_j", "work_on_ground_j",
+                "fracture_work_j", "fines_kinetic_j", "sleep_losses_j", "potential_change_j", "residual_j")
+
+
+def energy_budget(recorder, parked: dict, breakage=None, flights=None) -> dict:
+    """Where the block's kinetic energy at impact went, in J (docs/scenes.md, "Energy budget").
+
+    ``initial_kinetic_j`` (the block's, m g h) = ``kinetic_j`` (rock bodies still in the domain,
+    translation and rotation) + ``elastic_j`` (in the rock contacts) + ``left_bed_j``
+    (what the ground beyond the bed took from the bodies that left it: their kinetic energy then,
+    and the potential energy of their fall to where the lumped run-out put them to rest) + ``contact_losses_j`` (the rock
+    contacts' dashpots, friction and rolling resistance) + ``work_on_ground_j`` (work of the rock contacts on the bed
+    spheres: what the ground took) + ``fracture_work_j`` (what the replacements took out: the
+    parents' contact energy and what neither fragments nor fines took) + ``fines_kinetic_j``
+    (kinetic energy the fines took away) + ``sleep_losses_j`` (what resting bodies still had when
+    they were put to sleep for a flight, yade_scripts/flight.py) + ``potential_change_j`` (potential energy of the bodies
+    at the end, the parked ones at their exit, plus what the fines had when they left, less the
+    block's at the start: negative when the rock came down into the bed) + ``residual_j`` (the
+    integration's error; every other part is measured on its own).
+    """
+    first, last = recorder.rows[0], recorder.rows[-1]
+    ledger = breakage.ledger.ledger if breakage is not None else []
+    fines_pe = math.fsum(float(r.get("fines_potential_j", 0.0)) for r in ledger)
+    out = {"initial_kinetic_j": float(first["ke_rock_j"]), "initial_potential_j": float(first["pe_rock_j"]),
+           "kinetic_j": float(last["ke_rock_j"]),
+           "elastic_j": float(last["elastic_rock_contacts_j"]),
+           "left_bed_j": math.fsum(p.get("runout_loss_j", p.get("kinetic_j", 0.0)) for p in parked.values()),
+           "contact_losses_j": float(last["dashpot_dissipated_j"]) + float(last.get("yade_plastDissip", 0.0))
+           + float(last["poly_friction_dissipated_j"]) + float(last.get("rolling_dissipated_j", 0.0)),
+           "work_on_ground_j": float(last["work_on_ground_j"]),
+           "fracture_work_j": math.fsum(float(r.get("fracture_work_j", 0.0)) for r in ledger),
+           "fines_kinetic_j": math.fsum(float(r.get("fines_kinetic_j", 0.0)) for r in ledger),
+           "sleep_losses_j": float(getattr(flights, "sleep_losses_j", 0.0)),
+           "potential_change_j": float(last["pe_rock_j"]) + fines_pe - float(first["pe_rock_j"])}
+    out["residual_j"] = out["initial_kinetic_j"] - math.fsum(out[k] for k in BUDGET_PARTS if k != "residual_j")
+    return out
 
 
 #: per-body fields of every VTK file (cell data of polyhedra, point data of spheres)
@@ -295,9 +373,10 @@ class VtkSeries:
         self.frames.append((O.time, poly_file, sph_file))
         self.write_pvd()
 
-    def write_every(self, period_s) -> None:
-        """Write a frame if ``period_s`` (s, None: never) has passed since the last one."""
-        if period_s and self.O.time >= self.frames[-1][0] + period_s:
+    def write_every(self, period_s, growth: float = 0.0) -> None:
+        """Write a frame if max(``period_s``, ``growth`` x the time so far) has passed since the last
+        one (``period_s`` None: never)."""
+        if period_s and self.O.time >= self.frames[-1][0] + max(period_s, growth * self.O.time):
             self.write()
 
     def write_pvd(self) -> None:

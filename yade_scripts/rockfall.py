@@ -13,7 +13,8 @@ import yade
 from .bed import top_below
 from .contact import make_rock_polyhedron
 from .outputs import kinetic_energy_j
-from .run_end import ImpactOver
+from .ground import ROCK_BODY_MASK
+from .run_end import AllAtRest, ImpactOver
 from .runtime import SceneFailure
 from .shapes import perturbed_sphere_hull, random_rotation
 
@@ -27,67 +28,92 @@ def add_block(params: dict, registry, rng: np.random.Generator, xyzr: np.ndarray
     top = top_below(xyzr, 0.0, 0.0, 0.6 * D)
     gap = params["placement_gap_fraction"] * params["bed"]["d_m"]
     v = v + np.array([0.0, 0.0, top + gap - v[:, 2].min()])
-    return make_rock_polyhedron(v, params, registry, velocity=(0.0, 0.0, -params["impact_velocity_m_per_s"]), O=O)
+    bid = make_rock_polyhedron(v, params, registry, velocity=(0.0, 0.0, -params["impact_velocity_m_per_s"]), O=O)
+    O.bodies[bid].mask = ROCK_BODY_MASK     # yade_scripts/ground.py: what a rock body touches
+    return bid
 
 
 class RockfallMonitor:
     """End condition, guards and summary of a rockfall run.
 
-    Ends when, after the first contact, the kinetic energy of the rock bodies has fallen
-    below ``stop_ke_fraction`` of its initial value ("rest"), or at ``max_time_s``; with
-    params["end"]["criterion"] = "impact_over" also as soon as the impact and the breakage
-    are over (:class:`yade_scripts.run_end.ImpactOver`; ``breakage`` is the scene's
-    breakage callback or None). Guards (raise SceneFailure, the run is recorded as failed): a rock body's centroid
-    below the bed's bottom or outside its extent (no functor there: it would pass
-    through). Summary: initial and final rock kinetic energy, penetration of the block's
-    centroid below its start, end_reason.
+    After the first contact the run ends by ``params["end"]["criterion"]``
+    (:mod:`yade_scripts.run_end`: by default when every rock body is at rest or has left the
+    domain), or at ``max_time_s``: then, unless the criterion is ``"max_time"``, the run is
+    **cut** (``summary["cut"]``). Each check first parks the bodies that have left the domain
+    (``keeper``, :class:`yade_scripts.ground.DomainKeeper`). Guard (raises SceneFailure, the run
+    is recorded as failed): a rock body's centroid below the bed's bottom (no functor there: it
+    would pass through). Summary: initial and final rock kinetic energy, the block's first
+    contact point (``first_contact_xyz_m``, the mean of its contact points at the first check
+    that finds any), the descent of its centroid, end_reason, the counts of the last check.
     """
 
-    def __init__(self, params: dict, registry, rock_id: int, xyzr: np.ndarray, O=None, breakage=None):
+    def __init__(self, params: dict, registry, rock_id: int, xyzr: np.ndarray, O=None, breakage=None, keeper=None):
         self.O = O or yade.O
         self.params = params
         self.registry = registry
         self.rock_id = rock_id
+        self.keeper = keeper
         self.z0 = self.O.bodies[rock_id].state.pos[2]
         self.ke0 = self._ke()
         self.touched = False
-        self.half_extent = params["bed"]["extent_m"] / 2.0
         end = params.get("end", {"criterion": "max_time"})
         self.criterion = end["criterion"]
-        self.impact_over = (ImpactOver(params, registry, self.O, breakage, float((xyzr[:, 2] + xyzr[:, 3]).max()))
-                            if self.criterion == "impact_over" else None)
+        z_top = float((xyzr[:, 2] + xyzr[:, 3]).max())
+        if self.criterion == "impact_over":
+            self.test = ImpactOver(params, registry, self.O, breakage, z_top)
+        elif self.criterion == "rest":
+            self.test = AllAtRest(params, registry, self.O, breakage, keeper)
+        else:
+            self.test = None
         self.summary = {"ke_rock_initial_j": self.ke0, "ke_rock_final_j": None, "block_descent_m": 0.0,
-                        "first_contact_time_s": None, "end_reason": None, "end_criterion": self.criterion,
-                        "end_time_s": None}
+                        "first_contact_time_s": None, "first_contact_xyz_m": None, "end_reason": None,
+                        "end_criterion": self.criterion, "end_time_s": None, "cut": False}
 
     def _ke(self) -> float:
         return sum(kinetic_energy_j(self.O.bodies[i]) for i in self.registry.ids())
 
+    def _first_contact(self):
+        pts = [i.geom.contactPoint for cid in self.registry.contact_ids(self.rock_id)
+               for i in self.O.bodies[cid].intrs() if i.isReal]
+        if not pts:
+            return None
+        return [float(sum(p[k] for p in pts) / len(pts)) for k in range(3)]
+
     def update(self) -> bool:
         O = self.O
+        if self.keeper is not None:
+            self.keeper.update()
         for i in self.registry.ids():
             p = O.bodies[i].state.pos
             if p[2] < 0.0:
                 raise SceneFailure(f"guard bed_bottom: rock body {i} went below the bed bottom (z = {p[2]:.4g} m)")
-            if abs(p[0]) > self.half_extent or abs(p[1]) > self.half_extent:
-                raise SceneFailure(f"guard bed_extent: rock body {i} left the bed's extent at ({p[0]:.3g}, {p[1]:.3g})")
-        if not self.touched and any(len(O.interactions.withBody(c)) for i in self.registry.ids()
-                                    for c in self.registry.contact_ids(i)):
+        if not self.touched and self.rock_id in self.registry:
+            xyz = self._first_contact()
+            if xyz is not None:
+                self.touched = True
+                self.summary["first_contact_time_s"] = O.time
+                self.summary["first_contact_xyz_m"] = xyz
+        elif not self.touched:     # the block broke before a check saw its contacts
             self.touched = True
             self.summary["first_contact_time_s"] = O.time
         ke = self._ke()
         self.summary["ke_rock_final_j"] = ke
         self.summary["block_descent_m"] = self.z0 - O.bodies[self.rock_id].state.pos[2] if self.rock_id in self.registry else None
-        if self.touched and ke < self.params["stop_ke_fraction"] * max(self.ke0, 1e-300):
+        if self.touched and ke < self.params["stop_ke_fraction"] * max(self.ke0, 1e-300) and self.criterion != "rest":
             return self._end("rest")
-        if self.touched and self.impact_over is not None and self.impact_over.check():
-            self.summary["impact_over_counts"] = dict(self.impact_over.last)
-            return self._end("impact_over")
+        if self.touched and self.test is not None and self.test.check():
+            self.summary["end_counts"] = dict(self.test.last)
+            return self._end(self.criterion if self.criterion != "rest" else "rest")
         if O.time >= self.params["max_time_s"]:
+            if self.test is not None:
+                self.summary["end_counts"] = dict(self.test.last)
+            self.summary["cut"] = self.criterion != "max_time"
             return self._end("max_time")
         return False
 
     def _end(self, reason: str) -> bool:
         self.summary["end_reason"] = reason
         self.summary["end_time_s"] = float(self.O.time)
+        if self.keeper is not None:
+            self.summary["left_domain"] = len(self.keeper.parked)
         return True

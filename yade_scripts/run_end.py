@@ -1,6 +1,18 @@
-"""When a rockfall run may stop: the impact and the breakage are over (runs inside YADE).
+"""When a rockfall run may stop (runs inside YADE): params["end"]["criterion"].
 
-Criterion ``"impact_over"`` (params["end"]["criterion"]), checked by the rockfall monitor
+``"rest"`` (the default, :class:`AllAtRest`): the run ends by physics, at the first of
+``params["end"]["checks"]`` consecutive monitor checks at which no fragment replacement is
+pending and every rock body is at rest (it touches something and its fastest material point,
+|v| + |w| d_eq / 2, is slower than ``rest_speed_m_per_s``) or has left the domain (parked,
+yade_scripts/ground.py). A run still going at ``max_time_s`` is stopped there and recorded as
+**cut** (completed.json ``cut: true``; the host's run.json status ``"cut"``): its outputs are
+complete, but it did not end by physics, and no published result rests on it.
+
+``"max_time"``: the run goes on to ``max_time_s`` (or rest of all rock kinetic energy), which
+then is its intended end (not cut).
+
+Criterion ``"impact_over"`` (an option: it ends a run before its fragments have come to rest),
+checked by the rockfall monitor
 every recording period after the first contact. The run ends at the first of
 ``params["end"]["checks"]`` consecutive checks at which no fragment replacement is pending
 and every rock body is *done*:
@@ -40,7 +52,48 @@ the counts of the last check go into the run's summary (completed.json, run.json
 """
 from __future__ import annotations
 
-CRITERIA = ("max_time", "impact_over")
+CRITERIA = ("rest", "impact_over", "max_time")
+DEFAULT_CRITERION = "rest"
+
+
+def fastest_point_speed_m_per_s(state, d_eq_m: float) -> float:
+    """|v| + |w| d_eq / 2: an upper bound of the speed of any material point of a body."""
+    return state.vel.norm() + state.angVel.norm() * 0.5 * d_eq_m
+
+
+class AllAtRest:
+    """The ``"rest"`` test (module doc). ``check()`` returns True when the run may end;
+    ``last``: the counts of the last check (at_rest, left_domain, moving)."""
+
+    def __init__(self, params: dict, registry, O, breakage=None, keeper=None):
+        end = params.get("end", {})
+        self.O = O
+        self.registry = registry
+        self.breakage = breakage
+        self.keeper = keeper
+        self.rest_speed_m_per_s = float(end["rest_speed_m_per_s"])
+        self.checks_needed = int(end.get("checks", 2))
+        self.streak = 0
+        self.last = {}
+
+    def _touching(self, bid) -> bool:
+        return any(i.isReal for cid in self.registry.contact_ids(bid) for i in self.O.bodies[cid].intrs())
+
+    def check(self) -> bool:
+        if self.breakage is not None and self.breakage.replacement_pending():
+            self.streak = 0
+            return False
+        counts = {"at_rest": 0, "left_domain": 0, "moving": 0}
+        for bid in self.registry.ids():
+            if self.keeper is not None and self.keeper.is_parked(bid):
+                counts["left_domain"] += 1
+                continue
+            s = self.O.bodies[bid].state
+            slow = fastest_point_speed_m_per_s(s, self.registry[bid].d_eq_m) < self.rest_speed_m_per_s
+            counts["at_rest" if slow and self._touching(bid) else "moving"] += 1
+        self.last = counts
+        self.streak = self.streak + 1 if counts["moving"] == 0 else 0
+        return self.streak >= self.checks_needed
 
 
 class ImpactOver:

@@ -157,6 +157,9 @@ def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=
          "wall_s": time.time() - t_wall0, "cpu_s": time.process_time(), "threads": O.numThreads, "seed": params["seed"],
          "versions": versions(), "malloc_cache_off": malloc_cache_off()}
     d.update(extra or {})
+    summary = d.get("summary") or {}
+    d["end_reason"] = summary.get("end_reason")
+    d["cut"] = bool(summary.get("cut", False))     # stopped by the time guard, not by physics (run_end.py)
     d["outputs"] = output_record.outputs_record(".")
     d["inputs"] = output_record.inputs_record(".")
     d["params"] = output_record.params_read(".") or params

@@ -53,17 +53,21 @@ def test_smallest_fragment_is_bounded_relative_to_the_rock():
 def test_projection_matches_the_measured_default_rockfall():
     c = bounds.projected_cost(RockfallSpec("limestone", 1.0, 10.0))
     assert c.dt_s == pytest.approx(5.0e-6, rel=0.02)       # docs/scenes.md: dt = 5.0e-6 s (P-wave term)
-    assert c.steps == pytest.approx(28750, rel=0.01)        # 28,750 steps to max_time_s = 0.143 s
+    spec = RockfallSpec("limestone", 1.0, 10.0)
+    assert c.steps == pytest.approx(spec.default_max_time_s() / 5.0e-6, rel=0.02)   # to the time guard: an upper bound
     assert c.wall_upper_s > 35 * 60                         # measured 35 min under load
     tiny = RockfallSpec("limestone", 0.2, 2.0, bed_size_ratio=4, bed_extent_factor=2, bed_depth_factor=0.5,
-                        max_time_s=0.02, breakage_enabled=True)
+                        max_time_s=0.02, end_criterion="max_time", breakage_enabled=True)
     assert bounds.projected_cost(tiny).wall_upper_s > 12.3   # measured 12.3 s (8,051 steps)
 
 
 def test_smaller_blocks_cost_more_and_the_bound_stops_the_runaway():
-    at = {D: bounds.projected_cost(RockfallSpec("limestone", D, 10.0)).steps for D in (0.05, 0.2, 1.0)}
-    assert at[0.05] > at[0.2] == pytest.approx(at[1.0], rel=0.01)   # below ~0.3 m the 20 ms floor adds steps
-    assert bounds.projected_cost(RockfallSpec("limestone", 0.05, 10.0)).wall_upper_s < 4 * 3600
+    """Steps to the impact's time scale (the end "max_time"): dt and 2 D / v both scale with D, so the
+    count does not, down to ~0.3 m where the 20 ms floor adds steps."""
+    at = {D: bounds.projected_cost(RockfallSpec("limestone", D, 10.0, end_criterion="max_time")).steps
+          for D in (0.05, 0.2, 1.0)}
+    assert at[0.05] > at[0.2] == pytest.approx(at[1.0], rel=0.01)
+    assert bounds.projected_cost(RockfallSpec("limestone", 0.05, 10.0, end_criterion="max_time")).wall_upper_s < 4 * 3600
 
 
 def test_default_time_limit_and_its_override():

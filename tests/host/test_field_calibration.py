@@ -112,9 +112,9 @@ def test_t10_rule_beyond_strength_breaks_the_same_blocks_into_coarser_pieces():
     pbs = np.array([first_breakage([e], d, mat, law, [0.0])[1][0] for e in energies])
     e_mid = float(energies[np.nanargmin(abs(pbs - 0.6))])       # Pb about 0.6: about 60 % of the strengths break
     blocks = [_hist("vallirana", 0.2, [e_mid])]
-    a = simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="pb")
-    b = simulate_event([blocks], mat, law, 2e-5, 0.25, 200)     # the default: the rockfall scene's rule
-    assert b.pieces.tolist() == simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="beyond_strength").pieces.tolist()
+    a = simulate_event([blocks], mat, law, 2e-5, 0.25, 200)     # the default: of a whole event, A Pb
+    assert a.pieces.tolist() == simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="pb").pieces.tolist()
+    b = simulate_event([blocks], mat, law, 2e-5, 0.25, 200, t10_rule="beyond_strength")
     np.testing.assert_array_equal(a.n_broken, b.n_broken)       # the criterion decides, not the t10 rule
     broke = a.n_broken == 1
     assert 0.4 < broke.mean() < 0.8

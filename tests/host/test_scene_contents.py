@@ -87,13 +87,15 @@ BUILDERS = {
     "bed.add_bed": [("bed_wall", "Wall", "ViscElMat", True), ("bed_sphere", "Sphere", "ViscElMat", False),
                     ("bed_sphere_fixed", "Sphere", "ViscElMat", True)],
     "rockfall.add_block": [("rock", "Polyhedra", "PolyhedraMat", False)],
+    "ground.add_apron": [("apron", "Polyhedra", "PolyhedraMat", True)],
 }
 FRAGMENTS = {"polyhedron": ("fragment", "Polyhedra", "PolyhedraMat", False),
              "sphere": ("fragment", "Sphere", "FrictMat", False),
              "clump": ("fragment", "Sphere", "FrictMat", False)}     # a clump's contacts are its member spheres
 #: pairs a scene deliberately gives no functor, with the guard that stops the run instead
 EXCLUDED_PAIRS = {
-    "rockfall": {frozenset({"rock", "bed_wall"}), frozenset({"fragment", "bed_wall"})},  # guard bed_bottom / bed_extent
+    "rockfall": {frozenset({"rock", "bed_wall"}), frozenset({"fragment", "bed_wall"}),   # guard bed_bottom; masks
+                 frozenset({"bed_sphere", "apron"})},   # collision masks (yade_scripts/ground.py): the bed never meets the apron
 }
 SHAPE_CTORS = {"sphere": "Sphere", "wall": "Wall", "polyhedra": "Polyhedra"}
 
@@ -196,7 +198,7 @@ def expected_bodies(params: dict) -> list[tuple]:
         if params["impactor"] == "ball":
             builders.append("drop_weight.add_ball")
     else:
-        builders = ["bed.add_bed", "rockfall.add_block"]
+        builders = ["bed.add_bed", "rockfall.add_block", "ground.add_apron"]
     for b in builders:
         for k in BUILDERS[b]:
             if k[0] == "bed_sphere_fixed" and params["bed"]["far_field"] != "fixed":
@@ -357,8 +359,10 @@ def test_the_dispatch_model_finds_missing_functors():
 #: the Python engines a scene may hold, and when: the rock contact law (always, between the
 #: interaction loop and the integrator: its dashpot forces must be integrated in the same
 #: step), the breakage callback (iff breakage is on), the stepping monitor (records, guards,
-#: end condition; optional: a scene may instead monitor from a Python loop around O.run)
-PY_ENGINES = {"rock_contacts()": "always", "breakage()": "breakage", "monitor_step()": "optional"}
+#: end condition; optional: a scene may instead monitor from a Python loop around O.run), the
+#: rockfall's sleep control (the bed asleep while no rock body is near it, yade_scripts/flight.py)
+PY_ENGINES = {"rock_contacts()": "always", "breakage()": "breakage", "monitor_step()": "optional",
+              "sleep()": "rockfall"}
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
@@ -381,6 +385,7 @@ def test_engines_are_the_minimal_set(name):
             assert isinstance(kw["damping"], ast.Constant) and kw["damping"].value == 0.0
     assert names.index("InteractionLoop") < commands["rock_contacts()"] < names.index("NewtonIntegrator")
     assert ("breakage()" in commands) == params["breakage"]["enabled"]
+    assert ("sleep()" in commands) == (params["scene"] == "rockfall")
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

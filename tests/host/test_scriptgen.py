@@ -75,9 +75,7 @@ def test_functor_sets_follow_the_bodies_present():
     dw_none = functors(CASES["drop_weight_particle_only"].to_params(REPO))
     assert not any("Sphere" in f for f in sum(dw_none.values(), []))        # no ball: no sphere functor
     rf = functors(CASES["rockfall"].to_params(REPO))
-    assert "Ig2_Polyhedra_Polyhedra_PolyhedraGeom" not in rf["ig2"]         # one block: no poly-poly contact
-    poly = CASES["rockfall_breakage"].replace(fragment_representation="polyhedron")
-    assert "Ig2_Polyhedra_Polyhedra_PolyhedraGeom" in functors(poly.to_params(REPO))["ig2"]
+    assert "Ig2_Polyhedra_Polyhedra_PolyhedraGeom" in rf["ig2"]             # the block on the apron's slabs
     clumps = functors(CASES["rockfall_breakage"].to_params(REPO))   # default: clump fragments (member spheres)
-    assert "Ig2_Polyhedra_Polyhedra_PolyhedraGeom" not in clumps["ig2"] and "Ig2_Sphere_Sphere_ScGeom" in clumps["ig2"]
+    assert "Ig2_Sphere_Sphere_ScGeom" in clumps["ig2"] and "Ig2_Sphere_Polyhedra_ScGeom" in clumps["ig2"]
     assert "Law2_ScGeom_ViscElPhys_Basic" not in sum(functors(CASES["drop_weight_ball"].to_params(REPO)).values(), [])

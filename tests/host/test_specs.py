@@ -37,8 +37,8 @@ def test_params_hold_every_input_with_the_material_and_breakage_section():
     assert p["material"]["young_pa"] == 20e9 and p["material"]["restitution"] == 0.48
     assert p["impact_velocity_m_per_s"] == pytest.approx(math.sqrt(2 * 9.81 * 10.0))
     assert p["breakage"] == {"enabled": False, "period_steps": 1, "min_fragment_size_m": 0.1,
-                             "size_law": {"name": "tavares", "d0_m": 0.03, "phi": 1.0}, "event_rule": "impact",
-                             "t10_rule": "beyond_strength", "record_only": False, "initial_strength": None,
+                             "size_law": {"name": "tavares", "d0_m": 0.03, "phi": 1.0}, "event_rule": "impact_within",
+                             "t10_rule": "stressing", "record_only": False, "initial_strength": None,
                              "representation": "clump",
                              "sphere_below_m": pytest.approx(0.3), "small_representation": "sphere",
                              "clump_max_spheres": 5, "volume_tol": 1e-3}
@@ -71,12 +71,13 @@ def test_scene_dict_errors_name_the_key(tmp_path):
         load_scene_file(tmp_path / "missing.toml")
 
 
-def test_the_t10_rule_defaults_field_scene_beyond_strength_laboratory_scene_pb():
-    from breakage_plugin import DEFAULT_T10_RULE, FIELD_T10_RULE
-
-    assert (FIELD_T10_RULE, DEFAULT_T10_RULE) == ("beyond_strength", "pb")
-    assert rf().t10_rule == "beyond_strength" and rf().to_params()["breakage"]["t10_rule"] == "beyond_strength"
-    assert dw().t10_rule == "pb" and dw().to_params()["breakage"]["t10_rule"] == "pb"
+def test_both_scenes_break_at_the_strength_with_t10_from_pb_at_breakage():
+    """One breakage rule at both scales (docs/breakage-model.md): the body breaks during its loading
+    once the work so far reaches its strength; its fineness is that of the whole stressing."""
+    for spec in (rf(), dw()):
+        b = spec.to_params()["breakage"]
+        assert (spec.event_rule, spec.t10_rule) == ("impact_within", "stressing")
+        assert (b["event_rule"], b["t10_rule"]) == ("impact_within", "stressing")
 
 
 def test_initial_strength_is_checked_and_reaches_the_callback():

@@ -82,3 +82,20 @@ def test_volume_names_its_argument():
         polyhedron_volume(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float))
     with pytest.raises(ValueError, match="factor must be finite and > 0, got -1"):
         shrink_about_centroid(TETRA, -1)
+
+
+def test_tipping_resistance_is_the_nearest_edge_over_the_height_on_the_stable_faces():
+    """A box L x L x 2L: on its square faces a / h = (L/2) / L, on its long faces (L/2) / (L/2);
+    the median over its six faces is 1. A regular tetrahedron: the centroid projects on each face's
+    incentre, a = r_in = s / (2 sqrt 3) for edge s, the centroid at h = H / 4 = s sqrt(2/3) / 4:
+    a / h = sqrt 2 (by hand). Many-faced,
+    nearly round cells roll: the coefficient falls towards 0."""
+    from breakage_plugin.geometry import tipping_resistance
+    box = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 2)], dtype=float)
+    assert tipping_resistance(box) == pytest.approx(1.0)
+    tet = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
+    assert tipping_resistance(tet) == pytest.approx(2 ** 0.5, rel=1e-9)
+    rng = np.random.default_rng(3)
+    p = rng.standard_normal((400, 3))
+    p /= np.linalg.norm(p, axis=1)[:, None]
+    assert tipping_resistance(p) < 0.05

@@ -34,12 +34,13 @@ from breakage_plugin import load_material
 from ..core.atomic_io import write_text_atomic
 from ..core.nodes import check_length, kind_of
 from ..core.physics import G_M_PER_S2, d_eq_from_volume
-from ..run.rundir import MASS_BALANCE_TOL, check_outputs, read_params, run_status
+from ..run.rundir import KEPT_STATUSES, MASS_BALANCE_TOL, check_outputs, read_params, run_status
 from . import fits as F
 from .breakage_metrics import (length_ratio, normalised_breakage_index, potential_breakage, relative_breakage,
                                specific_impact_energy_j_per_kg)
 from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFAULT_N_GRID, DEFAULT_ULTIMATE,
                             ULTIMATES, RunDistributions, run_distributions)
+from .fate import FATE_COLUMNS, fate_row
 from .reading import Inconsistent, density_from_params, read_fines, read_fragments
 
 __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
@@ -47,7 +48,7 @@ __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dir
 
 BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Bp", "eta", "n_fragments", "largest_fragment_fraction",
                     "fines_fraction", "seed", "run_dir", "scene", "energy_j_per_kg", "d0_m", "d0_source",
-                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "ultimate"]
+                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "ultimate"] + FATE_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -306,6 +307,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                d_min_m=dist.d_min_m, fractal_dimension=dist.fractal_dimension,
                mass_balance_rel=rel,
                e_min_ref_j_per_kg=_e_min_ref(params), ultimate=dist.ultimate)
+    row.update(fate_row(run_dir, D, run_status(run_dir)))
     return row, dist
 
 
@@ -410,7 +412,9 @@ def tabulate(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) -
     breakage = pd.DataFrame(rows, columns=BREAKAGE_COLUMNS)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out_dir / "breakage.csv", breakage.to_csv(index=False))
-    fits = compute_fits(breakage, options)
+    # a cut run (stopped by the time guard, not at rest) is tabulated but never fitted
+    fits = compute_fits(breakage[breakage["status"] != "cut"], options)
+    fits["n_cut"] = int((breakage["status"] == "cut").sum())
     fits["skipped"] = [dict(run_dir=r, reason=why) for r, why in skipped]
     text = json.dumps(_clean(fits), indent=2, default=_json_default) + "\n"
     fits = json.loads(text)  # plain Python types, exactly what fits.json holds (NaN -> None)
@@ -426,7 +430,7 @@ def _one_run(rd: Path, options: AnalysisOptions, out_dir):
         status = run_status(rd)
     except ValueError as exc:
         return "skipped", str(exc), None
-    if status != "completed":
+    if status not in KEPT_STATUSES:
         return "skipped", (f"status {status!r}" if status is not None else "no run.json"), None
     bad = check_outputs(rd)
     if bad:  # a completed run whose tables are not what the scene wrote: never analysed

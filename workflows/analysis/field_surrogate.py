@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from breakage_plugin import FIELD_T10_RULE, T10_RULES, Material, as_size_law, breakage_t10, sample_fragment_volumes
+from breakage_plugin import DEFAULT_T10_RULE, T10_RULES, Material, as_size_law, breakage_t10, sample_fragment_volumes
 
 from .piece_counts import largest_piece_m3, pieces_at_least
 
@@ -69,7 +69,7 @@ class EventOutcomes:
 
 
 def simulate_event(histories_by_ibsd: list, mat: Material, law, v_min_m3: float, min_fragment_fraction: float,
-                   n_replicates: int, seed: int = 1, t10_rule: str = FIELD_T10_RULE,
+                   n_replicates: int, seed: int = 1, t10_rule: str = DEFAULT_T10_RULE,
                    strengths=None) -> EventOutcomes:
     """Replicates of one event: ``n_replicates`` per IBSD (``histories_by_ibsd``: lists of BlockHistory).
 

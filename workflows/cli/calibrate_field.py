@@ -48,7 +48,7 @@ def add_parser(subparsers):
 
 
 def main(args) -> int:
-    from breakage_plugin import FIELD_T10_RULE, T10_RULES
+    from breakage_plugin import DEFAULT_T10_RULE, T10_RULES
 
     from ..analysis import field_fit as ff
     from ..studies import field_calibration as fc
@@ -69,7 +69,7 @@ def main(args) -> int:
     if args.t10_rule is not None and args.t10_rule not in T10_RULES:
         raise ValueError(f"--t10-rule must be one of {', '.join(T10_RULES)}, got {args.t10_rule!r}")
     fidelity = {**bed_fidelity_from_args(args), **engine_fields(args)}
-    rule = args.t10_rule or FIELD_T10_RULE
+    rule = args.t10_rule or DEFAULT_T10_RULE
     fidelity["t10_rule"] = rule   # the record runs break nothing; their params.json say which rule the fit used
     mff = min_fragment_fraction_from_args(args)
     executor = None if args.no_run else executor_from_args(args)

@@ -27,7 +27,7 @@ COMPLETION_MARKER = "completed.json"
 FAILURE_MARKER = "failed.json"
 #: what YADE writes in a run directory (cleared before every attempt)
 SCENE_OUTPUTS = ("fragments.csv", "energy.csv", COMPLETION_MARKER, FAILURE_MARKER, "ledger.csv", "fines.csv",
-                 "events.csv", "event_rules.csv", "breakage.json", "vtk",
+                 "events.csv", "event_rules.csv", "families.csv", "breakage.json", "vtk",
                  # LIGGGHTS' own (docs/engines.md): its input record, messages, screen, bed data, body templates
                  "in.liggghts", "liggghts.log", "liggghts.screen", "bed.data", "liggghts_templates")
 #: the pictures of a run (written by the host after YADE, docs/pictures.md)
@@ -40,7 +40,8 @@ REQUIRED_OUTPUTS = (RUN_JSON, PARAMS_JSON, COMPLETION_MARKER, "fragments.csv", "
 FRAGMENT_COLUMNS = ("id", "volume_m3", "mass_kg", "d_eq_m")
 #: tables whose record (sha256, bytes, rows, mass) the completion marker carries; the scene
 #: makes the record (yade_scripts/output_record.py), :func:`table_record` the same one here
-RECORDED_TABLES = ("fragments.csv", "energy.csv", "fines.csv", "ledger.csv", "events.csv", "event_rules.csv", "breakage.json")
+RECORDED_TABLES = ("fragments.csv", "energy.csv", "fines.csv", "ledger.csv", "events.csv", "event_rules.csv", "families.csv",
+                   "breakage.json")
 #: tables holding rock mass (column mass_kg)
 MASS_TABLES = ("fragments.csv", "fines.csv")
 #: inputs whose record (sha256, bytes) the completion marker carries, beside a copy of the params
@@ -114,9 +115,15 @@ def read_params(run_dir) -> dict:
 
 
 def is_completed(run_dir) -> bool:
-    """True if ``run_dir`` holds a completed run (run.json says so and the marker exists)."""
+    """True if ``run_dir`` holds a finished run, completed or cut (run.json says so and the marker exists)."""
     info = read_run_json(run_dir)
-    return bool(info and info.get("status") == "completed" and (Path(run_dir) / COMPLETION_MARKER).is_file())
+    return bool(info and info.get("status") in KEPT_STATUSES and (Path(run_dir) / COMPLETION_MARKER).is_file())
+
+
+def is_cut(run_dir) -> bool:
+    """True if ``run_dir`` holds a run the time guard stopped before it ended by physics."""
+    info = read_run_json(run_dir)
+    return bool(info and info.get("status") == "cut")
 
 
 def is_kept(run_dir) -> bool:

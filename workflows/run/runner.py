@@ -39,7 +39,8 @@ from .rundir import clear as _clear
 
 @dataclass
 class RunResult:
-    """Outcome of :func:`run_scene`. ``status``: "completed", "failed" or "skipped"."""
+    """Outcome of :func:`run_scene`. ``status``: "completed", "cut" (finished, stopped by the time
+    guard), "failed" or "skipped"."""
 
     status: str
     run_dir: Path
@@ -52,7 +53,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
-        return self.status in ("completed", "skipped")
+        return self.status in ("completed", "cut", "skipped")
 
 
 def git_commit(repo_root: Path = REPO_ROOT) -> str | None:
@@ -247,8 +248,11 @@ def _finish(run_dir: Path, info: dict, t0: float, rc, message: str) -> RunResult
     if bad and not message:
         message = f"invalid output: {bad}"
     if rc == 0 and done.get("status") == "completed" and not message:
-        status = "completed"
-        message = "completed"
+        status, message = "completed", "completed"
+        if done.get("cut"):      # finished cleanly, but the time guard stopped it (yade_scripts/run_end.py)
+            status = "cut"
+            message = (f"cut: still going at the time guard max_time_s = {done.get('sim_time_s', float('nan')):.4g} s "
+                       f"(not at rest; {done.get('summary', {}).get('end_counts')})")
     elif rc is not None and -rc in STOP_SIGNALS and not message:   # killed from outside (a stopped sweep):
         status = "interrupted"                                     # it did not end, and may run again
         message = f"{_engine(info).title} was stopped by {signal.Signals(-rc).name} from outside this run"

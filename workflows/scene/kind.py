@@ -43,8 +43,9 @@ class ScriptParts:
     up (``globals``), lines after the rock contact law is made (``after_contacts``) and after the
     monitor (``after_monitor``), a condition on the per-check time step (``timestep_guard``),
     lines of the step loop's check after the monitor's update (``step_lines``, 12 spaces, an
-    ``elif`` of it allowed), lines adding engines after the monitor's runner (``engines``), and
-    lines that write fragments.csv instead of the plain writer (``outputs``).
+    ``elif`` of it allowed), lines adding engines after the monitor's runner (``engines``), lines
+    after the breakage callback's last call and before the final VTK frame (``before_outputs``),
+    and lines that write fragments.csv instead of the plain writer (``outputs``).
     """
 
     modules: tuple            # yade_scripts modules the scene imports for this kind
@@ -61,6 +62,7 @@ class ScriptParts:
     timestep_guard: str = ""  # e.g. "not sleep.active": the time step is set at a check only then
     step_lines: str = ""
     engines: str = ""
+    before_outputs: str = ""
     outputs: str = ""
 
 

@@ -177,7 +177,7 @@ def _monitors(params: dict, parts: ScriptParts) -> str:
          "        try:\n",
          "            recorder.record()\n",
          "            runtime.check_state(O, registry, params)\n",
-         "            vtk.write_every(vtk_dt)\n",
+         '            vtk.write_every(vtk_dt, params["output"].get("vtk_growth", 0.0))\n',
          '            progress(O, f"ke_rock_j={recorder.rows[-1][\'ke_rock_j\']:.4g}")\n']
     if params["fidelity"].get("overlap_speed", "impact") == "current":
         if parts.timestep_guard:
@@ -202,7 +202,8 @@ def _run_and_outputs(parts: ScriptParts, brk: bool) -> str:
          "    # ---- outputs\n"]
     if brk:
         L.append("    breakage.finish()\n")
-    L += ["    vtk.write()\n",
+    L += [parts.before_outputs,
+          "    vtk.write()\n",
           parts.outputs or '    outputs.write_fragments_csv("fragments.csv", registry)\n',
           '    recorder.write("energy.csv")\n',
           '    runtime.write_completion(params, t_wall0, {"summary": monitor.summary, "timestep": dt_terms, "loop": loop})\n',

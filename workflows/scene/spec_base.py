@@ -41,9 +41,15 @@ EVENT_RULES = TRACKER_EVENT_RULES + ("impact_within",)
 #: generators of a run's draws (yade_scripts/draws.py DRAW_MODES)
 DRAW_MODES = ("independent", "paired")
 #: how a rockfall ends (yade_scripts/run_end.py CRITERIA)
-END_CRITERIA = ("max_time", "impact_over")
+END_CRITERIA = ("rest", "impact_over", "max_time")
+#: how a piece that leaves a rockfall's bed travels on (yade_scripts/ground.py RUN_OUTS)
+RUN_OUTS = ("lumped", "dem")
 #: the speed of the time step's overlap bound (yade_scripts/timestep.py OVERLAP_SPEEDS)
 OVERLAP_SPEEDS = ("impact", "current")
+
+#: VTK frames: one every frame time scale / vtk_frames, and at most this fraction of the time simulated
+#: so far apart (a long run-out then gets about 23 frames per decade of time)
+VTK_GROWTH = 0.1
 
 #: the engine a spec runs in unless it says otherwise (workflows/run/engines.py holds the registry)
 DEFAULT_ENGINE = "yade"
@@ -101,8 +107,8 @@ class SceneSpec(_SizeLawOverrides):
     # -- physics / breakage switches
     breakage_enabled: bool = False
     size_law: str = DEFAULT_SIZE_LAW           # Emin(d) and the size factor of S (breakage_plugin/size_law.py)
-    event_rule: str = "impact"                 # stressing event: one per impact, "first_drop" or "impact_within"
-    t10_rule: str = DEFAULT_T10_RULE           # t10 of a breaking body: "pb" (A Pb) or "beyond_strength" (rockfall's)
+    event_rule: str = "impact_within"          # break during the loading, once the work so far reaches the strength
+    t10_rule: str = DEFAULT_T10_RULE           # "stressing": the fineness of the whole stressing; "pb", "beyond_strength"
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     initial_strength: float | None = None      # strength u in [0, 1) of the initial rock body (None: drawn, the default)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
@@ -251,6 +257,11 @@ class SceneSpec(_SizeLawOverrides):
         """The simulated time of a run nobody gave ``max_time_s`` (s)."""
         raise NotImplementedError
 
+    def frame_time_scale_s(self) -> float:
+        """The time over which ``vtk_frames`` frames are spread (s): the kind's own time scale; the run's
+        simulated time unless the kind says otherwise (a run that ends by physics: its impact's)."""
+        return float(self.max_time_s) if self.max_time_s is not None else float(self.default_max_time_s())
+
     def own_params(self) -> dict:
         """params.json's keys of the kind's own fields (merged into the common ones); it may also
         add its fidelity knobs under ``"fidelity"`` by returning that key with the extra entries."""
@@ -271,6 +282,7 @@ class SceneSpec(_SizeLawOverrides):
         p["max_time_s"] = float(self.max_time_s) if self.max_time_s is not None else float(self.default_max_time_s())
         rec = self.record_period_steps or self.DEFAULT_RECORD_PERIOD_STEPS
         p["output"] = {"record_period_steps": int(rec),
-                       "vtk_period_s": p["max_time_s"] / self.vtk_frames if self.vtk_frames else None}
+                       "vtk_period_s": self.frame_time_scale_s() / self.vtk_frames if self.vtk_frames else None,
+                       "vtk_growth": VTK_GROWTH}
         p["units"] = {**COMMON_UNITS, **self.UNITS}
         return p

@@ -25,6 +25,9 @@ import pandas as pd
 from ..analysis import field_validation as fv
 from ..analysis.field_fit import _summary, fit_field
 from ..analysis.field_surrogate import T10_RULES
+
+#: offline every event is a whole impact, whose t10 under "stressing" is A Pb, as under "pb": one of them
+OFFLINE_RULES = tuple(r for r in T10_RULES if r != "stressing")
 from .field_records import BlockHistory
 
 
@@ -49,7 +52,7 @@ def compare(records: dict, n_replicates: int) -> pd.DataFrame:
     """One row per rule and event: fitted d0 and the predictive distribution at it; held-out rows too."""
     known = fv.load_events()
     rows = []
-    for rule in T10_RULES:
+    for rule in OFFLINE_RULES:
         fit = fit_field(records, families=("tavares",), n_replicates=n_replicates, t10_rule=rule, fixed_laws=())
         f = fit.fits["tavares"]
         for name, pe in f["per_event"].items():

@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from ..core.atomic_io import write_text_atomic
 from ..core.signals import Interrupted
-from ..run.rundir import check_outputs, read_run_json
+from ..run.rundir import KEPT_STATUSES, check_outputs, read_run_json
 from ..run.runner import run_scene
 from . import state as st
 from .executors import LocalExecutor
@@ -59,8 +59,8 @@ def run_point(task: dict, sweep_dir: str, stop_event: threading.Event | None = N
         # another sweep process (a second `rockfrag sweep`/`accuracy` on the same directory) may have
         # completed this point since this one planned it: never run a completed point again
         info = read_run_json(run_dir)
-        if (info or {}).get("status") == "completed" and check_outputs(run_dir) is None:
-            out.update(status="completed", message="completed by another sweep process", wall_s=0.0,
+        if (info or {}).get("status") in KEPT_STATUSES and check_outputs(run_dir) is None:
+            out.update(status=info["status"], message="completed by another sweep process", wall_s=0.0,
                        elsewhere=True)
             return out
         orphans = st.processes_in(run_dir)
@@ -70,7 +70,7 @@ def run_point(task: dict, sweep_dir: str, stop_event: threading.Event | None = N
         res = run_scene(spec, run_dir, force=True, timeout_s=point.timeout_s, monitors=point.monitors)
         out.update(status=res.status, wall_s=getattr(res, "wall_s", None),
                    exit_code=getattr(res, "exit_code", None), message=getattr(res, "message", "") or "")
-        if res.status == "completed":
+        if res.status in KEPT_STATUSES:
             bad = check_outputs(run_dir)
             if bad:
                 out.update(status="failed", message=f"invalid output: {bad}")
@@ -253,7 +253,7 @@ def _book_outcome(outcome: dict, res: SweepResult, waiting: list) -> None:
         waiting.append(name)
     else:
         res.ran.append(name)
-        if status == "completed":
+        if status in KEPT_STATUSES:      # a cut run is finished too (analysis counts it apart)
             res.completed_now.append(name)
         else:
             res.failed_now.append((name, outcome.get("message", "")))
@@ -297,7 +297,7 @@ def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, st
                     name, status = outcome["name"], outcome["status"]
                     assert name in by_name
                     _book_outcome(outcome, res, waiting)
-                    if status == "completed" and after_run is not None and not outcome.get("elsewhere"):
+                    if status in KEPT_STATUSES and after_run is not None and not outcome.get("elsewhere"):
                         _after_run(after_run, outcome["run_dir"], followups, stream)
                     rows[name] = ({k: outcome.get(k) for k in ("status", "wall_s", "exit_code", "message")}
                                   if not outcome.get("elsewhere") else _point_row(out_dir, name, st.COMPLETED))
@@ -305,7 +305,7 @@ def _run_sweep(sweep: Sweep, out_dir: Path, executor, retry_failed, progress, st
                     if bar is not None:
                         bar.update(1)
                         bar.set_postfix(done=len(res.completed_now), failed=len(res.failed_now), refresh=False)
-                        if status not in ("completed", st.RUNNING):
+                        if status not in KEPT_STATUSES + (st.RUNNING,):
                             bar.write(f"failed: {name}: {outcome.get('message', '')}", file=stream)
                 batch = []
                 if waiting:

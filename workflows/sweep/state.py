@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 from ..core.atomic_io import write_text_atomic
-from ..run.rundir import check_outputs, read_run_json
+from ..run.rundir import KEPT_STATUSES, check_outputs, read_run_json
 from ..scene import kind as kinds
 
 #: point states
@@ -212,7 +212,7 @@ def point_state(sweep_dir, name: str) -> tuple[str, str]:
         return RUNNING, "held by a live sweep process"
     info = read_run_json(run_dir)
     status = (info or {}).get("status")
-    if status == "completed":
+    if status in KEPT_STATUSES:      # completed, or cut by the time guard: finished either way
         bad = check_outputs(run_dir)
         if bad is None:
             return COMPLETED, ""

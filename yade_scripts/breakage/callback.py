@@ -28,22 +28,21 @@ completed; the time step is re-evaluated. See docs/breakage-callback.md.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
-import yade
-from yade.wrapper import Polyhedra, PyRunner, Sphere
+from yade.wrapper import Polyhedra, PyRunner
 
 from breakage_plugin import as_material
 from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T10_RULES, breakage_t10,
                                        min_specific_energy, size_law_of, stressing_outcome)
+from breakage_plugin.events import EVENT_RULES, ContactSample, EventTracker, stiffness_share
 
-from .energy import (elastic_energy_j, interactions_of,
-                     scene_kinetic_energy_j, vec, world_vertices)
-from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, ContactSample, EventTracker, stiffness_share
+from .end_queries import RunEndQueries
 from .ledger import BreakageLedger
-from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS, replace_body
+from .refining import RefiningMixin
+from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS
+from .replacing import ReplacingMixin
 
 #: the rule "impact" with a body broken within its open impact (see ``within_impact``)
 WITHIN_IMPACT_RULE = "impact_within"
@@ -63,16 +62,7 @@ def silence_polyhedra_warnings():
         pass
 
 
-def _sphere_as_vertices(center, radius, n=60):
-    """Vertices of a convex polyhedron inscribed in a sphere (Fibonacci lattice), for re-breaking spheres."""
-    k = np.arange(n) + 0.5
-    phi = np.arccos(1 - 2 * k / n)
-    th = math.pi * (1 + 5 ** 0.5) * k
-    u = np.stack([np.cos(th) * np.sin(phi), np.sin(th) * np.sin(phi), np.cos(phi)], axis=1)
-    return np.asarray(center, dtype=float) + radius * u
-
-
-class BreakageCallback:
+class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
     """Breakage between YADE steps. ``__call__`` from a PyRunner; ``finish()`` at the end of the run.
 
     ``params["breakage"]`` keys: ``enabled``, ``period_steps``, ``min_fragment_size_m``
@@ -104,7 +94,7 @@ class BreakageCallback:
         self.material = as_material(params["material"])
         self.size_law = size_law_of(b.get("size_law", b.get("emin_scaling", DEFAULT_EMIN_SCALING)), self.material)
         self.emin_scaling = self.size_law                            # the criterion functions' argument
-        rule = b.get("event_rule", DEFAULT_EVENT_RULE)
+        rule = b.get("event_rule", WITHIN_IMPACT_RULE)
         if rule not in EVENT_RULES + (WITHIN_IMPACT_RULE,):
             raise ValueError(f"params['breakage']['event_rule'] must be one of {EVENT_RULES + (WITHIN_IMPACT_RULE,)}, "
                              f"got {rule!r}")
@@ -174,6 +164,9 @@ class BreakageCallback:
                 raise ValueError(f"params['breakage']['initial_strength'] must be in [0, 1), got {given!r}")
             for i in registry.ids():
                 self.registry[i].strength = float(given)
+        self._init_families()
+        self._interval = 0.0
+        self.keeper = None            # the scene's DomainKeeper, if any: parked bodies are not refined
         silence_polyhedra_warnings()
 
     def _draw_strength(self, bid: int) -> None:
@@ -270,6 +263,7 @@ class BreakageCallback:
         dt = float(O.dt)
         if not interval > 0:
             interval = dt
+        self._interval = interval
         if self._pending is not None:
             self._complete_pending()
         ended = []
@@ -285,6 +279,7 @@ class BreakageCallback:
             samples = self._samples(bid)
             vel = O.bodies[bid].state.vel
             vel = (vel[0], vel[1], vel[2])
+            self._family_sample(bid, samples)
             ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
             if ev is None and self.within_impact and self.tracker.is_open(bid) and self.could_break(bid, 0.0):
                 ev = self.tracker.close(bid, now)   # the loading work so far breaks it: the event ends here
@@ -300,6 +295,8 @@ class BreakageCallback:
             row = self._evaluate(ev)
             if row is not None:
                 broken.append(row)
+        if self.families and self._pending is None:
+            broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
         if broken:
             self._replace_batch(broken)
         self._last_time = now
@@ -323,55 +320,6 @@ class BreakageCallback:
             t_start_s=ev.t_start_s, t_end_s=ev.t_end_s, mass_kg=m, d_m=info.d_eq_m, work_j=ev.work_j,
             specific_energy_j_per_kg=ev.work_j / m, peak_work_j=ev.peak_work_j,
             loading_work_j=ev.loading_work_j, n_contacts_max=ev.n_contacts_max))
-
-    def replacement_pending(self) -> bool:
-        """True between a replacement and the step after it (its energies not yet measured)."""
-        return self._pending is not None
-
-    def open_impact_ratio(self, bid: int, e_now_j_per_kg: float, min_lost_fraction: float = 0.05):
-        """Under "impact", for a body whose impact is still open: its loading work per unit mass so
-        far over the mechanical energy per unit mass it has lost since the impact began (v^2 / 2 at
-        its start less ``e_now_j_per_kg``); None when no impact is open or it has lost less than
-        ``min_lost_fraction`` of v^2 / 2 (too early to tell). The run end's k for an impact that
-        in a loose bed can outlast the run (run end, yade_scripts/run_end.py)."""
-        if self.event_rule != "impact" or not self.tracker.is_open(bid):
-            return None
-        v = self._open_speed.get(bid, 0.0)
-        e0 = 0.5 * v * v
-        lost = e0 - float(e_now_j_per_kg)
-        if not (e0 > 0.0 and lost > min_lost_fraction * e0):
-            return None
-        m = float(self.O.bodies[bid].state.mass)
-        return self.tracker.open_energy_j(bid) / m / lost if m > 0.0 else None
-
-    def loading_peaked(self, bid: int, fraction: float) -> bool:
-        """True if the loading of body ``bid`` has passed its peak (run end, yade_scripts/run_end.py).
-
-        Under the "impact" rule an event is the whole impact, and :meth:`could_break` adds what
-        an open one has stored so far: always True. Under "first_drop" an impact is cut into events: the body has had
-        no event, or its last event's E was at most ``fraction`` of its largest."""
-        if self.event_rule == "impact":
-            return True
-        peak = self._event_max.get(bid)
-        return peak is None or self._event_last[bid] <= fraction * peak
-
-    def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
-        """Whether an event of body ``bid`` of specific energy ``e_available_j_per_kg`` (plus the energy
-        per unit mass of its open event so far under "impact"; the larger of the two under
-        "first_drop") would break it: the criterion the events
-        use (``stressing_outcome`` with the body's strength; run end, yade_scripts/run_end.py).
-        A record-only run asks for the weakest body (strength 0): whether the event would still count
-        (E > Emin), since every counting event moves Pb and so the outcome for some strength; it
-        records until none can."""
-        info = self.registry[bid]
-        m = float(self.O.bodies[bid].state.mass)
-        so_far = self.tracker.open_energy_j(bid) / m if m > 0 else 0.0
-        if self.event_rule == "impact":     # the open impact's energy so far plus what it may still store
-            e = so_far + float(e_available_j_per_kg)
-        else:
-            e = max(float(e_available_j_per_kg), so_far)
-        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, 0.0 if self.record_only else info.strength,
-                                 self.material, self.size_law).broke
 
     def _evaluate(self, ev):
         """Apply one finished event to its body (strength criterion); return a partial ledger row if it breaks."""
@@ -407,160 +355,9 @@ class BreakageCallback:
             e_cum_j_per_kg=dmg + e, e_min_j_per_kg=emin, e_excess_j_per_kg=out.e_excess_j_per_kg, pb=out.pb,
             strength=info.strength, t10=breakage_t10(out.pb, info.strength, self.material, self.t10_rule),
             contact_x_m=ev.contact_point[0], contact_y_m=ev.contact_point[1], contact_z_m=ev.contact_point[2],
-            peak_force_n=ev.peak_force_n,
+            peak_force_n=ev.peak_force_n, cause="strength",
+            parent_velocity=tuple(float(x) for x in O.bodies[ev.body_id].state.vel),
         )
-
-    # ------------------------------------------------------------------ replacement
-    def _parent_vertices(self, bid):
-        b = self.O.bodies[bid]
-        local = self.registry[bid].extra.get("local_vertices")
-        if local is not None:     # a clump: its cell, stored in the clump's frame
-            st = b.state
-            return np.array([vec(st.pos + st.ori * yade.Vector3(*p)) for p in local], dtype=float)
-        if isinstance(b.shape, Polyhedra):
-            return world_vertices(b)
-        if isinstance(b.shape, Sphere):
-            return _sphere_as_vertices(vec(b.state.pos), b.shape.radius)
-        raise ValueError(f"cannot fragment body {bid} of shape {type(b.shape).__name__}")
-
-    def _replace_batch(self, rows):
-        from breakage_plugin.fragmentation import fragment_polyhedron
-        from breakage_plugin.sampling import sample_fragment_volumes
-
-        O = self.O
-        ke0, el0 = self._energies()
-        for row in rows:
-            t_wall0 = time.time()
-            pid = row["parent_id"]
-            info = self.registry[pid]
-            row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, self.registry.contact_ids(pid)))
-            row["parent_speed_m_per_s"] = float(O.bodies[pid].state.vel.norm())
-            sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
-            m_parent = row["parent_mass_kg"]
-            row["sampled_fines_mass_kg"] = m_parent * sample.fines_volume_m3 / info.volume_m3
-            targets = [float(v) for v in sample.volumes_m3]
-            fines_idx = None
-            if sample.fines_volume_m3 > 0:
-                targets.append(float(sample.fines_volume_m3))
-            self.tracker.forget(pid)
-            cev = self.compare_tracker.close(pid, float(O.time))
-            if cev is not None:
-                self._record_rule(cev, primary=False, truncated=True)
-            vols = None
-            if not targets or len(sample.volumes_m3) == 0:
-                cells, fines_idx, med = [self._parent_vertices(pid)], 0, 0.0
-            elif len(targets) == 1:
-                cells, med = [self._parent_vertices(pid)], 0.0
-            else:
-                cp = np.array([row["contact_x_m"], row["contact_y_m"], row["contact_z_m"]])
-                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng,
-                                           tol=self.volume_tol)
-                cells, vols = frag.cells, frag.volumes_m3
-                med = frag.median_rel_error
-                if sample.fines_volume_m3 > 0:
-                    lump = len(targets) - 1
-                    hits = [k for k, t in enumerate(frag.target_index) if int(t) == lump]
-                    fines_idx = hits[0] if hits else None
-            rep = replace_body(O, self.registry, self.params, pid, cells, fines_idx,
-                               representation=self.representation, crush_fraction=self.crush_fraction,
-                               min_size_m=self.min_size_m, sphere_below_m=self.sphere_below_m,
-                               sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads,
-                               cell_volumes_m3=vols, small_representation=self.small_representation,
-                               clump_max_spheres=self.clump_max_spheres)
-            if self._sphere_mat is None:
-                self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
-                                         if self.registry[i].representation == "sphere"), None)
-            self.fines_mass_kg += rep.fines_mass_kg
-            for i in rep.fragment_ids:
-                self._draw_strength(i)
-            speeds = [float(O.bodies[i].state.vel.norm()) for i in rep.fragment_ids]
-            for i in rep.fragment_ids:
-                self.max_generation = max(self.max_generation, self.registry[i].generation)
-            row.update(
-                event=len(self.ledger.ledger), batch_step=O.iter, n_fragments=len(rep.fragment_ids),
-                fragments_mass_kg=math.fsum(rep.fragment_masses_kg), fines_mass_kg=rep.fines_mass_kg,
-                fines_lump_mass_kg=rep.fines_lump_mass_kg, crushed_mass_kg=rep.crushed_mass_kg,
-                n_clipped=rep.n_clipped, max_density_factor=rep.max_density_factor,
-                parent_kinetic_j=rep.parent_kinetic_j, fragments_kinetic_j=rep.fragments_kinetic_j,
-                max_fragment_speed_m_per_s=max(speeds, default=0.0),
-                geometry_median_rel_error=med, representation=self.representation,
-                fragment_ids=list(rep.fragment_ids), kinetic_before_j=ke0, elastic_before_j=el0,
-            )
-            wall_s = time.time() - t_wall0
-            self.replace_wall_s += wall_s
-            self.replace_wall_s_each.append(wall_s)
-            self._record_fines(row, sample, rep.fines_mass_kg)
-            self.ledger.ledger.append(row)
-        self._update_timestep()
-        self._pending = rows
-        self._set_period(1)
-
-    def _record_fines(self, row, sample, fines_mass_kg):
-        """fines.csv rows: the sampled fines classes, rescaled to the fines mass actually removed."""
-        vols = np.asarray(sample.fines_class_volume_m3, dtype=float)
-        uppers = np.asarray(sample.fines_class_upper_m, dtype=float)
-        tot = float(vols.sum())
-        if fines_mass_kg <= 0:
-            return
-        if tot > 0:
-            masses = fines_mass_kg * vols / tot
-        else:   # no sampled fines (geometry or crushing made them): one class below the minimum size
-            uppers, masses = np.array([self.min_size_m]), np.array([fines_mass_kg])
-        for up, m in zip(uppers, masses):
-            self.ledger.fines.append(dict(event=row["event"], time_s=row["time_s"], parent_id=row["parent_id"],
-                                          class_upper_m=float(up), mass_kg=float(m)))
-
-    def _runner(self):
-        for e in self.O.engines:
-            if isinstance(e, PyRunner) and (e.label == self.runner_label or "breakage" in e.command):
-                return e
-        return None
-
-    def _set_period(self, period):
-        r = self._runner()
-        if r is None:
-            return
-        if period == 1:
-            self._saved_period = r.iterPeriod
-            r.iterPeriod = 1
-        elif getattr(self, "_saved_period", None):
-            r.iterPeriod = self._saved_period
-            self._saved_period = None
-
-    def _energies(self):
-        """(kinetic energy of the scene, elastic energy in the contacts of rock bodies) (J): what a
-        replacement can change (bed-bed contacts are not touched; summing their energy in Python
-        cost more than the replacement itself in a 9,000-sphere bed)."""
-        ids = [c for i in self.registry.ids() for c in self.registry.contact_ids(i)]
-        return scene_kinetic_energy_j(), elastic_energy_j(self.O, interactions_of(self.O, ids))
-
-    def _complete_pending(self):
-        ke1, el1 = self._energies()
-        for row in self._pending:
-            row["kinetic_after_j"] = ke1
-            row["elastic_after_j"] = el1
-        self._pending = None
-        self._set_period(0)
-        self.flush()   # each breakage is on disk (a killed run keeps it)
-
-    def _update_timestep(self):
-        O = self.O
-        try:
-            from ..timestep import set_timestep
-            set_timestep(O, self.params, self.registry)
-            return
-        except Exception:   # no timestep module or params lack its keys: scale dt with the smallest rock
-            pass
-        sizes = [self.registry[i].d_eq_m for i in self.registry.ids()]
-        if not sizes:
-            return
-        d_new = min(sizes)
-        d_old = getattr(self, "_d_min_dt", None)
-        if d_old is None:
-            d_old = self._d_min_dt = max(sizes)
-        if d_new < d_old:
-            O.dt = O.dt * d_new / d_old
-            self._d_min_dt = d_new
 
     # ------------------------------------------------------------------ outputs
     def summary(self) -> dict:
@@ -578,6 +375,8 @@ class BreakageCallback:
             t10_rule=self.t10_rule, record_only=self.record_only,
             calls=self.n_calls, time_s=float(O.time), steps=int(O.iter),
             replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
+            n_refinements=sum(1 for r in self.ledger.ledger if r.get("cause") == "refinement"),
+            n_families=len(self.ledger.families),
         )
 
     def flush(self):
@@ -599,11 +398,17 @@ class BreakageCallback:
             row = self._evaluate(ev)
             if row is not None:
                 broken.append(row)
+        for fam in list(self.families):      # the stressing of an open family ends with the run
+            self._family_quiet[fam.root_id] = 10 ** 9
+            self._family_dir[fam.root_id] = (0.0, 0.0, 0.0)
+        broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
         for bid in self.compare_tracker.open_ids():
             cev = self.compare_tracker.close(bid, now)
             if cev is not None:
                 self._record_rule(cev, primary=False, truncated=True)
-        if broken:
+        if broken:      # no step follows: the check sees the fragments' contacts as placed (none)
             self._replace_batch(broken)
+            for row in self._pending:
+                row["checked_after_step"] = 0
             self._complete_pending()
         self.flush()

@@ -174,3 +174,4 @@ def clump_layout(verts, mass_kg: float, max_spheres: int = 5, member_density_kg_
     return {"centres": centres, "radii": radii, "member_density_kg_per_m3": rho_m, "points": pts,
             "point_radius_m": r_pt, "point_density_kg_per_m3": m_g / (4.0 / 3.0 * math.pi * r_pt ** 3),
             "centroid": c, "inertia_tensor_kg_m2": np.trace(g_cell) * np.eye(3) - g_cell, "volume_m3": V}
+

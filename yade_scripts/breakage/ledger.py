@@ -6,6 +6,9 @@
   observed frequencies.
 * ``event_rules.csv``: the events of the original (generation-0) bodies under both event
   rules (columns :data:`RULE_COLUMNS`; ``primary`` = the rule breakage used).
+* ``families.csv``: one row per family of fragments whose stressing is over (columns
+  :data:`FAMILY_COLUMNS`): the parent's whole stressing energy, the t10 it asks for, the
+  refinement's t10 (yade_scripts/breakage/refining.py);
 * ``fines.csv``: per breakage and fines size class: event, time_s, parent_id,
   class_upper_m, mass_kg (class j holds sizes in (upper[j+1], upper[j]]).
 * ``breakage.json``: the mass balance of the run.
@@ -27,11 +30,19 @@ LEDGER_COLUMNS = [
     "e_excess_j_per_kg", "pb", "strength", "t10",
     "n_fragments", "fragments_mass_kg", "fines_mass_kg", "fines_lump_mass_kg", "crushed_mass_kg",
     "sampled_fines_mass_kg", "n_clipped", "max_density_factor",
-    "kinetic_before_j", "kinetic_after_j", "elastic_before_j", "elastic_after_j",
-    "parent_kinetic_j", "fragments_kinetic_j", "parent_elastic_j",
+    "parent_kinetic_j", "parent_potential_j", "parent_elastic_j", "fragments_kinetic_j", "fragments_potential_j",
+    "fines_kinetic_j", "fines_potential_j", "energy_fix_j", "velocity_scale", "fragments_mechanical_after_j",
+    "fragments_elastic_after_j", "energy_before_j", "energy_after_j", "energy_change_j", "energy_change_rel",
+    "energy_ok", "checked_after_step", "fracture_work_j",
     "max_fragment_speed_m_per_s", "parent_speed_m_per_s",
     "contact_x_m", "contact_y_m", "contact_z_m", "peak_force_n",
     "geometry_median_rel_error", "representation", "fragment_ids",
+    "cause", "family_root", "family_e_cum_j_per_kg", "family_target_t10", "family_external_work_j",
+]
+#: one row per family of fragments whose stressing is over (yade_scripts/breakage/refining.py)
+FAMILY_COLUMNS = [
+    "family_root", "time_s", "parent_mass_kg", "parent_d_m", "t10_first", "family_external_work_j",
+    "family_e_cum_j_per_kg", "family_target_t10", "members", "refinement_t10",
 ]
 EVENT_COLUMNS = [
     "step", "time_s", "t_start_s", "body_id", "generation", "mass_kg", "d_m", "rule", "work_j", "peak_work_j",
@@ -81,6 +92,7 @@ class BreakageLedger:
         self.events: list[dict] = []
         self.fines: list[dict] = []
         self.rules: list[dict] = []
+        self.families: list[dict] = []
         os.makedirs(out_dir, exist_ok=True)
 
     def path(self, name: str) -> str:
@@ -91,5 +103,6 @@ class BreakageLedger:
         write_csv_atomic(self.path("events.csv"), EVENT_COLUMNS, self.events)
         write_csv_atomic(self.path("fines.csv"), FINES_COLUMNS, self.fines)
         write_csv_atomic(self.path("event_rules.csv"), RULE_COLUMNS, self.rules)
+        write_csv_atomic(self.path("families.csv"), FAMILY_COLUMNS, self.families)
         if summary is not None:
             write_json_atomic(self.path("breakage.json"), summary)

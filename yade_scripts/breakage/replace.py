@@ -21,6 +21,13 @@ Placement rules (docs/breakage-callback.md):
    is scaled by the same density factor); the fines get M_parent - fsum(m_k).
 5. Fragments inherit the parent's rigid-body motion: v_k = v + w x (c_k - c),
    w_k = w.
+6. Energy at the instant of the replacement (:class:`Replacement`): the parent's kinetic and
+   potential energy (m g z, z from the bed's bottom) against the fragments' and the fines'
+   (each fines cell at its centroid, moving with the parent's rigid field; its own spin is
+   left out). Clipping moves a fragment's centroid away from the obstacle (up, on a bed), so
+   the fragments' energy can exceed the parent's share: the excess is taken from the
+   fragments' kinetic energy (their velocities scaled by one factor), so a replacement never
+   adds mechanical energy (``energy_fix_j``).
 
 Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (the
 largest ball inside the clipped cell, its Chebyshev ball, so spheres never
@@ -48,6 +55,8 @@ import yade
 from yade import Vector3
 from yade.wrapper import FrictMat, Polyhedra, Sphere, Wall
 
+from breakage_plugin.geometry import tipping_resistance
+
 from . import clip
 from .clump_geometry import CONTACT_MASS_SHARE, clump_layout
 from .energy import vec, world_vertices
@@ -69,7 +78,19 @@ class Replacement:
     n_clipped: int = 0
     max_density_factor: float = 1.0
     parent_kinetic_j: float = 0.0
-    fragments_kinetic_j: float = 0.0
+    fragments_kinetic_j: float = 0.0   # after the fix (item 6 of the module doc)
+    parent_potential_j: float = 0.0
+    fragments_potential_j: float = 0.0
+    fines_kinetic_j: float = 0.0
+    fines_potential_j: float = 0.0
+    energy_fix_j: float = 0.0          # kinetic energy taken from the fragments so that none is added
+    velocity_scale: float = 1.0        # the factor their velocities were scaled by
+
+    @property
+    def mechanical_change_j(self) -> float:
+        """(fragments + fines) - parent, kinetic + potential, after the fix: <= 0 up to rounding."""
+        return (self.fragments_kinetic_j + self.fragments_potential_j + self.fines_kinetic_j
+                + self.fines_potential_j - self.parent_kinetic_j - self.parent_potential_j)
 
 
 def _d_eq(volume_m3: float) -> float:
@@ -249,6 +270,22 @@ def cancel_contact_forces(O, parent_id: int, registry=None) -> None:
             O.forces.addT(other, -(i.geom.contactPoint - ob.state.pos).cross(f_on_other))
 
 
+def _fines_energy(m_kg, cell, c_p, v_p, w_p, g):
+    """(kinetic, potential) energy (J) of a fines cell of mass ``m_kg`` at its centroid, moving with
+    the parent's rigid field (centroid c_p, velocity v_p, spin w_p); its own spin left out."""
+    c = clip.centroid(np.asarray(cell, dtype=float))
+    v = v_p + np.cross(w_p, c - c_p)
+    return 0.5 * m_kg * float(v @ v), m_kg * g * float(c[2])
+
+
+def _scale_motion(O, ids, factor: float) -> None:
+    """Multiply the velocity and spin (and angular momentum) of bodies ``ids`` by ``factor``."""
+    for bid in ids:
+        s = O.bodies[bid].state
+        s.vel = s.vel * factor
+        set_angular_velocity(s, vec(s.angVel) * factor)
+
+
 def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_cell_index,
                  representation: str = "polyhedron", gap_rel: float = 1e-6, crush_fraction: float = 0.5,
                  min_size_m: float = 0.0, sphere_below_m: float = 0.0, sphere_mat=None,
@@ -285,19 +322,26 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
                                                       _own_ids(registry, parent_id)) if o not in seen]
     obstacles = [ob for ob in (_Obstacle(O, other, n, c_p) for other, n in touching) if ob.kind is not None]
     from .energy import body_kinetic_energy_j
-    res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb))
+    g = float(params.get("gravity_m_per_s2", 9.81))
+    res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb), parent_potential_j=M * g * c_p[2])
     member_mat = None
 
-    new_bodies = []    # (body or _PendingClump, mass, representation, shape volume)
+    def to_fines(m_k, cell):
+        fines.append(m_k)
+        ke, pe = _fines_energy(m_k, cell, c_p, v_p, w_p, g)
+        res.fines_kinetic_j += ke
+        res.fines_potential_j += pe
+
+    new_bodies = []    # (body or _PendingClump, mass, representation, shape volume, clipped cell)
     fines = []
     for k, cell in enumerate(cells):
         m_k = M * cell_vols[k] / v_parent
         if k == fines_cell_index:
             res.fines_lump_mass_kg += m_k
-            fines.append(m_k)
+            to_fines(m_k, cells[k])
             continue
         if _d_eq(cell_vols[k]) < min_size_m:
-            fines.append(m_k)
+            to_fines(m_k, cells[k])
             continue
         cell = np.asarray(cell, dtype=float)
         mid = cell.mean(axis=0)                       # inside the convex cell: scaling about it keeps inside
@@ -317,7 +361,7 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         vol_kept = float(hull.volume) if verts is not None else 0.0
         if verts is None or vol_kept < crush_fraction * cell_vols[k]:
             res.crushed_mass_kg += m_k
-            fines.append(m_k)
+            to_fines(m_k, cells[k])
             continue
         res.n_clipped += int(clipped)
         rep = representation
@@ -332,7 +376,7 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             r *= 1.0 - gap_rel
             if not r > 0:
                 res.crushed_mass_kg += m_k
-                fines.append(m_k)
+                to_fines(m_k, cells[k])
                 continue
             if sphere_mat is None:
                 sphere_mat = _sphere_material(O, pb.material, params)
@@ -349,20 +393,22 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             O.materials.append(point_mat)
             body = _PendingClump(lay, member_mat, point_mat, local_vertices=verts)
             vol_shape = vol_kept
-            new_bodies.append((body, m_k, rep, vol_shape))
+            new_bodies.append((body, m_k, rep, vol_shape, verts))
             res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
             continue
         body.state.mass = m_k
         res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
         body.mask = mask
-        new_bodies.append((body, m_k, rep, vol_shape))
+        new_bodies.append((body, m_k, rep, vol_shape, verts))
 
     if before_newton:
         cancel_contact_forces(O, parent_id, registry)
     O.bodies.erase(parent_id, info.representation == "clump")   # a clump goes with its members
     registry.remove(parent_id)
-    for body, m_k, rep, vol_shape in new_bodies:
+    for body, m_k, rep, vol_shape, cell_verts in new_bodies:
         extra = {"shape_volume_m3": vol_shape}
+        if rep in ("clump", "sphere"):    # round members: they resist rolling as their cell does (contact.py)
+            extra["rolling_mu"] = tipping_resistance(cell_verts)
         if rep == "clump":
             bid, ids = O.bodies.appendClumped(body.bodies(mask))
             n_members = len(body.layout["radii"])
@@ -382,5 +428,13 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         res.fragment_ids.append(bid)
         res.fragment_masses_kg.append(m_k)
         res.fragments_kinetic_j += body_kinetic_energy_j(b)
+        res.fragments_potential_j += m_k * g * float(b.state.pos[2])
     res.fines_mass_kg = M - math.fsum(res.fragment_masses_kg)
+    excess = res.mechanical_change_j
+    if excess > 0.0 and res.fragments_kinetic_j > 0.0:    # item 6 of the module doc: never add energy
+        take = min(excess, res.fragments_kinetic_j)
+        res.velocity_scale = math.sqrt(max(res.fragments_kinetic_j - take, 0.0) / res.fragments_kinetic_j)
+        _scale_motion(O, res.fragment_ids, res.velocity_scale)
+        res.energy_fix_j = take
+        res.fragments_kinetic_j = math.fsum(body_kinetic_energy_j(O.bodies[i]) for i in res.fragment_ids)
     return res

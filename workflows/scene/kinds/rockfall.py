@@ -2,19 +2,21 @@
 
 Declared once here (``scene.kind``): the spec, the sweep axes (block size, height; the paper's
 Table 4 grid), the options of ``rockfrag run rockfall``, the scene's bodies
-(``yade_scripts/bed.py``, ``yade_scripts/rockfall.py``), its settled bed and the framing and
-title of its pictures.
+(``yade_scripts/bed.py``, ``yade_scripts/rockfall.py``, the ground around the bed
+``yade_scripts/ground.py``), its run end (``yade_scripts/run_end.py``: by physics, with a time
+guard), the bed's sleep and the flights (``yade_scripts/flight.py``), its settled bed and the
+framing and title of its pictures.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
-from breakage_plugin import FIELD_T10_RULE, load_material
+from breakage_plugin import load_material
 
 from .. import bounds
 from ..kind import Option, SceneKind, ScriptParts, format_length, register
-from ..spec_base import COMMON_FIDELITY, END_CRITERIA, SceneSpec, check_choice, check_number
+from ..spec_base import COMMON_FIDELITY, END_CRITERIA, RUN_OUTS, SceneSpec, check_choice, check_number
 
 NAME = "rockfall"
 
@@ -23,7 +25,10 @@ _BED_AND_BLOCK = frozenset({
     "Bo1_Sphere_Aabb", "Bo1_Polyhedra_Aabb", "Bo1_Wall_Aabb",
     "Ig2_Sphere_Sphere_ScGeom", "Ig2_Wall_Sphere_ScGeom", "Ip2_ViscElMat_ViscElMat_ViscElPhys",
     "Law2_ScGeom_ViscElPhys_Basic",
-    "Ig2_Sphere_Polyhedra_ScGeom", "Ip2_FrictMat_PolyhedraMat_FrictPhys", "Law2_ScGeom_FrictPhys_CundallStrack"})
+    "Ig2_Sphere_Polyhedra_ScGeom", "Ip2_FrictMat_PolyhedraMat_FrictPhys", "Law2_ScGeom_FrictPhys_CundallStrack",
+    # the block (or a polyhedral fragment) on the apron's slabs (yade_scripts/ground.py)
+    "Ig2_Polyhedra_Polyhedra_PolyhedraGeom", "Ip2_PolyhedraMat_PolyhedraMat_PolyhedraPhys",
+    "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric"})
 
 
 @dataclass(frozen=True)
@@ -51,12 +56,16 @@ class RockfallSpec(SceneSpec):
     bed_polydispersity: float = 0.1        # radii uniform in r (1 +- this)
     bed_seed: int = 0                      # the bed is shared by all block seeds
     placement_gap_fraction: float = 0.01   # gap above the bed, fraction of a bed particle
-    stop_ke_fraction: float = 0.01         # end when rock kinetic energy < this x its initial value
-    # -- run end (yade_scripts/run_end.py): "max_time" runs to rest or max_time_s; "impact_over"
-    # also stops once every rock body is at rest or can no longer break (or, breakage off, flies free)
-    end_criterion: str = "impact_over"
-    end_rest_speed_fraction: float = 0.02  # at rest: in contact and slower than this x the impact speed
-    end_checks: int = 2                    # consecutive monitor checks (record periods) that must agree
+    stop_ke_fraction: float = 0.01         # "max_time" and "impact_over": end when rock kinetic energy < this x its initial
+    # -- the ground beyond the bed (yade_scripts/ground.py)
+    run_out: str = "lumped"                # "lumped" (a lumped mass on flat ground) or "dem" (the apron, in the DEM)
+    domain_extent_factor: float = 20.0     # run_out "dem": domain side / D (the paper's bed extends beyond 20 D)
+    # -- run end (yade_scripts/run_end.py): "rest" ends by physics (every rock body at rest or handed on;
+    # a run still going at max_time_s is "cut"); "max_time" runs to max_time_s; "impact_over" stops once no
+    # rock body can break any more
+    end_criterion: str = "rest"
+    end_rest_speed_fraction: float = 0.1   # at rest: in contact and slower than this x sqrt(g D) (run_end.py)
+    end_checks: int = 5                    # consecutive monitor checks (record periods) that must agree
     end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
     end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
     # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
@@ -64,9 +73,6 @@ class RockfallSpec(SceneSpec):
     timestep_overlap_speed: str = field(default="current", kw_only=True)
     collider_verlet_dist: float = field(default=-0.1, kw_only=True)
     fragment_representation: str = field(default="clump", kw_only=True)
-    # the field's t10 rule: the one under which the field calibration meets Table 1 (docs/calibration.md,
-    # "The t10 rule"); the drop-weight keeps the paper's t10 = A Pb, the form of Table 3's A and b
-    t10_rule: str = field(default=FIELD_T10_RULE, kw_only=True)
 
     kind = NAME
     DRAW_KEY_FIELDS = ("lithology", "block_size_m", "height_m")
@@ -74,7 +80,8 @@ class RockfallSpec(SceneSpec):
     UNITS = {"block_size_m": "m (equivalent-sphere diameter)", "height_m": "m", "bed.d_m": "m", "bed.extent_m": "m",
              "bed.depth_m": "m"}
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
-                                         "bed_far_field", "bed_free_zone_factor", "end_criterion")
+                                         "bed_far_field", "bed_free_zone_factor", "run_out", "domain_extent_factor",
+                                         "end_criterion")
 
     def validate(self):
         bounds.check("block_size_m", self.block_size_m)   # first: the common checks divide by it
@@ -98,7 +105,14 @@ class RockfallSpec(SceneSpec):
         bounds.check_count("bed_seed", self.bed_seed)
         check_number("placement_gap_fraction", self.placement_gap_fraction, lo=0, hi=1.0, lo_open=True)
         check_number("stop_ke_fraction", self.stop_ke_fraction, lo=0, hi=1.0, lo_open=True)
+        check_choice("run_out", self.run_out, RUN_OUTS)
+        check_number("domain_extent_factor", self.domain_extent_factor, lo=self.bed_extent_factor, hi=1000.0,
+                     lo_open=True)
         check_choice("end_criterion", self.end_criterion, END_CRITERIA)
+        if self.max_time_s is not None and self.end_criterion == "rest" and self.max_time_s < self.impact_time_s():
+            raise ValueError(f"max_time_s ({self.max_time_s!r} s) is the time guard of the 'rest' end: it must be at "
+                             f"least the impact time scale 2 D / v ({self.impact_time_s():.3g} s), or the run is cut "
+                             "before its impact is over")
         check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
         bounds.check_count("end_checks", self.end_checks)
         check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
@@ -118,11 +132,29 @@ class RockfallSpec(SceneSpec):
                 "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
                 "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
 
-    def default_max_time_s(self) -> float:
-        """Time to travel 2 D at the impact speed, at least 0.02 s: the block has come to rest
-        (or left) well before in every case seen (docs/scenes.md)."""
+    def impact_time_s(self) -> float:
+        """The impact's time scale: the time to travel 2 D at the impact speed, at least 0.02 s
+        (the VTK frames are spaced on it, docs/pictures.md)."""
         v = self.impact_velocity_m_per_s()
         return max(0.02, 2.0 * self.block_size_m / v) if v > 0 else 0.02
+
+    def frame_time_scale_s(self) -> float:
+        """VTK frames follow the impact (its time scale), not the time guard."""
+        return self.impact_time_s()
+
+    def rest_speed_m_per_s(self) -> float:
+        """The speed below which a body in contact is at rest: ``end_rest_speed_fraction`` x sqrt(g D)
+        (at 0.1, sliding with friction 0.4 stops within about 1 % of D)."""
+        return float(self.end_rest_speed_fraction) * math.sqrt(max(self.gravity_m_per_s2, 1e-3) * self.block_size_m)
+
+    def default_max_time_s(self) -> float:
+        """The time guard under the "rest" end (a run it stops is cut): 10 sqrt(D / g), the time pieces
+        take to settle in the bed, plus 2 v / g, the longest flight of a piece thrown up at the impact
+        speed; under "max_time" and "impact_over", the impact time scale (docs/scenes.md)."""
+        if self.end_criterion == "rest":
+            g = max(self.gravity_m_per_s2, 1e-3)
+            return 10.0 * math.sqrt(self.block_size_m / g) + 2.0 * self.impact_velocity_m_per_s() / g
+        return self.impact_time_s()
 
     def own_params(self) -> dict:
         bed = self.bed_params()
@@ -137,8 +169,9 @@ class RockfallSpec(SceneSpec):
             "bed": bed,
             "placement_gap_fraction": float(self.placement_gap_fraction),
             "stop_ke_fraction": float(self.stop_ke_fraction),
+            "domain": {"extent_m": float(self.domain_extent_factor) * float(self.block_size_m), "run_out": self.run_out},
             "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
-                    "rest_speed_m_per_s": float(self.end_rest_speed_fraction) * max(self.impact_velocity_m_per_s(), 1e-3),
+                    "rest_speed_m_per_s": self.rest_speed_m_per_s(),
                     "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor),
                     "peak_fraction": float(self.end_peak_fraction)},
             "fidelity": {"bed_size_ratio": float(self.bed_size_ratio),
@@ -146,6 +179,7 @@ class RockfallSpec(SceneSpec):
                          "bed_depth_factor": float(self.bed_depth_factor),
                          "bed_far_field": self.bed_far_field,
                          "bed_free_zone_factor": float(self.bed_free_zone_factor),
+                         "run_out": self.run_out, "domain_extent_factor": float(self.domain_extent_factor),
                          "end_criterion": self.end_criterion},
         }
 
@@ -159,16 +193,39 @@ class RockfallSpec(SceneSpec):
 
 
 def script(params: dict) -> ScriptParts:
-    """The settled bed (bed.npz, installed by the host) and the block above it; the run ends by
-    ``yade_scripts/rockfall.py``'s monitor (``params["end"]``)."""
+    """The settled bed (bed.npz, installed by the host), the block above it, the ground around the bed
+    and the keeper that hands on the bodies leaving it; the run ends by ``yade_scripts/rockfall.py``'s
+    monitor (``params["end"]``); the bed sleeps while no rock body is near it (``yade_scripts/flight.py``)."""
     brk = params["breakage"]["enabled"]
+    top = "float((xyzr[:, 2] + xyzr[:, 3]).max())"
     bodies = ('    xyzr = bed.load(params["bed"]["file"])  # settled once, cached by the host\n'
               "    bed_ids = bed.add_bed(params, xyzr)\n"
-              "    rock_id = rockfall.add_block(params, registry, rng, xyzr)\n")
-    return ScriptParts(modules=("bed", "rockfall"), bodies=bodies,
+              "    rock_id = rockfall.add_block(params, registry, rng, xyzr)\n"
+              f"    apron_ids = ground.add_apron(params, {top}, O)  # the ground around the bed\n"
+              f"    keeper = ground.DomainKeeper(params, registry, O, {top})  # hands on the bodies that leave the bed\n")
+    after_monitor = (f"    sleep = flight.SleepControl(params, registry, O, bed_ids, {top}, keeper"
+                     f"{', breakage' if brk else ''})  # the bed asleep while nothing is near it; flights at a large step\n")
+    if brk:
+        after_monitor += "    breakage.keeper = keeper  # a body handed on is no family member to refine\n"
+    outputs = ('    outputs.write_fragments_csv("fragments.csv", registry, parked=keeper.parked,\n'
+               '                                origin_xy=monitor.summary["first_contact_xyz_m"],\n'
+               '                                rest_speed_m_per_s=params["end"]["rest_speed_m_per_s"])\n'
+               "    recorder.record()  # the final state, for the energy budget\n"
+               f"    monitor.summary.update(energy_budget=outputs.energy_budget(recorder, keeper.parked, "
+               f"{'breakage' if brk else 'None'}, sleep),\n"
+               "                           sleep=sleep.summary())\n")
+    return ScriptParts(modules=("bed", "flight", "ground", "rockfall"), bodies=bodies,
                        functors=_BED_AND_BLOCK,
-                       monitor=f"rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''})",
-                       sphere_ids='bed_ids["spheres"]', bed_ids='bed_ids["free"]')
+                       monitor=f"rockfall.RockfallMonitor(params, registry, rock_id, xyzr{', breakage=breakage' if brk else ''}"
+                               ", keeper=keeper)",
+                       sphere_ids='bed_ids["spheres"]', bed_ids='bed_ids["free"]', globals=("sleep",),
+                       after_contacts='    rock_contacts.ground_radius_m = {i: 0.5 * params["block_size_m"] for i in apron_ids}'
+                                      "  # the apron: a rock of size D\n",
+                       after_monitor=after_monitor, timestep_guard="not sleep.active",
+                       step_lines="            elif monitor.touched:\n                sleep.check()  # can the bed sleep?\n",
+                       engines='    O.engines = O.engines + [PyRunner(command="sleep()", iterPeriod=1, label="sleep_runner")]\n',
+                       before_outputs="    keeper.place_at_rest()  # the bodies handed to the lumped run-out, where they came to rest\n",
+                       outputs=outputs)
 
 
 def headline(params: dict) -> str:

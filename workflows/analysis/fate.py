@@ -1,0 +1,73 @@
+"""Where a run's pieces went, how it ended, and where its energy went (one row per run).
+
+Read from a finished run directory: fragments.csv (each body's final state: ``state`` "rest",
+"moving", "run_out" or "left_domain", ``travel_m`` from the block's first contact point to where it
+came to rest, in the bed or, having left it, on the ground beyond), completed.json
+(``end_reason``, ``cut``, the summary's energy budget) and ledger.csv (breakages, and those the
+run's end made: ``checked_after_step`` 0). Distances in metres and in block sizes D.
+
+>>> import math
+>>> travel_stats([0.5, 1.0, 3.0], [1.0, 1.0, 2.0], [(0.5, 0.0), (1.0, 0.0), (3.0, 0.0)], 1.0)["median_travel_D"]
+1.0
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: the columns :func:`fate_row` adds to breakage.csv
+FATE_COLUMNS = ["status", "end_reason", "n_breakages", "breakages_at_run_end", "n_refinements",
+                "median_travel_m", "median_travel_D", "mass_median_travel_m", "farthest_travel_m", "farthest_travel_D",
+                "cloud_spread_m", "n_run_out", "n_left_domain", "n_moving_at_end", "budget_residual_rel"]
+
+
+def travel_stats(travel_m, mass_kg, xy_m, D_m: float) -> dict:
+    """Median (by count and by mass), farthest travel, and the spread of the pieces' final horizontal
+    positions (RMS distance from their mass centroid), m and in units of D."""
+    t = np.asarray(travel_m, dtype=float)
+    m = np.asarray(mass_kg, dtype=float)
+    if t.size == 0:
+        return {"median_travel_m": math.nan, "median_travel_D": math.nan, "mass_median_travel_m": math.nan,
+                "farthest_travel_m": math.nan, "farthest_travel_D": math.nan, "cloud_spread_m": math.nan}
+    order = np.argsort(t)
+    cum = np.cumsum(m[order]) / m.sum()
+    xy = np.asarray(xy_m, dtype=float).reshape(-1, 2)
+    c = (m[:, None] * xy).sum(axis=0) / m.sum()
+    spread = float(np.sqrt((m * ((xy - c) ** 2).sum(axis=1)).sum() / m.sum()))
+    med = float(np.median(t))
+    return {"median_travel_m": med, "median_travel_D": med / D_m,
+            "mass_median_travel_m": float(t[order][np.searchsorted(cum, 0.5)]),
+            "farthest_travel_m": float(t.max()), "farthest_travel_D": float(t.max()) / D_m, "cloud_spread_m": spread}
+
+
+def fate_row(run_dir, D_m: float, status: str | None = None) -> dict:
+    """The :data:`FATE_COLUMNS` of one run (NaN where the run has no such record, e.g. a drop-weight)."""
+    run_dir = Path(run_dir)
+    marker = json.loads((run_dir / "completed.json").read_text())
+    summary = marker.get("summary") or {}
+    frag = pd.read_csv(run_dir / "fragments.csv")
+    row = {k: math.nan for k in FATE_COLUMNS}
+    row.update(status=status or ("cut" if marker.get("cut") else "completed"),
+               end_reason=marker.get("end_reason") or summary.get("end_reason"))
+    led_path = run_dir / "ledger.csv"
+    led = pd.read_csv(led_path) if led_path.is_file() and led_path.stat().st_size else pd.DataFrame()
+    row["n_breakages"] = int(len(led))
+    if len(led) and "checked_after_step" in led:
+        row["breakages_at_run_end"] = int((led["checked_after_step"] == 0).sum())
+        row["n_refinements"] = int((led.get("cause", pd.Series(dtype=str)) == "refinement").sum())
+    elif not len(led):
+        row["breakages_at_run_end"] = row["n_refinements"] = 0
+    if "travel_m" in frag and frag["travel_m"].notna().any():
+        pieces = frag if int(len(led)) else frag.iloc[0:0]      # a block that never broke has no pieces
+        row.update(travel_stats(pieces["travel_m"], pieces["mass_kg"], pieces[["x_m", "y_m"]].to_numpy(), D_m))
+        row["n_run_out"] = int((frag["state"] == "run_out").sum())
+        row["n_left_domain"] = int((frag["state"] == "left_domain").sum())
+        row["n_moving_at_end"] = int((frag["state"] == "moving").sum())
+    budget = summary.get("energy_budget")
+    if budget and budget.get("initial_kinetic_j"):
+        row["budget_residual_rel"] = float(budget["residual_j"]) / float(budget["initial_kinetic_j"])
+    return row
