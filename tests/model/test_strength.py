@@ -151,9 +151,11 @@ def test_breakage_t10_rules_by_hand():
     from breakage_plugin import T10_RULES, breakage_t10
     mat = load_material("limestone")
     a = mat.t10_max
-    assert T10_RULES == ("pb", "beyond_strength")
-    # "pb": Eq. 9 with Eq. 6's exponent, t10 = A Pb, whatever the strength
+    assert T10_RULES == ("stressing", "pb", "beyond_strength")
+    # "pb" and "stressing" (whose fragments are refined later, breakage_plugin.families): Eq. 9 with
+    # Eq. 6's exponent, t10 = A Pb, whatever the strength
     assert breakage_t10(0.6, 0.2, mat) == pytest.approx(a * 0.6, rel=1e-15)
+    assert breakage_t10(0.6, 0.2, mat, "stressing") == breakage_t10(0.6, 0.2, mat, "pb")
     assert breakage_t10(0.6, 0.5, mat, "pb") == pytest.approx(a * 0.6, rel=1e-15)
     # "beyond_strength": A (Pb - u)/(1 - u): 0 at the strength, A at Pb = 1, A Pb for u = 0
     assert breakage_t10(0.6, 0.5, mat, "beyond_strength") == pytest.approx(a * 0.2, rel=1e-12)
