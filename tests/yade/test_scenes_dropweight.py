@@ -41,7 +41,8 @@ def test_run_directory_is_complete(ball_run):
     assert params["material"] == load_material("limestone").to_dict() and params["breakage"]["enabled"] is False
     frag = pd.read_csv(d / "fragments.csv")
     assert list(frag.columns) == ["id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m", "x_m", "y_m",
-                                  "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s"]
+                                  "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s", "speed_m_per_s", "state",
+                                  "travel_m", "exit_time_s", "exit_x_m", "exit_y_m", "exit_z_m", "exit_speed_m_per_s"]
     assert len(frag) == 1 and frag.parent_id[0] == -1 and frag.generation[0] == 0
     assert frag.d_eq_m[0] == pytest.approx(0.02, rel=1e-9)
     assert frag.mass_kg[0] == pytest.approx(2710.0 * frag.volume_m3[0], rel=1e-12)

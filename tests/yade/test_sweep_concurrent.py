@@ -57,6 +57,7 @@ def test_two_sweeps_on_one_directory_both_finish_with_a_right_manifest(tmp_path)
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
         max_time_s = 0.01
+        end_criterion = "max_time"
         """))
     names = sorted(p.name for p in load_sweep(sf).points())
     out = tmp_path / "out"

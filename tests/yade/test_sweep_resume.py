@@ -44,6 +44,7 @@ def _sweep_file(tmp_path: Path, heights, extra: str = "") -> Path:
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
         max_time_s = 0.01
+        end_criterion = "max_time"
         """) + extra)
     return f
 

@@ -37,6 +37,7 @@ def test_exported_table_runs_under_yade_batch_like_rockfrag_sweep(tmp_path):
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
         max_time_s = 0.01
+        end_criterion = "max_time"
         """))
     (name,) = [p.name for p in load_sweep(sf).points()]
     ref = subprocess.run(ROCKFRAG + ["sweep", str(sf), "--out", str(tmp_path / "ref"), "--no-progress"],

@@ -109,10 +109,6 @@ class RockfallSpec(SceneSpec):
         check_number("domain_extent_factor", self.domain_extent_factor, lo=self.bed_extent_factor, hi=1000.0,
                      lo_open=True)
         check_choice("end_criterion", self.end_criterion, END_CRITERIA)
-        if self.max_time_s is not None and self.end_criterion == "rest" and self.max_time_s < self.impact_time_s():
-            raise ValueError(f"max_time_s ({self.max_time_s!r} s) is the time guard of the 'rest' end: it must be at "
-                             f"least the impact time scale 2 D / v ({self.impact_time_s():.3g} s), or the run is cut "
-                             "before its impact is over")
         check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
         bounds.check_count("end_checks", self.end_checks)
         check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
