@@ -39,10 +39,14 @@ def check_ledger(trial, rel_mass=1e-9, energy_slack=0.01):
     for row in trial["ledger"]:
         m = row["parent_mass_kg"]
         assert abs(row["fragments_mass_kg"] + row["fines_mass_kg"] - m) <= rel_mass * m, row
-        before = row["kinetic_before_j"] + row["elastic_before_j"]
-        after = row["kinetic_after_j"] + row["elastic_after_j"]
-        assert after <= (1 + energy_slack) * before, row
-        assert all(math.isfinite(row[k]) for k in ("kinetic_after_j", "elastic_after_j", "t10", "pb"))
+        # kinetic + potential + elastic energy one step after the replacement (fines included) against
+        # the parent's before it, relative to the parent's kinetic + elastic energy (callback.energy_check)
+        assert row["energy_change_j"] <= energy_slack * (row["parent_kinetic_j"] + row["parent_elastic_j"]), row
+        assert row["energy_ok"] == 1, row
+        # every replacement is checked one step later, but those made when the trial stopped (families
+        # still open, refined then: refining.py)
+        assert row["checked_after_step"] == 1 or row["step"] == trial["summary"]["steps"], row
+        assert all(math.isfinite(row[k]) for k in ("energy_after_j", "fragments_elastic_after_j", "t10", "pb"))
     s = trial["summary"]
     bodies = math.fsum(r["mass_kg"] for r in trial["registry"])
     fines = math.fsum(row["fines_mass_kg"] for row in trial["ledger"])
@@ -54,7 +58,7 @@ def test_particle_drop_energy_by_hand_and_no_breakage_below_emin(tmp_path):
     """A rock dropped at v on a fixed slab stores m v^2/2: E = v^2/2 (hand value); far below Emin it never breaks."""
     res = run_trials(tmp_path, {
         "scene": "drop_weight", "trials": 1, "seed": 5, "lithology": "limestone", "max_steps": 400, "chunk": 5,
-        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006},
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006, "event_rule": "impact"},
         "cases": [
             {"scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 6.0}},
             {"scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 2.0}, "trials": 3},
@@ -76,7 +80,7 @@ def test_particle_drop_energy_by_hand_and_no_breakage_below_emin(tmp_path):
 def test_drop_weight_ball_never_breaks_well_below_emin_always_far_above(tmp_path):
     """Steel ball (30 mm, 24 vertices) onto the cube on the anvil: E ~ 0.2 Emin never breaks, E > 10 Emin always does."""
     base = {"scene": "drop_weight", "seed": 11, "lithology": "limestone", "max_steps": 6000, "chunk": 20,
-            "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006}, "after_break_steps": 2}
+            "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006, "event_rule": "impact"}, "after_break_steps": 2}
     kw = {"cube_size_m": 0.01, "ball_diameter_m": 0.03, "ball_vertices": 24}
     res = run_trials(tmp_path, dict(base, cases=[
         {"trials": 2, "scene_kwargs": dict(kw, ball_speed_m_per_s=0.35)},
@@ -104,7 +108,7 @@ def test_breakage_frequency_follows_pb(tmp_path):
     n = 40
     res = run_trials(tmp_path, {
         "scene": "drop_weight", "trials": n, "seed": 2026, "lithology": "limestone", "max_steps": 400, "chunk": 5,
-        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006}, "after_break_steps": 2,
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.006, "event_rule": "impact"}, "after_break_steps": 2,
         "scene_kwargs": {"cube_size_m": 0.01, "ball_diameter_m": 0, "particle_speed_m_per_s": 8.078}})
     pbs, broke = [], 0
     for t in res["trials"]:
@@ -166,7 +170,7 @@ def test_one_impact_one_event_and_strength_kept(tmp_path):
     res = run_trials(tmp_path, {
         "scene": "block_drop", "trials": 1, "seed": 1, "shape_seed": 2, "lithology": "limestone",
         "max_steps": 2500, "chunk": 50, "stop_on_first_event": False,
-        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.1, "record_only": True},
+        "breakage": {"period_steps": 1, "min_fragment_size_m": 0.1, "record_only": True, "event_rule": "impact"},
         "scene_kwargs": {"block_size_m": 0.5, "speed_m_per_s": 20.0, "bed_sphere_ratio": 0.2, "bed_layers": 3}})
     t = res["trials"][0]
     assert t["finite"] and t["ledger"] == [] and len(t["registry"]) == 1
@@ -205,9 +209,12 @@ def test_rockfall_200m_4m_hs_sandstone_fast_variant(tmp_path, representation):
     # impact speed: the block's speed at first touch (v plus the short free fall over the initial gap)
     v_impact = t["v_first_touch_m_per_s"]
     assert v <= v_impact < v * 1.001
-    assert t["max_rock_speed_m_per_s"] <= v_impact * (1 + 1e-6)
+    # no piece faster than the block at impact, but for what gravity adds while pieces fall on (and the
+    # rim of a block that broke while spinning): the block now breaks during its loading, still fast
+    bound = v_impact + 9.81 * 1200 * t.get("dt_s", 1e-5) + 0.01 * v_impact
+    assert t["max_rock_speed_m_per_s"] <= bound
     for row in t["ledger"]:
-        assert row["max_fragment_speed_m_per_s"] <= v_impact * (1 + 1e-6)
+        assert row["max_fragment_speed_m_per_s"] <= bound
     # the callback's files are in the run directory and agree with the ledger
     rd = Path(res["spec"]["out_dir"]) / "trial_0"
     for name in ("ledger.csv", "events.csv", "fines.csv", "breakage.json"):

@@ -25,13 +25,14 @@ def _check_run(run_dir: Path, v_impact=None):
     for row in ledger:
         m = float(row["parent_mass_kg"])
         assert abs(float(row["fragments_mass_kg"]) + float(row["fines_mass_kg"]) - m) <= 1e-9 * m
-        before = float(row["kinetic_before_j"]) + float(row["elastic_before_j"])
-        after = float(row["kinetic_after_j"]) + float(row["elastic_after_j"])
-        assert after <= 1.01 * before, row
+        # kinetic + potential + elastic energy one step after the replacement, fines included, against the
+        # parent's: at most 1 % of its kinetic + elastic energy more (yade_scripts/breakage/replacing.py)
+        assert int(row["energy_ok"]) == 1, row
+        assert float(row["energy_change_j"]) <= 0.01 * (float(row["parent_kinetic_j"]) + float(row["parent_elastic_j"]))
         fm = math.fsum(float(f["mass_kg"]) for f in fines if f["event"] == row["event"])
         assert fm == pytest.approx(float(row["fines_mass_kg"]), rel=1e-9, abs=1e-15)
-        if v_impact is not None:
-            assert float(row["max_fragment_speed_m_per_s"]) <= v_impact * (1 + 1e-3)
+        if v_impact is not None:   # a block broken while spinning, during its loading: its rim a little faster
+            assert float(row["max_fragment_speed_m_per_s"]) <= v_impact * 1.01
     # final bodies (fragments.csv, written from the registry) plus all fines = the initial rock mass
     body_mass = math.fsum(float(f["mass_kg"]) for f in frags)
     fines_mass = math.fsum(float(r["fines_mass_kg"]) for r in ledger)
@@ -53,10 +54,9 @@ def test_drop_weight_scene_breaks_far_above_emin(tmp_path):
     ledger, frags, summary = _check_run(tmp_path / "dw")
     assert len(ledger) >= 1
     first = ledger[0]
-    assert int(first["generation"]) == 0 and float(first["pb"]) > 0.999
-    # E ~ share * ball energy / particle mass (steel ball on a rock: 200/(200 + 20) of the contact work)
-    e = float(first["specific_energy_j_per_kg"])
-    assert 10 * float(first["e_min_j_per_kg"]) < e
+    # it breaks during the ball's loading, at the step where Pb of the work so far reaches its strength
+    assert int(first["generation"]) == 0 and float(first["strength"]) <= float(first["pb"]) < 1.0
+    assert float(first["specific_energy_j_per_kg"]) > float(first["e_min_j_per_kg"])
     assert any(int(f["generation"]) == 1 for f in frags) or float(first["fines_mass_kg"]) > 0
     # the particle's strength is the first draw of the run's breakage generator, on every row it has
     from yade_scripts.draws import BREAKAGE_STREAM, run_generator

@@ -281,7 +281,9 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             vel = (vel[0], vel[1], vel[2])
             self._family_sample(bid, samples)
             ev = self.tracker.update(bid, samples, interval, now, dt, self._velocity_leads, vel)
-            if ev is None and self.within_impact and self.tracker.is_open(bid) and self.could_break(bid, 0.0):
+            # a record-only run records whole impacts: it asks what they would break (run_end.py), never stops one
+            if (ev is None and self.within_impact and not self.record_only and self.tracker.is_open(bid)
+                    and self.could_break(bid, 0.0)):
                 ev = self.tracker.close(bid, now)   # the loading work so far breaks it: the event ends here
             if ev is not None:
                 ended.append(ev)
