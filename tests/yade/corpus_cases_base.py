@@ -58,7 +58,7 @@ BASE_CASES = [
     C("run-set-min-fragment-1e-5", "bounds", RUN1 + ["--set", "min_fragment_size_m=1e-5"],
       "--set min_fragment_size_m=1e-05", "must be >= 0.01"),
     C("run-set-max-time-100", "bounds", RUN1 + ["--set", "max_time_s=100"], "--set max_time_s=100",
-      "max_time_s must be > 0 and <= 10"),
+      "max_time_s must be > 0 and <= 60"),
     C("run-set-gravity-1000", "bounds", RUN1 + ["--set", "gravity_m_per_s2=1000"], "gravity_m_per_s2 must be >= 0 and <= 30"),
     C("run-timeout-negative", "bounds", RUN1 + ["--timeout", "-5"], "--timeout must be a finite number of seconds > 0"),
     C("run-timeout-text", "bounds", RUN1 + ["--timeout", "soon"], "--timeout must be a number of seconds or 'none'"),

@@ -108,5 +108,8 @@ def test_clump_fragments_are_written_as_their_cells(clump_run):
     np.testing.assert_allclose(m["volume_m3_vtk"], m["volume_m3_csv"], rtol=1e-5)
     # the cell's own geometry: its volume is the fragment's (clipped cells keep their registry volume)
     geo = m["volume_geometry_m3"] / m["volume_m3_csv"]
-    assert (geo > 0.5).all() and (geo < 1.0 + 1e-6).all(), geo.describe()
+    # a piece keeps at least crush_fraction (0.5) of its cell at each replacement that clipped it: its
+    # parent's cell was already clipped once for a piece of generation 2 (a refinement, refining.py)
+    floor = 0.5 ** m["generation_csv"].clip(lower=1)
+    assert (geo > floor).all() and (geo < 1.0 + 1e-6).all(), geo.describe()
     assert (np.abs(geo - 1) < 1e-5).mean() > 0.5       # most cells are not clipped (measured: 3e-6 below, all alike)

@@ -75,9 +75,10 @@ BOUNDS = {
     "min_fragment_fraction": Bound(0.01, 1.0,
                                    "smallest fragment / rock size: every body's time step is proportional to the "
                                    "smallest fragment; 0.01 gives 100x smaller steps than the rock's"),
-    "max_time_s": Bound(0.0, 10.0,
-                        "simulated seconds: a block has come to rest within 0.2 s in every run here; 10 s at "
-                        "the default rockfall's 5e-6 s step is 2e6 steps", lo_open=True),
+    "max_time_s": Bound(0.0, 60.0,
+                        "simulated seconds: the rockfall's time guard is 10 sqrt(D / g) + 2 v / g, 17 s for a 4 m "
+                        "block from 200 m (a piece thrown up at the impact speed falls back after 2 v / g = 12.8 s); "
+                        "60 s at a 5e-6 s step would be 1.2e7 steps", lo_open=True),
     "gravity_m_per_s2": Bound(0.0, 30.0, "from none to above Jupiter's 24.8 m/s2"),
     "timestep_safety": Bound(0.01, 1.0,
                              "fraction of the P-wave step: above 1 the step is unstable; dt and the run's steps "
