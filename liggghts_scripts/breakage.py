@@ -24,7 +24,7 @@ from breakage_plugin import as_material
 from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T10_RULES, breakage_t10,
                                        min_specific_energy, size_law_of, stressing_outcome)
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
-from yade_scripts.breakage.ledger import BreakageLedger
+from yade_scripts.breakage.ledger import BreakageLedger, energy_check
 
 from .mpi import world
 from .replace import fragments_of, obstacles_near
@@ -237,7 +237,7 @@ class LiggghtsBreakage:
 
     def _replace_batch(self, rows, state, atoms, step, now_s):
         from breakage_plugin.sampling import sample_fragment_volumes
-        ke0, el0 = self.energies()
+        g = float(self.params.get("gravity_m_per_s2", 9.81))
         new_bodies, per_row = [], []
         for row in rows:
             t0 = time.time()
@@ -248,6 +248,7 @@ class LiggghtsBreakage:
             row["parent_elastic_j"] = self.parent_elastic_j(pid)
             row["parent_speed_m_per_s"] = float(np.linalg.norm(state["v"][r]))
             row["parent_kinetic_j"] = self.bodies.kinetic_energy_j(pid, state)
+            row["parent_potential_j"] = info.mass_kg * g * float(state["x"][r][2])
             sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
             row["sampled_fines_mass_kg"] = row["parent_mass_kg"] * sample.fines_volume_m3 / info.volume_m3
             self.tracker.forget(pid)
@@ -264,7 +265,11 @@ class LiggghtsBreakage:
                        fines_lump_mass_kg=rep.fines_lump_mass_kg, crushed_mass_kg=rep.crushed_mass_kg,
                        n_clipped=rep.n_clipped, max_density_factor=rep.max_density_factor,
                        geometry_median_rel_error=med, representation="multisphere",
-                       kinetic_before_j=ke0, elastic_before_j=el0)
+                       # the fines taken away with the parent's motion at its centroid (its spin left out)
+                       fines_kinetic_j=0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r])),
+                       fines_potential_j=rep.fines_mass_kg * g * float(state["x"][r][2]),
+                       energy_fix_j=0.0, velocity_scale=1.0, cause=row.get("cause", "strength"))
+            row.pop("parent_velocity", None)
             self.fines_mass_kg += rep.fines_mass_kg
             new_bodies += rep.bodies
             per_row.append((row, sample, rep, len(rep.bodies), time.time() - t0))
@@ -283,6 +288,8 @@ class LiggghtsBreakage:
             speeds = [float(np.linalg.norm(st["v"][st.row(i)])) for i in frag]
             row.update(batch_step=step + 1, fragment_ids=list(frag),
                        fragments_kinetic_j=math.fsum(self.bodies.kinetic_energy_j(i, st) for i in frag),
+                       fragments_potential_j=math.fsum(self.registry[i].mass_kg * g * float(st["x"][st.row(i)][2])
+                                                       for i in frag),
                        max_fragment_speed_m_per_s=max(speeds, default=0.0))
             self.replace_wall_s += wall + ins_each
             self.replace_wall_s_each.append(wall + ins_each)
@@ -312,10 +319,18 @@ class LiggghtsBreakage:
                                           class_upper_m=float(up), mass_kg=float(m)))
 
     def _complete_pending(self):
-        ke1, el1 = self.energies()
+        """The step after a replacement: the fragments' kinetic + potential energy and the elastic energy
+        of their contacts, and the row's energy check (yade_scripts/breakage/ledger.py energy_check)."""
+        st = self.bodies.state()
+        g = float(self.params.get("gravity_m_per_s2", 9.81))
         for row in self._pending:
-            row["kinetic_after_j"] = ke1
-            row["elastic_after_j"] = el1
+            ids = [i for i in row["fragment_ids"] if i in self.registry]
+            row["fragments_mechanical_after_j"] = math.fsum(
+                self.bodies.kinetic_energy_j(i, st) + self.registry[i].mass_kg * g * float(st["x"][st.row(i)][2])
+                for i in ids)
+            row["fragments_elastic_after_j"] = math.fsum(self.parent_elastic_j(i) for i in ids)
+            row.update(energy_check(row))
+            row.setdefault("checked_after_step", 1)
         self._pending = None
         self.flush()
 

@@ -33,13 +33,16 @@ def test_breaking_run_keeps_mass_and_never_adds_energy(tmp_path):
     rows = list(csv.DictReader(open(res.run_dir / "ledger.csv")))
     assert rows, "the 0.5 m block from 60 m breaks (E1 about 38 J/kg against Emin 4.5 J/kg)"
     for r in rows:
-        before = float(r["kinetic_before_j"]) + float(r["elastic_before_j"])
-        after = float(r["kinetic_after_j"]) + float(r["elastic_after_j"])
-        assert after <= 1.01 * before, r
+        # kinetic + potential + elastic one step later (fines included) against the parent's (ledger.energy_check)
+        assert int(r["energy_ok"]) == 1, r
         assert abs(float(r["fragments_mass_kg"]) + float(r["fines_mass_kg"]) - float(r["parent_mass_kg"])) \
             <= 1e-9 * float(r["parent_mass_kg"])
     frag = pd.read_csv(res.run_dir / "fragments.csv")
-    assert len(frag) == int(rows[0]["n_fragments"]) and (frag["generation"] == 1).all()
+    # every piece made that did not break again is a body at the end (pieces break again under the
+    # default rule: the block breaks during its loading, its pieces are loaded on)
+    made = sum(int(r["n_fragments"]) for r in rows)
+    again = sum(1 for r in rows if int(r["generation"]) >= 1)
+    assert len(frag) == made - again and (frag["generation"] >= 1).all()
     row, _ = analyze_run(res.run_dir)                       # the analysis reads it unchanged
     assert 0.0 < row["Br"] <= 1.0 and row["n_fragments"] == len(frag)
     vtk = read_fragments(res.run_dir / "vtk" / "rocks.pvd")    # the last VTK frame: the same bodies
@@ -90,5 +93,4 @@ def test_drop_weight_in_liggghts_breaks_the_particle_and_the_ball_rebounds(tmp_p
     # 6.9 J of the ball on 11 g of limestone, Emin 10.6 J/kg: it breaks
     assert rows and float(rows[0]["specific_energy_j_per_kg"]) > float(rows[0]["e_min_j_per_kg"])
     for r in rows:
-        assert float(r["kinetic_after_j"]) + float(r["elastic_after_j"]) <= \
-            1.01 * (float(r["kinetic_before_j"]) + float(r["elastic_before_j"]))
+        assert int(r["energy_ok"]) == 1, r       # ledger.energy_check: kinetic + potential + elastic, fines in

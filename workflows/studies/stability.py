@@ -239,9 +239,9 @@ def evaluate(case: StabilityCase, outcome: dict) -> list[dict]:
     if led.is_file():
         df = pd.read_csv(led)
         if len(df):
-            before = df["kinetic_before_j"] + df["elastic_before_j"]
-            after = df["kinetic_after_j"] + df["elastic_after_j"]
-            worst = float((after / before).max())
+            # energy after / before a replacement (ledger.energy_check: kinetic + potential + elastic, fines in)
+            before = df["parent_kinetic_j"] + df["parent_elastic_j"]
+            worst = float((1.0 + df["energy_change_j"] / before).max())
         else:
             worst = 0.0
     add("replacement_energy", worst, REPLACEMENT_ENERGY_BOUND, worst <= REPLACEMENT_ENERGY_BOUND or worst == 0.0)

@@ -106,3 +106,28 @@ class BreakageLedger:
         write_csv_atomic(self.path("families.csv"), FAMILY_COLUMNS, self.families)
         if summary is not None:
             write_json_atomic(self.path("breakage.json"), summary)
+
+
+#: a replacement may raise kinetic + potential + elastic energy by at most this fraction of the
+#: parent's kinetic + elastic energy (the check of every ledger row, :func:`energy_check`)
+ENERGY_CHECK_FRACTION = 0.01
+
+
+def energy_check(row: dict) -> dict:
+    """The energy check of one ledger row: before = the parent's kinetic + potential energy and the
+    elastic energy of its contacts (deleted: fracture work); after = the fragments' kinetic +
+    potential energy and the elastic energy of their contacts one step later, plus the kinetic +
+    potential energy the fines take away. ``energy_ok`` iff the change is at most
+    :data:`ENERGY_CHECK_FRACTION` of the parent's kinetic + elastic energy (potential energy
+    enters as a difference: its level is arbitrary). ``fracture_work_j``: what the replacement
+    took out of the system other than the fines' share."""
+    before = row["parent_kinetic_j"] + row["parent_potential_j"] + row["parent_elastic_j"]
+    fines = row["fines_kinetic_j"] + row["fines_potential_j"]
+    after = row["fragments_mechanical_after_j"] + row["fragments_elastic_after_j"] + fines
+    scale = max(row["parent_kinetic_j"] + row["parent_elastic_j"], 1e-300)
+    change = after - before
+    fracture = (row["parent_kinetic_j"] + row["parent_potential_j"] + row["parent_elastic_j"]
+                - row["fragments_kinetic_j"] - row["fragments_potential_j"] - fines)
+    return {"energy_before_j": before, "energy_after_j": after, "energy_change_j": change,
+            "energy_change_rel": change / scale, "energy_ok": int(change <= ENERGY_CHECK_FRACTION * scale),
+            "fracture_work_j": fracture}
