@@ -45,7 +45,8 @@ MAX_CRASHES = 2
 
 RESULT_COLUMNS = ["key", "seed", "velocity_m_per_s", "broke", "n_breakage_events", "event_specific_energy_j_per_kg",
                   "n_stressing_events", "t10", "n_fragments", "initial_mass_kg", "fines_mass_kg",
-                  "largest_fragment_mass_kg", "mass_rel_error", "end_reason", "steps", "sim_time_s", "wall_s"]
+                  "largest_fragment_mass_kg", "mass_rel_error", "end_reason", "steps", "sim_time_s", "wall_s",
+                  "t10_stressing"]
 
 
 def _write_csv(path: str, columns, rows) -> None:
@@ -132,6 +133,8 @@ def collect_trial(key: str, params: dict, trial_dir: str, wall_s: float) -> tupl
     if os.path.exists(bj):
         with open(bj) as fh:
             summary = json.load(fh)
+    families = _read_csv(os.path.join(trial_dir, "families.csv")) if os.path.exists(
+        os.path.join(trial_dir, "families.csv")) else []
     masses = [float(r["mass_kg"]) for r in frag_rows]
     gen0 = [float(e["specific_energy_j_per_kg"]) for e in events if int(float(e["generation"])) == 0]
     first = sorted(ledger, key=lambda r: float(r["time_s"]))[0] if ledger else None
@@ -148,6 +151,10 @@ def collect_trial(key: str, params: dict, trial_dir: str, wall_s: float) -> tupl
         "mass_rel_error": float(summary.get("mass_rel_error", 0.0)),
         "end_reason": (done.get("summary") or {}).get("end_reason"), "steps": done.get("steps"),
         "sim_time_s": done.get("sim_time_s"), "wall_s": wall_s,
+        # Eq. 9's t10 of the particle's whole stressing: its family's target (the default t10 rule,
+        # yade_scripts/breakage/refining.py), else that of its breakage (a whole event under "impact")
+        "t10_stressing": (float(families[0]["family_target_t10"]) if families else
+                          (float(first["t10"]) if first is not None else None)),
     }
     frags = [{"key": key, "volume_m3": r["volume_m3"], "generation": r["generation"]} for r in frag_rows]
     fines_rows = [{"key": key, "class_upper_m": f["class_upper_m"], "mass_kg": f["mass_kg"]} for f in fines]

@@ -32,7 +32,7 @@ import math
 import os
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -155,13 +155,14 @@ def passing_at_ratios(fragment_volumes_m3, fines_class_upper_m, fines_mass_kg, d
 TRIAL_COLUMNS = [
     "lithology", "particle_size_m", "level", "velocity_m_per_s", "ball_energy_j", "specific_energy_j_per_kg",
     "trial", "seed", "broke", "n_breakage_events", "event_specific_energy_j_per_kg", "t10",
-    "t10_measured", "n_fragments", "fines_fraction", "largest_fragment_fraction", "emin_scaling",
+    "t10_measured", "n_fragments", "fines_fraction", "largest_fragment_fraction", "emin_scaling", "t10_stressing",
 ]
 
 PB_COLUMNS = [
     "lithology", "particle_size_m", "level", "velocity_m_per_s", "ball_energy_j", "specific_energy_j_per_kg",
     "trials", "breaks", "pb", "pb_lo95", "pb_hi95", "pb_model", "mean_event_specific_energy_j_per_kg",
     "pb_model_at_event_energy", "emin_scaling",
+    "t10_measured_mean", "t10_measured_lo95", "t10_measured_hi95", "t10_stressing_mean", "t10_within_band",
 ]
 
 
@@ -198,8 +199,26 @@ def pb_curve(trials: pd.DataFrame, emin_scaling: str = "vogel_peukert", material
             "pb_model": float(bp.breakage_probability(e, float(d), mat, emin_scaling=emin_scaling)),
             "mean_event_specific_energy_j_per_kg": float(np.mean(ee[ok])) if ok.any() else math.nan,
             "pb_model_at_event_energy": pb_ev, "emin_scaling": emin_scaling,
+            **_t10_band(g),
         })
     return pd.DataFrame(rows, columns=PB_COLUMNS)
+
+
+def _t10_band(g: pd.DataFrame) -> dict:
+    """The level's broken trials: mean t10 measured on their products with its 95 % interval (mean
+    +- 1.96 standard errors), the mean of Eq. 9's t10 of each trial's whole stressing (Table 3's curve
+    at the energy the particle received), and whether that lies inside the interval."""
+    b = g[g["broke"].astype(bool)] if "t10_measured" in g else g.iloc[0:0]
+    t = b["t10_measured"].to_numpy(dtype=float) if len(b) else np.empty(0)
+    s = b["t10_stressing"].to_numpy(dtype=float) if "t10_stressing" in b else np.full(len(t), np.nan)
+    if len(t) < 2 or not np.isfinite(s).any():
+        return {"t10_measured_mean": float(t.mean()) if len(t) else math.nan, "t10_measured_lo95": math.nan,
+                "t10_measured_hi95": math.nan, "t10_stressing_mean": float(np.nanmean(s)) if np.isfinite(s).any()
+                else math.nan, "t10_within_band": None}
+    m, half = float(t.mean()), 1.96 * float(t.std(ddof=1)) / math.sqrt(len(t))
+    curve = float(np.nanmean(s))
+    return {"t10_measured_mean": m, "t10_measured_lo95": m - half, "t10_measured_hi95": m + half,
+            "t10_stressing_mean": curve, "t10_within_band": bool(m - half <= curve <= m + half)}
 
 
 def psd_at_energy(trials: pd.DataFrame, passing: dict, energy_j: float = PSD_ENERGY_J,
@@ -308,6 +327,7 @@ class CalibrationResult:
     chunks: list
     wall_s: float
     files: list
+    t10_band: list = field(default_factory=list)   # per level: (lithology, E nominal, measured mean, lo, hi, Eq. 9, inside)
 
     @property
     def ok(self) -> bool:
@@ -319,6 +339,9 @@ class CalibrationResult:
         for c in self.chunks:
             if not c["ok"]:
                 lines.append(f"  FAILED chunk {c['chunk']}: {c['message']}")
+        for lith, e, m, lo, hi, curve, inside in self.t10_band:
+            lines.append(f"  {lith} at {e:.3g} J/kg: t10 of the products {m:.3f} [{lo:.3f}, {hi:.3f}], Eq. 9 at the "
+                         f"whole stressing's energy {curve:.3f}: {'inside' if inside else 'OUTSIDE'} the 95 % band")
         lines += [f"  wrote {f}" for f in self.files]
         return lines
 
@@ -418,6 +441,8 @@ def assemble_trials(plan: pd.DataFrame, results: pd.DataFrame, frags: pd.DataFra
             "t10": float(r.t10) if pd.notna(r.t10) else math.nan, "t10_measured": t10m,
             "n_fragments": int(r.n_fragments), "fines_fraction": float(r.fines_mass_kg) / m0,
             "largest_fragment_fraction": float(r.largest_fragment_mass_kg) / m0, "emin_scaling": emin_scaling,
+            "t10_stressing": float(r.t10_stressing) if "t10_stressing" in merged and pd.notna(r.t10_stressing)
+            else math.nan,
         })
     return pd.DataFrame(rows, columns=TRIAL_COLUMNS), passing
 
@@ -442,7 +467,8 @@ def run_calibration(lithologies, out_dir, particle_sizes_m=(DEFAULT_PARTICLE_SIZ
     files.append(write_csv_atomic(tr, out_dir / "trials.csv", note))
     if len(tr):
         pb = pb_curve(tr, emin_scaling=emin_scaling)
-        files.append(write_csv_atomic(pb, out_dir / "pb_curve.csv", note + "; Pb interval: Wilson 95%"))
+        files.append(write_csv_atomic(pb, out_dir / "pb_curve.csv", note + "; Pb interval: Wilson 95%; t10 band: mean "
+                                      "+- 1.96 standard errors of the broken trials' products"))
         psd = psd_at_energy(tr, passing)
         files.append(write_csv_atomic(psd, out_dir / "psd_3J.csv", note + "; broken trials of the level nearest 3 J"))
         files += plot_calibration(pb, psd, out_dir / "calibration", reference=reference, emin_scaling=emin_scaling,
@@ -463,4 +489,7 @@ def run_calibration(lithologies, out_dir, particle_sizes_m=(DEFAULT_PARTICLE_SIZ
                                      if k not in ("max_time_s", "min_fragment_fraction")}}}
     write_text_atomic(out_dir / "campaign_summary.json", json.dumps(summary, indent=2, default=float) + "\n")
     files.append(out_dir / "campaign_summary.json")
-    return CalibrationResult(out_dir, int(len(plan)), int(len(tr)), outcomes, wall, files)
+    band = [] if not len(tr) else [
+        (r.lithology, r.specific_energy_j_per_kg, r.t10_measured_mean, r.t10_measured_lo95, r.t10_measured_hi95,
+         r.t10_stressing_mean, r.t10_within_band) for r in pb.itertuples() if r.t10_within_band is not None]
+    return CalibrationResult(out_dir, int(len(plan)), int(len(tr)), outcomes, wall, files, band)
