@@ -40,7 +40,7 @@ from .breakage_metrics import (length_ratio, normalised_breakage_index, potentia
                                specific_impact_energy_j_per_kg)
 from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFAULT_N_GRID, DEFAULT_ULTIMATE,
                             ULTIMATES, RunDistributions, run_distributions)
-from .fate import FATE_COLUMNS, fate_row
+from .fate import FATE_COLUMNS, fate_row, fate_summary
 from .reading import Inconsistent, density_from_params, read_fines, read_fragments
 
 __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
@@ -415,6 +415,7 @@ def tabulate(paths, out_dir, options: AnalysisOptions | None = None, **kwargs) -
     # a cut run (stopped by the time guard, not at rest) is tabulated but never fitted
     fits = compute_fits(breakage[breakage["status"] != "cut"], options)
     fits["n_cut"] = int((breakage["status"] == "cut").sum())
+    fits["fate"] = fate_summary(breakage)
     fits["skipped"] = [dict(run_dir=r, reason=why) for r, why in skipped]
     text = json.dumps(_clean(fits), indent=2, default=_json_default) + "\n"
     fits = json.loads(text)  # plain Python types, exactly what fits.json holds (NaN -> None)

@@ -71,3 +71,49 @@ def fate_row(run_dir, D_m: float, status: str | None = None) -> dict:
     if budget and budget.get("initial_kinetic_j"):
         row["budget_residual_rel"] = float(budget["residual_j"]) / float(budget["initial_kinetic_j"])
     return row
+
+
+def fate_summary(breakage: pd.DataFrame) -> dict:
+    """What the study's report prints about how its runs ended and where the pieces went (issue 24's
+    checks): runs ended by physics and cut, breakages the run's end made (it must be 0: every
+    breakage happens while the run goes on), and over the broken blocks the median (and smallest)
+    of each run's median fragment travel from the first contact point, in D, with how many broken
+    runs have it below 1 D. Cut runs are counted apart and left out of the travel numbers.
+
+    >>> df = pd.DataFrame({"status": ["completed", "completed", "cut"], "n_breakages": [2, 0, 1],
+    ...                    "breakages_at_run_end": [0, 0, 1], "median_travel_D": [1.5, math.nan, 0.2]})
+    >>> s = fate_summary(df)
+    >>> (s["n_runs"], s["n_cut"], s["breakages_at_run_end"], s["n_broken_ended_by_physics"], s["median_travel_D"])
+    (3, 1, 1, 1, 1.5)
+    """
+    df = breakage
+    n = int(len(df))
+    if not n or "status" not in df:
+        return {"n_runs": n}
+    cut = df["status"] == "cut"
+    broken = df["n_breakages"].fillna(0) > 0
+    kept = df[broken & ~cut]
+    travel = kept["median_travel_D"].dropna()
+    return {"n_runs": n, "n_cut": int(cut.sum()), "n_ended_by_physics": int((~cut).sum()),
+            "n_broken": int(broken.sum()), "n_broken_ended_by_physics": int(len(kept)),
+            "breakages": int(df["n_breakages"].fillna(0).sum()),
+            "breakages_at_run_end": int(df["breakages_at_run_end"].fillna(0).sum()),
+            "median_travel_D": float(travel.median()) if len(travel) else None,
+            "min_median_travel_D": float(travel.min()) if len(travel) else None,
+            "n_broken_below_1D": int((travel < 1.0).sum())}
+
+
+def fate_lines(s: dict) -> list[str]:
+    """The summary of :func:`fate_summary` in two plain lines (study's final lines and report)."""
+    if not s or "n_cut" not in s:
+        return []
+    lines = [f"runs: {s['n_ended_by_physics']} ended by physics, {s['n_cut']} cut by the time guard "
+             f"(tabulated, never fitted); breakages: {s['breakages']}, of them made by a run's end: "
+             f"{s['breakages_at_run_end']}"]
+    if s.get("median_travel_D") is not None:
+        lines.append(f"fragments of the {s['n_broken_ended_by_physics']} broken blocks that ended by physics: "
+                     f"median fragment travel from the first contact {s['median_travel_D']:.2f} D (median over "
+                     f"runs; smallest {s['min_median_travel_D']:.2f} D; {s['n_broken_below_1D']} run(s) below 1 D)")
+    else:
+        lines.append("fragments: no broken block ended by physics")
+    return lines

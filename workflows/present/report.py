@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..analysis.fate import fate_lines
 from ..analysis.fits import PAPER
 from ..core.atomic_io import write_text_atomic
 
@@ -131,6 +132,10 @@ def _header_lines(breakage: pd.DataFrame, fits: dict) -> list[str]:
              f"({', '.join(f'{k}: {v}' for k, v in counts.items()) or 'none'}); "
              f"skipped: {len(fits.get('skipped', []))}."]
     lines += [f"- skipped `{sk['run_dir']}`: {sk['reason']}" for sk in fits.get("skipped", [])[:20]]
+    fate = fate_lines(fits.get("fate") or {})
+    if fate:
+        lines += ["", "How the runs ended and where the pieces went (breakage.csv's status, breakages_at_run_end, "
+                      "median_travel_D):", ""] + [f"- {x}" for x in fate]
     return lines
 
 

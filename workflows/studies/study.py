@@ -30,6 +30,7 @@ from pathlib import Path
 from breakage_plugin.materials import data_dir
 
 from ..core.atomic_io import write_text_atomic
+from ..analysis.fate import fate_lines
 from ..present.analysis_outputs import analyze
 from ..run.rundir import RUN_JSON
 from ..sweep.driver import run_sweep
@@ -176,6 +177,7 @@ def _final_lines(r: StudyResult) -> list[str]:
     if r.analysis_error:
         lines.append(f"analysis: not done: {r.analysis_error}")
     if fits is not None:
+        lines += fate_lines(fits.get("fate") or {})
         lines += headline_constants(fits)
     report = r.out_dir / "report.md"
     if report.is_file():
