@@ -132,7 +132,7 @@ class DomainKeeper:
                    "z_m": float(s.pos[2]), "vx_m_per_s": float(s.vel[0]),
                    "vy_m_per_s": float(s.vel[1]), "vz_m_per_s": float(s.vel[2]),
                    "speed_m_per_s": float(s.vel.norm()), "spin_rad_per_s": float(s.angVel.norm()),
-                   "kinetic_j": body_kinetic_energy_j(O.bodies[bid])}
+                   "kinetic_j": body_kinetic_energy_j(O.bodies[bid]), "mass_kg": float(s.mass)}
             if self.run_out == "lumped":
                 e, mu, g, v_rest = self._coeffs
                 r = lumped_runout((rec["x_m"], rec["y_m"], rec["z_m"]),

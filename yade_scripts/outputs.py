@@ -208,6 +208,13 @@ BUDGET_PARTS = ("kinetic_j", "elastic_j", "left_bed_j", "contact_losses_j", "wor
                 "fracture_work_j", "fines_kinetic_j", "sleep_losses_j", "potential_change_j", "residual_j")
 
 
+def parked_potential_j(parked: dict, g: float) -> float:
+    """Potential energy (J) of the bodies handed on beyond the bed, where they came to rest (the lumped
+    run-out's ``rest_z_m``) or, parked at the domain's edge, where they left: a parked body is not
+    dynamic, so the recorder's ``pe_rock_j`` no longer counts it."""
+    return math.fsum(p["mass_kg"] * g * p.get("rest_z_m", p["z_m"]) for p in parked.values())
+
+
 def energy_budget(recorder, parked: dict, breakage=None, flights=None) -> dict:
     """Where the block's kinetic energy at impact went, in J (docs/scenes.md, "Energy budget").
 
@@ -220,7 +227,7 @@ def energy_budget(recorder, parked: dict, breakage=None, flights=None) -> dict:
     parents' contact energy and what neither fragments nor fines took) + ``fines_kinetic_j``
     (kinetic energy the fines took away) + ``sleep_losses_j`` (what resting bodies still had when
     they were put to sleep for a flight, yade_scripts/flight.py) + ``potential_change_j`` (potential energy of the bodies
-    at the end, the parked ones at their exit, plus what the fines had when they left, less the
+    at the end, the handed-on ones where they came to rest (:func:`parked_potential_j`), plus what the fines had when they left, less the
     block's at the start: negative when the rock came down into the bed) + ``residual_j`` (the
     integration's error; every other part is measured on its own).
     """
@@ -237,7 +244,8 @@ def energy_budget(recorder, parked: dict, breakage=None, flights=None) -> dict:
            "fracture_work_j": math.fsum(float(r.get("fracture_work_j", 0.0)) for r in ledger),
            "fines_kinetic_j": math.fsum(float(r.get("fines_kinetic_j", 0.0)) for r in ledger),
            "sleep_losses_j": float(getattr(flights, "sleep_losses_j", 0.0)),
-           "potential_change_j": float(last["pe_rock_j"]) + fines_pe - float(first["pe_rock_j"])}
+           "potential_change_j": float(last["pe_rock_j"]) + fines_pe + parked_potential_j(parked, recorder.g)
+           - float(first["pe_rock_j"])}
     out["residual_j"] = out["initial_kinetic_j"] - math.fsum(out[k] for k in BUDGET_PARTS if k != "residual_j")
     return out
 

@@ -15,7 +15,7 @@ from workflows.sweep.sweepfile import sweep_from_dict
 def test_presets_are_valid_and_the_quick_one_is_small():
     q = load_preset("quick")
     assert q.kind == "rockfall" and len(q.lithologies) >= 2 and len(q.grid["block_size_m"]) == 2
-    assert len(q.grid["height_m"]) >= 3 and len(q.seeds) >= 5   # five independent replicates per point
+    assert len(q.grid["height_m"]) >= 3 and len(q.seeds) >= 3   # three independent replicates per point
     assert all(p.fidelity.get("breakage_enabled") is True for p in q.points())
     p = load_preset("paper")
     assert len(p.points()) == 3 * 4 * 8 * 3 and all(x.fidelity["breakage_enabled"] for x in p.points())

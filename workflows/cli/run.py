@@ -212,6 +212,7 @@ def main(args) -> int:
 
 def _pictures(run_dir) -> None:
     """figures/initial.png and final.png; a failure is a warning (the run itself is complete)."""
+    from ..present.energy_budget_figure import draw_energy_budget, read_budget
     from ..present.run_pictures import render_run_pictures
 
     try:
@@ -220,3 +221,8 @@ def _pictures(run_dir) -> None:
         print(f"warning: no pictures for {run_dir}: {exc}", file=sys.stderr)
         return
     print(f"figures: {out['initial']}, {out['final']}")
+    budget = read_budget(run_dir)
+    if budget and budget.get("initial_kinetic_j"):
+        paths = draw_energy_budget({f"{Path(run_dir).name}": budget}, Path(run_dir) / "figures" / "energy_budget",
+                                   title="Where the block's energy went (run.json summary.energy_budget)")
+        print(f"energy budget: {paths[0]}")

@@ -12,8 +12,8 @@ def add_parser(subparsers):
         description=(
             "Run a built-in rockfall study: the preset's sweep (data/sweeps/<preset>.toml) into "
             "DIR/runs, then the analysis (breakage.csv, fits.json, figures/, report.md) into DIR. "
-            "'quick' (100 runs) takes about 3 minutes on 2 cores; 'paper' is the paper's Table 4 grid "
-            "for three lithologies (288 runs, about 3 h here). Run again on the same DIR, only what is missing is redone."),
+            "'quick' (48 runs; its measured time is in docs/sweeps.md); 'paper' is the paper's Table 4 grid "
+            "for three lithologies (288 runs). Run again on the same DIR, only what is missing is redone."),
     )
     p.add_argument("--out", metavar="DIR", default="results/study", help="study directory (default: results/study)")
     p.add_argument("--preset", choices=("quick", "paper"), default="quick", help="which study (default: quick)")

@@ -200,10 +200,15 @@ class Stage:
         return 2.0 * self.half_width_m / width_px
 
 
+#: how far out (in D, each side of the bed's centre) a picture widens for pieces beyond the bed
+RUN_OUT_FRAME_D = 10.0
+
+
 def make_stage(run_dir, snapshots=(), aspect=4.0 / 3.0) -> Stage:
     """The stage of a run: framed on D and widened to hold every rock body of ``snapshots``.
 
-    The picture is at least 2.6 D wide (the block and its crater), at most the bed's width.
+    The picture is at least 2.6 D wide (the block and its crater), at most the bed's width or, when
+    pieces came to rest beyond the bed, :data:`RUN_OUT_FRAME_D` D on each side.
     """
     params = read_params(run_dir)
     kind = kinds.of_params(params)
@@ -214,7 +219,8 @@ def make_stage(run_dir, snapshots=(), aspect=4.0 / 3.0) -> Stage:
         pts, r = np.asarray(bed.points), np.asarray(bed.point_data["radius"])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         focal = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, float((pts[:, 2] + r).max())])
-        max_half = 0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1]) + 2 * r.max())
+        # the bed, or wider for the pieces handed on beyond it (the run-out, up to 10 D out)
+        max_half = max(0.5 * float(max(hi[0] - lo[0], hi[1] - lo[1]) + 2 * r.max()), RUN_OUT_FRAME_D * D)
         others_are_bed = True
     else:
         table = pd.concat([s.rock_table() for s in snaps], ignore_index=True) if snaps else pd.DataFrame()

@@ -2,10 +2,10 @@
 
 Presets are sweep files shipped in ``data/sweeps/``:
 
-* ``quick`` (``data/sweeps/quick.toml``): about 15 minutes on a 2-core machine
-  (two lithologies, five heights, two block sizes, five replicates; small
-  blocks, a coarse bed and a short simulated time; the numbers behind the
-  choice are in docs/sweeps.md);
+* ``quick`` (``data/sweeps/quick.toml``): 48 runs, measured time in docs/sweeps.md
+  (two lithologies, four heights, two block sizes, three replicates; small
+  blocks and a coarse bed, every run followed to rest or cut at its time
+  guard; the numbers behind the choice are in docs/sweeps.md);
 * ``paper`` (``data/sweeps/paper.toml``): the paper's Table 4 (D in
   {0.5, 1, 2, 4} m, h in {1 ... 200} m) for the three lithologies, with
   replicates, at the scene's default fidelity.
