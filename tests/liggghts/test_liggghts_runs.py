@@ -81,7 +81,10 @@ def test_two_mpi_processes_run_the_same_scene(tmp_path):
 def test_drop_weight_in_liggghts_breaks_the_particle_and_the_ball_rebounds(tmp_path):
     from workflows.scene.specs import DropWeightSpec
 
-    spec = DropWeightSpec("limestone", 0.02, 2.5, 1, breakage_enabled=True, engine="liggghts")
+    # pieces of at least 8 mm (the default, 2 mm, makes ~120 bodies at the new default of breaking
+    # during the loading, and LIGGGHTS-PUBLIC's multisphere bodies then cost ~20 min here)
+    spec = DropWeightSpec("limestone", 0.02, 2.5, 1, breakage_enabled=True, engine="liggghts",
+                          min_fragment_size_m=0.008)
     res = run_scene(spec, tmp_path / "dw")
     assert res.status == "completed", res.message
     assert check_outputs(res.run_dir) is None
