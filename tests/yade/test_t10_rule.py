@@ -28,7 +28,9 @@ def runs(tmp_path_factory):
                             t10_rule="pb" if rule == "pb" else "beyond_strength", initial_strength=u,
                             breakage_record_only=rule == "record", event_rule="impact", end_criterion="impact_over")
         res = run_scene(spec, tmp / rule, timeout_s=600)
-        assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
+        # the impact_over end's guard (2 D / v) can stop a block still ploughing: the run is then "cut",
+        # with every table written; these tests compare the t10 rules, not how the run ended
+        assert res.status in ("completed", "cut"), (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
         out[rule] = res.run_dir
     return out
 

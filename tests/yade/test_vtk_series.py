@@ -112,4 +112,8 @@ def test_clump_fragments_are_written_as_their_cells(clump_run):
     # parent's cell was already clipped once for a piece of generation 2 (a refinement, refining.py)
     floor = 0.5 ** m["generation_csv"].clip(lower=1)
     assert (geo > floor).all() and (geo < 1.0 + 1e-6).all(), geo.describe()
-    assert (np.abs(geo - 1) < 1e-5).mean() > 0.5       # most cells are not clipped (measured: 3e-6 below, all alike)
+    # cells away from the contacts are not clipped (measured: 3e-6 below, all alike); breaking while pressed
+    # into the bed (the default event rule), the block's cells next to its many bed contacts are clipped:
+    # measured 7 of 17 unclipped
+    unclipped = np.abs(geo - 1) < 1e-5
+    assert unclipped.mean() > 0.25 and (geo[~unclipped] < 1.0 - 1e-3).all()
