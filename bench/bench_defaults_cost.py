@@ -55,8 +55,10 @@ def main(argv=None) -> int:
     if a.points < 1:
         ap.error(f"--points must be >= 1, got {a.points}")
     points = load_preset(a.preset).points()
-    step = max(1, len(points) // a.points)
-    sample = points[::step][: a.points]
+    # evenly over the list, ends included (a stride would pick one height and seed only: the list is
+    # lithology x D x h x seed)
+    k = min(a.points, len(points))
+    sample = [points[round(i * (len(points) - 1) / max(k - 1, 1))] for i in range(k)]
     out = a.out or Path(tempfile.mkdtemp(prefix="bench_defaults_"))
     rows = []
     for p in sample:
