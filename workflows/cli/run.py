@@ -89,7 +89,8 @@ def _set_value(name: str, value: str):
     return v
 
 
-def _overrides(items) -> dict:
+def set_overrides(items) -> dict:
+    """The spec fields of the ``--set NAME=VALUE`` items (``rockfrag run`` and ``rockfrag study``), each given once."""
     out = {}
     for item in items or []:
         if "=" not in item:
@@ -111,7 +112,7 @@ def spec_from_args(args):
 
     from .run_options import engine_from_args
 
-    over = _overrides(args.overrides)
+    over = set_overrides(args.overrides)
     engine = engine_from_args(args)
     if engine is not None:
         if "engine" in over:

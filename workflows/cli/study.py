@@ -59,9 +59,9 @@ def _trimmed_preset(args):
     """The preset cut to ``--max-points`` with ``--set`` applied to every point; None without either."""
     from ..studies.study import load_preset
     from ..sweep.sweepfile import spec_fields
-    from .run import _overrides
+    from .run import set_overrides
 
-    sets = _overrides(args.overrides)
+    sets = set_overrides(args.overrides)
     if args.max_points is None and not sets:
         return None
     if args.max_points is not None and args.max_points < 1:
