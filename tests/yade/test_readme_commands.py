@@ -99,8 +99,8 @@ COMMAND_LINES = readme_command_lines(README.read_text(encoding="utf-8"))
 #: a D/4 bed 4 D square and 0.5 D deep: the quick preset's ratios, whose settled beds are shipped
 #: (data/beds), so no run here settles a bed
 QUICK_BED = ["--set", "bed_size_ratio=4", "--set", "bed_extent_factor=4", "--set", "bed_depth_factor=0.5"]
-#: a rockfall of 0.02 s of simulated time, its intended end (a run to rest takes minutes here)
-SHORT_ROCKFALL = ["--set", "end_criterion=max_time", "--set", "max_time_s=0.02"]
+#: a rockfall of 0.01 s of simulated time, its intended end (a run to rest takes minutes here)
+SHORT_ROCKFALL = ["--set", "end_criterion=max_time", "--set", "max_time_s=0.01"]
 #: one tiny block for the field commands (d_eq 0.12 m), in the workspace
 TINY_IBSD = "tiny_ibsd.csv"
 #: one point of the quick grid, for ``rockfrag sweep`` in place of the README's sweep file
@@ -120,7 +120,7 @@ bed_size_ratio = 4.0
 bed_extent_factor = 4.0
 bed_depth_factor = 0.5
 end_criterion = "max_time"
-max_time_s = 0.02
+max_time_s = 0.01
 """
 
 
@@ -155,7 +155,8 @@ SMALL = {
                                              "--set", "max_time_s=0.01", "--workers", "2", "--no-progress"])],
     "run": _small_run,
     "sweep": _small_sweep,
-    "analyze": lambda a: [with_options(a, add=["--n-boot", "20"])],
+    # the figures of an analysis are drawn by the study above (its analysis is the same code)
+    "analyze": lambda a: [with_options(a, add=["--n-boot", "20", "--no-figures"])],
     "render": lambda a: [with_options(a, add=["--width", "160", "--quiet"])],
     "calibrate": lambda a: [with_options(a, add=["--levels", "1", "--trials", "1", "--max-time", "0.001",
                                                  "--workers", "1"])],
@@ -179,6 +180,8 @@ NOT_RUN = {
                          "tests/host/test_field_calibration.py", '"t10-rule-offline"'),
     "accuracy": ("its smallest ladder (one scene, one knob, two seeds) took 25 s here",
                  "tests/yade/test_accuracy_quick.py", '"accuracy"'),
+    "guard-check": ("its input is runs that ended at rest; this test's runs end at a fixed time (a quick-study "
+                    "point followed to rest takes minutes here)", "tests/yade/test_break_at_strength.py", "guard_x2"),
     "engine-check": ("its smallest case (--case fixed: a sphere drop in both engines) took 38 s here",
                      "tests/liggghts/test_drop_check.py", 'cases=("fixed",)'),
 }
