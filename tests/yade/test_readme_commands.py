@@ -127,10 +127,9 @@ max_time_s = 0.01
 def _small_run(argv):
     kind = argv[1] if len(argv) > 1 else ""
     if kind == "drop-weight":
-        # 0.3 ms: the ball has hit and broken the particle (at 0.27 ms); fragments of at least 5 mm
-        # (4 polyhedra instead of 130: a step after the breakage then costs ms, not 0.5 s)
-        return [with_options(argv, add=["--set", "max_time_s=0.0003", "--set", "min_fragment_size_m=0.005",
-                                        "--quiet"])]
+        # 0.3 ms: the ball has hit and broken the particle (at 0.27 ms); the README's fragments (spheres of
+        # at least 4 mm, the calibration's fidelity) as given
+        return [with_options(argv, add=["--set", "max_time_s=0.0003", "--quiet"])]
     if kind == "rockfall":
         return [with_options(argv, replace={"--block-size": "0.5", "--height": "2"},
                              add=QUICK_BED + SHORT_ROCKFALL + ["--quiet"])]
