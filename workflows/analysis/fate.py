@@ -98,6 +98,7 @@ def fate_summary(breakage: pd.DataFrame) -> dict:
             "n_broken": int(broken.sum()), "n_broken_ended_by_physics": int(len(kept)),
             "breakages": int(df["n_breakages"].fillna(0).sum()),
             "breakages_at_run_end": int(df["breakages_at_run_end"].fillna(0).sum()),
+            "n_broken_with_pieces": int(len(travel)),
             "median_travel_D": float(travel.median()) if len(travel) else None,
             "min_median_travel_D": float(travel.min()) if len(travel) else None,
             "n_broken_below_1D": int((travel < 1.0).sum())}
@@ -111,8 +112,9 @@ def fate_lines(s: dict) -> list[str]:
              f"(tabulated, never fitted); breakages: {s['breakages']}, of them made by a run's end: "
              f"{s['breakages_at_run_end']}"]
     if s.get("median_travel_D") is not None:
-        lines.append(f"fragments of the {s['n_broken_ended_by_physics']} broken blocks that ended by physics: "
-                     f"median fragment travel from the first contact {s['median_travel_D']:.2f} D (median over "
+        lines.append(f"fragments of the {s['n_broken_ended_by_physics']} broken blocks that ended by physics "
+                     f"({s.get('n_broken_with_pieces', '?')} with pieces above the fragment cut-off, the others all "
+                     f"fines): median fragment travel from the first contact {s['median_travel_D']:.2f} D (median over "
                      f"runs; smallest {s['min_median_travel_D']:.2f} D; {s['n_broken_below_1D']} run(s) below 1 D)")
     else:
         lines.append("fragments: no broken block ended by physics")
