@@ -325,3 +325,25 @@ def sample_fragment_volumes(parent_volume_m3, t10, material, min_size_m, rng, *,
         min_size_m=min_size,
         t10=t,
     )
+
+
+def fines_class_masses(class_volume_m3, class_upper_m, fines_mass_kg: float, min_size_m: float):
+    """The fines of one replacement per size class (fines.csv): the sampled fines classes' volumes
+    rescaled to the fines mass actually removed (geometry and crushing add to it); with no sampled
+    fines, one class just below the minimum size holds it all. Returns (uppers_m, masses_kg), empty
+    when there are no fines.
+
+    >>> u, m = fines_class_masses([1.0, 3.0], [0.01, 0.005], 2.0, 0.01)
+    >>> [float(x) for x in u], [float(x) for x in m]
+    ([0.01, 0.005], [0.5, 1.5])
+    >>> fines_class_masses([], [], 2.0, 0.01)[1].tolist()
+    [2.0]
+    """
+    if fines_mass_kg <= 0:
+        return np.array([]), np.array([])
+    vols = np.asarray(class_volume_m3, dtype=float)
+    uppers = np.asarray(class_upper_m, dtype=float)
+    tot = float(vols.sum())
+    if tot > 0:
+        return uppers, fines_mass_kg * vols / tot
+    return np.array([min_size_m]), np.array([fines_mass_kg])

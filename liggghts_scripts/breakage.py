@@ -24,6 +24,7 @@ from breakage_plugin import as_material
 from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T10_RULES, breakage_t10,
                                        min_specific_energy, size_law_of, stressing_outcome)
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
+from breakage_plugin.sampling import fines_class_masses
 from yade_scripts.breakage.ledger import BreakageLedger, energy_check
 
 from .mpi import world
@@ -305,15 +306,9 @@ class LiggghtsBreakage:
         return float(cs.energy_j[sel].sum())
 
     def _record_fines(self, row, sample, fines_mass_kg):
-        vols = np.asarray(sample.fines_class_volume_m3, dtype=float)
-        uppers = np.asarray(sample.fines_class_upper_m, dtype=float)
-        tot = float(vols.sum())
-        if fines_mass_kg <= 0:
-            return
-        if tot > 0:
-            masses = fines_mass_kg * vols / tot
-        else:
-            uppers, masses = np.array([self.min_size_m]), np.array([fines_mass_kg])
+        """fines.csv rows of one replacement (breakage_plugin.sampling.fines_class_masses)."""
+        uppers, masses = fines_class_masses(sample.fines_class_volume_m3, sample.fines_class_upper_m,
+                                            fines_mass_kg, self.min_size_m)
         for up, m in zip(uppers, masses):
             self.ledger.fines.append(dict(event=row["event"], time_s=row["time_s"], parent_id=row["parent_id"],
                                           class_upper_m=float(up), mass_kg=float(m)))

@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 import yade
+from breakage_plugin.sampling import fines_class_masses
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
 from .energy import body_kinetic_energy_j, elastic_energy_j, interactions_of, vec, world_vertices
@@ -124,16 +125,9 @@ class ReplacingMixin:
         self._set_period(1)
 
     def _record_fines(self, row, sample, fines_mass_kg):
-        """fines.csv rows: the sampled fines classes, rescaled to the fines mass actually removed."""
-        vols = np.asarray(sample.fines_class_volume_m3, dtype=float)
-        uppers = np.asarray(sample.fines_class_upper_m, dtype=float)
-        tot = float(vols.sum())
-        if fines_mass_kg <= 0:
-            return
-        if tot > 0:
-            masses = fines_mass_kg * vols / tot
-        else:   # no sampled fines (geometry or crushing made them): one class below the minimum size
-            uppers, masses = np.array([self.min_size_m]), np.array([fines_mass_kg])
+        """fines.csv rows of one replacement (breakage_plugin.sampling.fines_class_masses)."""
+        uppers, masses = fines_class_masses(sample.fines_class_volume_m3, sample.fines_class_upper_m,
+                                            fines_mass_kg, self.min_size_m)
         for up, m in zip(uppers, masses):
             self.ledger.fines.append(dict(event=row["event"], time_s=row["time_s"], parent_id=row["parent_id"],
                                           class_upper_m=float(up), mass_kg=float(m)))
