@@ -79,3 +79,17 @@ def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
     assert (out / "validation_comparison.csv").read_bytes() == table
     assert [p.stat().st_mtime for p in (out / "vallirana" / "sweep" / "runs").glob("*/run.json")] == mtimes
 
+
+    # a run the time guard stopped is counted apart and not used (issue 24): mark one run as the runner
+    # marks a cut one (run.json status "cut", the completion marker's "cut"), read again without running
+    cut_dir = sorted((out / "vallirana" / "sweep" / "runs").glob("*/run.json"))[0].parent
+    for name, status in (("run.json", "cut"), ("completed.json", None)):
+        rec = json.loads((cut_dir / name).read_text())
+        rec.update({"status": status} if status else {"cut": True})
+        (cut_dir / name).write_text(json.dumps(rec))
+    assert cli_main(args + ["--no-run"]) == 1       # a run left out: the validation says so and exits 1
+    assert f"FAILED vallirana/{cut_dir.name}: cut by the time guard, not used" in capsys.readouterr().out
+    cut_row = pd.read_csv(out / "validation.csv", comment="#").iloc[0]
+    assert cut_row["runs"] == 4 and cut_row["runs_cut"] == 1 and cut_row["runs_failed"] == 0
+    used = pd.read_csv(out / "validation_members.csv")
+    assert used["runs_cut"].sum() == 1 and (used["runs"] - used["runs_failed"] - used["runs_cut"]).sum() == 3

@@ -317,7 +317,7 @@ VALIDATION_COLUMNS = [
     "event", "reported_blocks", "simulated_blocks", "reported_largest_m3", "simulated_largest_m3",
     "within_25pct_blocks", "within_factor_1p5_largest",
     "case", "location", "lithology", "ibsd_synthetic", "ibsd_source", "ibsd_blocks",
-    "ibsd_total_volume_m3", "ibsd_max_volume_m3", "total_impact_height_m", "runs", "runs_failed",
+    "ibsd_total_volume_m3", "ibsd_max_volume_m3", "total_impact_height_m", "runs", "runs_failed", "runs_cut",
     "reported_estimated_blocks", "reported_measured_blocks",
     "simulated_bodies_blocks", "simulated_bodies_all", "detection_volume_m3",
     "rel_diff_blocks_vs_measured", "rel_diff_blocks_vs_estimated",
@@ -326,6 +326,15 @@ VALIDATION_COLUMNS = [
     "reported_total_volume_m3", "simulated_total_volume_m3", "simulated_fines_volume_m3",
     "rel_diff_total_volume", "simulated_large_fragments", "wall_time_s",
 ]
+
+
+def runs_used(row: dict) -> bool:
+    """Whether a validation row (:func:`compare_event`) rests on at least one completed run.
+
+    >>> runs_used({"runs": 3, "runs_failed": 1, "runs_cut": 2}), runs_used({"runs": 3, "runs_failed": 1, "runs_cut": 1})
+    (False, True)
+    """
+    return row["runs"] - row["runs_failed"] - row.get("runs_cut", 0) > 0
 
 
 def _rel(sim, rep):
@@ -338,9 +347,10 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
     """One row of ``validation.csv`` (keys :data:`VALIDATION_COLUMNS`) from the per-block results.
 
     ``blocks``: one :class:`BlockResult` per in-situ block that was simulated
-    (failed runs have status != "completed" and are counted, not used).
+    (failed runs and runs the time guard cut have status != "completed": counted, not used).
     """
     ok = [b for b in blocks if b.status == "completed"]
+    n_cut = sum(b.status == "cut" for b in blocks)
     frags = np.concatenate([np.asarray(b.fragment_volumes_m3, float) for b in ok]) if ok else np.empty(0)
     fines = float(sum(b.fines_volume_m3 for b in ok))
     detect = float(event.min_measured_volume_m3)
@@ -362,7 +372,7 @@ def compare_event(event: FieldEvent, ibsd: IBSD, blocks: list, wall_time_s: floa
         "ibsd_synthetic": bool(ibsd.synthetic), "ibsd_source": ibsd.source, "ibsd_blocks": len(ibsd.volumes_m3),
         "ibsd_total_volume_m3": ibsd.total_volume_m3, "ibsd_max_volume_m3": float(np.max(ibsd.volumes_m3)),
         "total_impact_height_m": float(event.total_impact_height_m),
-        "runs": len(blocks), "runs_failed": len(blocks) - len(ok),
+        "runs": len(blocks), "runs_failed": len(blocks) - len(ok) - n_cut, "runs_cut": n_cut,
         "reported_estimated_blocks": int(event.rbsd_estimated_blocks),
         "reported_measured_blocks": int(event.rbsd_measured_blocks),
         "simulated_bodies_blocks": n_det, "simulated_bodies_all": int(frags.size), "detection_volume_m3": detect,

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.field_validation import normalised_impact_velocity
+from ..analysis.field_validation import normalised_impact_velocity, runs_used
 from ..analysis.piece_counts import pieces_at_least
 from ..core.physics import d_eq_from_volume
 from .canvas import pyplot, save_figure
@@ -105,7 +105,7 @@ def _ensemble_panel(cx, ensemble: list, colors) -> None:
     rng = np.random.default_rng(0)
     for i, (ev, members) in enumerate(ensemble):
         c = colors[i % len(colors)]
-        n = np.array([m["simulated_blocks"] for m in members if m["runs_failed"] < m["runs"]], dtype=float)
+        n = np.array([m["simulated_blocks"] for m in members if runs_used(m)], dtype=float)
         rep = float(ev.rbsd_measured_blocks)
         cx.fill_between([i - 0.4, i + 0.4], 0.75 * rep, 1.25 * rep, color=c, alpha=0.18, lw=0)
         cx.plot(i + rng.uniform(-0.25, 0.25, n.size), np.maximum(n, 0.8), "o", ms=3, color=c, alpha=0.55,

@@ -68,7 +68,7 @@ def read_histories(event: fv.FieldEvent, ibsd_seed: int, sweep, sweep_dir) -> li
         run_dir = st.runs_dir(sweep_dir) / p.name
         d = float(p.axes["block_size_m"])
         v = math.pi / 6.0 * d ** 3
-        state, _ = st.point_state(sweep_dir, p.name)
+        state, _ = st.result_state(sweep_dir, p.name)   # a cut record is incomplete: counted apart
         ev_path = run_dir / "events.csv"
         if state != st.COMPLETED or not ev_path.is_file():
             out.append(BlockHistory(event.name, ibsd_seed, i, v, d, np.empty(0), str(run_dir), status=state))

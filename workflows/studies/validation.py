@@ -201,7 +201,7 @@ def collect_blocks(points: list, sweep_dir, density_kg_per_m3: float) -> list:
     for p in points:
         run_dir = st.runs_dir(sweep_dir) / p.name
         v0 = math.pi / 6.0 * p.axes["block_size_m"] ** 3
-        state, reason = st.point_state(sweep_dir, p.name)
+        state, reason = st.result_state(sweep_dir, p.name)   # a cut run is counted apart, not used
         # a block ground entirely into fines leaves a fragments.csv without bodies: the sweep calls
         # that output invalid, but the run completed and its fines are the block's RBSD
         all_fines = (state == st.INVALID and "no body" in reason
@@ -237,7 +237,7 @@ def _batch_medians(members: list, batches) -> str:
         return ""
     by = {}
     for m, b in zip(members, batches):
-        if m["runs_failed"] < m["runs"]:
+        if fv.runs_used(m):
             by.setdefault(int(b), []).append(m["simulated_blocks"])
     return " ".join(f"{np.median(by[k]):.4g}" for k in sorted(by))
 
@@ -249,12 +249,12 @@ def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000, batc
     prediction: the predictive median, as calibrate-field reports it), with the 5-95 % range
     of the count and the largest piece, a 90 % bootstrap interval of the median count (its
     Monte-Carlo precision), and the share of members within both tolerances; the tolerance
-    flags judge the medians. ``runs``, ``runs_failed`` and ``wall_time_s`` are sums.
+    flags judge the medians. ``runs``, ``runs_failed``, ``runs_cut`` and ``wall_time_s`` are sums.
     ``batches``: each member's Latin-hypercube batch (:data:`LHS_STRATA`); the median count of
     each batch is ``simulated_blocks_batch_medians`` (their spread: the precision of a stratified
     ensemble, which the bootstrap of independent members overstates).
     """
-    ok = [m for m in members if m["runs_failed"] < m["runs"]]
+    ok = [m for m in members if fv.runs_used(m)]
     row = dict(members[0])
     med = lambda k: float(np.median([m[k] for m in ok])) if ok else math.nan  # noqa: E731
     for k in row:
@@ -262,7 +262,7 @@ def ensemble_row(members: list, seeds, replicates: int, n_boot: int = 2000, batc
             row[k] = med(k)
     for k in ("ibsd_blocks", "ibsd_total_volume_m3", "ibsd_max_volume_m3"):
         row[k] = med(k)
-    for k in ("runs", "runs_failed", "wall_time_s"):
+    for k in ("runs", "runs_failed", "runs_cut", "wall_time_s"):
         row[k] = sum(m[k] for m in members)
     n = np.array([m["simulated_blocks"] for m in ok], dtype=float)
     v = np.array([m["simulated_largest_m3"] for m in ok], dtype=float)
@@ -315,7 +315,7 @@ class ValidationResult:
                 f"(estimated {r['reported_estimated_blocks']}; bodies alone {r['simulated_bodies_blocks']:.0f}); "
                 f"largest {r['simulated_largest_m3']:.3g} vs {r['reported_largest_m3']:g} m3; "
                 f"within 25 % / factor 1.5: {'yes' if r['within_25pct_blocks'] else 'NO'} / "
-                f"{'yes' if r['within_factor_1p5_largest'] else 'NO'}; runs failed {r['runs_failed']}/{r['runs']}")
+                f"{'yes' if r['within_factor_1p5_largest'] else 'NO'}; runs failed {r['runs_failed']}/{r['runs']}, cut {r['runs_cut']}")
         for ev in dict.fromkeys(c["event"] for c in self.comparison):
             lines.append("  " + fc.verdict_line([c for c in self.comparison if c["event"] == ev]))
         for name, msg in self.failed:
@@ -378,9 +378,11 @@ def _compare_members(ev, members: list, sweep_dir) -> tuple:
 
 
 def _not_run(points, sweep_dir, used) -> list:
-    """(name, why) of the points of a ``run=False`` call that have no completed run to read."""
-    return [(p.name, f"{st.point_state(sweep_dir, p.name)[0]}, not run (run=False, --no-run)") for p in points
-            if p.name not in used]
+    """(name, why) of the points of a ``run=False`` call that have no completed run to read (a cut run
+    is there but not used)."""
+    why = {st.CUT: "cut by the time guard, not used"}
+    return [(p.name, why.get(s, f"{s}, not run (run=False, --no-run)")) for p in points if p.name not in used
+            for s in [st.result_state(sweep_dir, p.name)[0]]]
 
 
 def _meta(events, seeds, replicates, bed, fidelity, min_fragment_fraction, plans, wall_s, walls) -> dict:

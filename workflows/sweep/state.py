@@ -43,6 +43,8 @@ from ..scene import kind as kinds
 #: point states
 MISSING, COMPLETED, FAILED, INVALID, INTERRUPTED, RUNNING = (
     "missing", "completed", "failed", "invalid", "interrupted", "running")
+#: a finished run the time guard stopped (:func:`result_state`; the sweep's own bookkeeping says COMPLETED)
+CUT = "cut"
 
 def runs_dir(sweep_dir) -> Path:
     return Path(sweep_dir) / "runs"
@@ -229,6 +231,17 @@ def point_state(sweep_dir, name: str) -> tuple[str, str]:
         return FAILED, str(info.get("message") or info.get("error") or f"exit code {info.get('exit_code')}")
     # "running" (or anything else) with no live lock holder: interrupted
     return INTERRUPTED, f"run.json says {status!r} but no sweep process holds it"
+
+
+def result_state(sweep_dir, name: str) -> tuple[str, str]:
+    """(state, reason) of the point ``name`` as a result: :func:`point_state`, except that a run
+    the time guard stopped (run.json ``status = "cut"``) is :data:`CUT`, not :data:`COMPLETED`.
+    The sweep counts a cut run as finished (it is not run again); an analysis counts it apart and
+    rests nothing on it (issue 24: no published result rests on a cut run)."""
+    state, reason = point_state(sweep_dir, name)
+    if state == COMPLETED and (read_run_json(runs_dir(sweep_dir) / name) or {}).get("status") == "cut":
+        return CUT, "stopped by the time guard before the run's end"
+    return state, reason
 
 
 # ----------------------------------------------------------------------------- manifest
