@@ -4,6 +4,11 @@ The bed is a square box of side ``extent_m`` and depth ``depth_m`` filled with s
 mean diameter ``d_m`` (uniform radius spread of +-``polydispersity``), of the lithology's
 material (ViscElMat: E, rho, friction, restitution), on a fixed bottom wall.
 
+On a coarser base (``base_d_m``, ``base_depth_m``): the base's cloud settles first, the bed's
+above it, and the top is trimmed at ``base_depth_m + depth_m``; the base's grains are at least
+twice the bed's, too large for them to fall through its pores (the throat of a dense packing
+passes a sphere of 0.15 of its grains' radius).
+
 Settling (:func:`settle`, run once per set of bed parameters by ``bed_settle.py``, then
 cached by the host): a random loose cloud (``SpherePack.makeCloud``, seeded) twice the
 target depth high falls under gravity in a walled box with Cundall's local damping 0.3;
@@ -74,10 +79,18 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     g = bed.get("gravity_m_per_s2", 9.81)
     params = {"material": dict(material)}
     E = material["young_pa"]
-    n_target = int(math.ceil(1.05 * 0.62 * L * L * H / (math.pi / 6.0 * d ** 3)))
-    sp = pack.SpherePack()
-    sp.makeCloud(minCorner=(-L / 2, -L / 2, 0.0), maxCorner=(L / 2, L / 2, 2.4 * H), rMean=d / 2.0,
-                 rRelFuzz=bed["polydispersity"], num=n_target, periodic=False, seed=int(bed["seed"]))
+    layers = [(d, H)]   # (grain, depth) from the top down
+    if bed.get("base_depth_m"):   # a coarser base under the bed: it settles first, the bed's grains on it
+        layers.append((bed["base_d_m"], bed["base_depth_m"]))
+        H = H + bed["base_depth_m"]
+    sp, z0 = [], 0.0
+    for k, (dk, hk) in enumerate(reversed(layers)):   # each layer's loose cloud above the one below
+        cloud = pack.SpherePack()
+        n_target = int(math.ceil(1.05 * 0.62 * L * L * hk / (math.pi / 6.0 * dk ** 3)))
+        cloud.makeCloud(minCorner=(-L / 2, -L / 2, z0), maxCorner=(L / 2, L / 2, z0 + 2.4 * hk), rMean=dk / 2.0,
+                        rRelFuzz=bed["polydispersity"], num=n_target, periodic=False, seed=int(bed["seed"]) + k)
+        sp += list(cloud)
+        z0 += 2.4 * hk + dk
     factor = 1e-3
     params["material"]["young_pa"] = E * factor
     mat = bed_material(params, O)
@@ -93,8 +106,15 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     ]
     steps = 0
     r_min = min(r for _, r in sp)
+    # YADE's unbalanced force leaves gravity out, so a cloud still falling looks balanced: a layered
+    # bed first lets its top cloud land (1.5 x its fall time). A one-layer bed's settling is unchanged.
+    t_land_s = 1.5 * math.sqrt(2.0 * z0 / g) if len(layers) > 1 else 0.0
     while True:
         O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
+        if factor == 1e-3 and t_land_s > 0:
+            n_land = int(math.ceil(t_land_s / O.dt))
+            O.run(n_land, True)
+            steps += n_land
         steps += _relax(O, 400000 if factor == 1e-3 else 5000)
         print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
         if factor == 1e-3:   # trim the top once settled soft, then stiffen

@@ -100,12 +100,13 @@ def test_engine_is_checked_in_sweep_files_and_on_the_command_line(tmp_path, caps
 
 def test_the_default_engine_leaves_the_run_identity_as_it_was():
     spec = RockfallSpec("limestone", 0.5, 16.5, seed=1)
-    without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in ("engine", "bed_tiles")}
+    later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_size_ratio")
+    without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in later}
     assert spec_identity(spec) == {"scene": "rockfall", "params": _canonical(without)}
     other = spec.replace(engine="liggghts")
     assert params_hash(spec_identity(other)) != params_hash(spec_identity(spec))
     # a completed run recorded before the field existed is the same run
-    old = {k: v for k, v in spec.to_dict().items() if k not in ("engine", "bed_tiles")}
+    old = {k: v for k, v in spec.to_dict().items() if k not in later}
     assert _same_spec(old, spec) and not _same_spec(old, other) and not _same_spec(None, spec)
 
 

@@ -62,21 +62,25 @@ def bed_key(bed: dict, material: dict, repo_root: Path | None = None) -> str:
     m = re.search(r"^BED_ALGORITHM_VERSION = (\d+)", src, re.M)
     if not m:
         raise RuntimeError("yade_scripts/bed.py lacks BED_ALGORITHM_VERSION")
-    ident = {"bed": {k: bed[k] for k in sorted(("d_m", "extent_m", "depth_m", "polydispersity", "seed",
-                                                 "gravity_m_per_s2"))},
+    keys = ("d_m", "extent_m", "depth_m", "polydispersity", "seed", "gravity_m_per_s2") + tuple(
+        k for k in BASE_KEYS if k in bed)   # a bed without a coarser base keeps the key it always had
+    ident = {"bed": {k: bed[k] for k in sorted(keys)},
              "material": {k: material[k] for k in MATERIAL_KEYS},
              "algorithm_version": int(m.group(1))}
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:20]
 
 
 REFERENCE_D_M = 0.1
+#: the keys of a bed's coarser base (yade_scripts/bed.py), present only when it has one
+BASE_KEYS = ("base_d_m", "base_depth_m")
 
 
 def reference_bed(bed: dict) -> dict:
     """The reference-size bed (sphere diameter REFERENCE_D_M) similar to ``bed``."""
     f = REFERENCE_D_M / bed["d_m"]
     return {"d_m": REFERENCE_D_M, "extent_m": bed["extent_m"] * f, "depth_m": bed["depth_m"] * f,
-            "polydispersity": bed["polydispersity"], "seed": bed["seed"], "gravity_m_per_s2": bed["gravity_m_per_s2"]}
+            "polydispersity": bed["polydispersity"], "seed": bed["seed"], "gravity_m_per_s2": bed["gravity_m_per_s2"],
+            **{k: bed[k] * f for k in BASE_KEYS if k in bed}}
 
 
 def tile_bed(xyzr: np.ndarray, tile_extent_m: float, tiles: int) -> np.ndarray:

@@ -56,6 +56,10 @@ class RockfallSpec(SceneSpec):
     # the numerical ones default to the one fidelity of every job (workflows/scene/fidelity.py)
     bed_extent_factor: float = _F.bed_extent_D   # bed side / D
     bed_depth_factor: float = _F.bed_depth_D     # bed depth / D
+    # a coarser base under the bed (grain D / bed_base_size_ratio, depth bed_base_depth_factor D; 0: none):
+    # the bed's compliance below the impact at a fraction of a deep bed's spheres (docs/convergence.md)
+    bed_base_depth_factor: float = 0.0
+    bed_base_size_ratio: float = 5.0
     bed_far_field: str = _F.bed_far_field        # FAR_FIELDS: rigid walls at the extent, absorbing walls, or fixed spheres
     bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
     bed_tiles: int = 1                     # the bed is bed_tiles x bed_tiles copies of the settled bed side by side
@@ -90,6 +94,7 @@ class RockfallSpec(SceneSpec):
     UNITS = {"block_size_m": "m (equivalent-sphere diameter)", "height_m": "m", "bed.d_m": "m", "bed.extent_m": "m",
              "bed.depth_m": "m"}
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
+                                         "bed_base_depth_factor", "bed_base_size_ratio",
                                          "bed_far_field", "bed_free_zone_factor", "run_out", "domain_extent_factor",
                                          "end_criterion")
 
@@ -101,8 +106,11 @@ class RockfallSpec(SceneSpec):
         bounds.check("bed_extent_factor", self.bed_extent_factor)
         bounds.check("bed_depth_factor", self.bed_depth_factor)
         bounds.check_count("bed_tiles", self.bed_tiles)
-        n_bed = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles,
-                                        self.bed_depth_factor)
+        check_number("bed_base_depth_factor", self.bed_base_depth_factor, lo=0.0, hi=10.0)
+        if self.bed_base_depth_factor > 0:
+            check_number("bed_base_size_ratio", self.bed_base_size_ratio, lo=2.0, hi=self.bed_size_ratio,
+                         hi_open=True)   # coarser than the bed, and at most half the block
+        n_bed = self.bed_sphere_count()
         if n_bed > bounds.MAX_BED_SPHERES:
             raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
                              f"{self.bed_extent_factor:g}, {self.bed_depth_factor:g}) give about {n_bed:,.0f} bed "
@@ -131,12 +139,24 @@ class RockfallSpec(SceneSpec):
     def impact_velocity_m_per_s(self) -> float:
         return math.sqrt(2.0 * self.gravity_m_per_s2 * self.height_m)
 
+    def bed_sphere_count(self) -> float:
+        """About how many spheres the bed holds, its coarser base included."""
+        n = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles, self.bed_depth_factor)
+        if self.bed_base_depth_factor > 0:
+            n += bounds.bed_sphere_count(self.bed_base_size_ratio, self.bed_extent_factor * self.bed_tiles,
+                                         self.bed_base_depth_factor)
+        return n
+
     def bed_params(self) -> dict:
-        """The bed's own parameters (what its cache key hashes, with the material)."""
+        """The bed's own parameters (what its cache key hashes, with the material); ``base_d_m`` and
+        ``base_depth_m`` only for a bed on a coarser base (yade_scripts/bed.py)."""
         D = float(self.block_size_m)
-        return {"d_m": D / self.bed_size_ratio, "extent_m": D * self.bed_extent_factor,
-                "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
-                "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
+        bed = {"d_m": D / self.bed_size_ratio, "extent_m": D * self.bed_extent_factor,
+               "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
+               "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
+        if self.bed_base_depth_factor > 0:
+            bed.update({"base_d_m": D / self.bed_base_size_ratio, "base_depth_m": D * self.bed_base_depth_factor})
+        return bed
 
     def impact_time_s(self) -> float:
         """The impact's time scale: the time to travel 2 D at the impact speed, at least 0.02 s
@@ -183,6 +203,9 @@ class RockfallSpec(SceneSpec):
             "fidelity": {"bed_size_ratio": float(self.bed_size_ratio),
                          "bed_extent_factor": float(self.bed_extent_factor),
                          "bed_depth_factor": float(self.bed_depth_factor),
+                         **({"bed_base_depth_factor": float(self.bed_base_depth_factor),
+                             "bed_base_size_ratio": float(self.bed_base_size_ratio)}
+                            if self.bed_base_depth_factor > 0 else {}),
                          "bed_far_field": self.bed_far_field,
                          "bed_free_zone_factor": float(self.bed_free_zone_factor),
                          "run_out": self.run_out, "domain_extent_factor": float(self.domain_extent_factor),
@@ -193,8 +216,7 @@ class RockfallSpec(SceneSpec):
         """The smallest bed sphere; the block and the bed's spheres (an upper estimate)."""
         mat = load_material(self.lithology)
         d_bed = self.block_size_m / self.bed_size_ratio
-        n = 1 + int(math.ceil(bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles,
-                                                      self.bed_depth_factor)))
+        n = 1 + int(math.ceil(self.bed_sphere_count()))
         return [(d_bed * (1.0 - self.bed_polydispersity), math.sqrt(mat.young_pa / mat.density_kg_per_m3))], n
 
 
