@@ -9,7 +9,7 @@ from workflows.scene.specs import RockfallSpec
 
 # D/4 grains 0.5 D deep on a base of D/2 grains 1 D deep (two grains), 2 D wide: about 90 + 40 spheres
 LAYERED = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=1.0,
-               bed_base_size_ratio=2.0, max_time_s=0.002, end_criterion="max_time")
+               bed_base_grain_factor=2.0, max_time_s=0.002, end_criterion="max_time")
 
 
 def test_one_layer_bed_keeps_its_shipped_key():

@@ -56,10 +56,10 @@ class RockfallSpec(SceneSpec):
     # the numerical ones default to the one fidelity of every job (workflows/scene/fidelity.py)
     bed_extent_factor: float = _F.bed_extent_D   # bed side / D
     bed_depth_factor: float = _F.bed_depth_D     # bed depth / D
-    # a coarser base under the bed (grain D / bed_base_size_ratio, depth bed_base_depth_factor D; 0: none):
-    # the bed's compliance below the impact at a fraction of a deep bed's spheres (docs/convergence.md)
+    # a coarser base under the bed (grains bed_base_grain_factor x the bed's, depth bed_base_depth_factor D;
+    # 0: none): the compliance of a deeper bed at a fraction of its spheres (docs/convergence.md)
     bed_base_depth_factor: float = 0.0
-    bed_base_size_ratio: float = 5.0
+    bed_base_grain_factor: float = 2.0
     bed_far_field: str = _F.bed_far_field        # FAR_FIELDS: rigid walls at the extent, absorbing walls, or fixed spheres
     bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
     bed_tiles: int = 1                     # the bed is bed_tiles x bed_tiles copies of the settled bed side by side
@@ -94,7 +94,7 @@ class RockfallSpec(SceneSpec):
     UNITS = {"block_size_m": "m (equivalent-sphere diameter)", "height_m": "m", "bed.d_m": "m", "bed.extent_m": "m",
              "bed.depth_m": "m"}
     FIDELITY_FIELDS = COMMON_FIDELITY + ("bed_size_ratio", "bed_extent_factor", "bed_depth_factor",
-                                         "bed_base_depth_factor", "bed_base_size_ratio",
+                                         "bed_base_depth_factor", "bed_base_grain_factor",
                                          "bed_far_field", "bed_free_zone_factor", "run_out", "domain_extent_factor",
                                          "end_criterion")
 
@@ -107,9 +107,8 @@ class RockfallSpec(SceneSpec):
         bounds.check("bed_depth_factor", self.bed_depth_factor)
         bounds.check_count("bed_tiles", self.bed_tiles)
         check_number("bed_base_depth_factor", self.bed_base_depth_factor, lo=0.0, hi=10.0)
-        if self.bed_base_depth_factor > 0:
-            check_number("bed_base_size_ratio", self.bed_base_size_ratio, lo=2.0, hi=self.bed_size_ratio,
-                         hi_open=True)   # coarser than the bed, and at most half the block
+        if self.bed_base_depth_factor > 0:   # too coarse for the bed's grains to fall through, at most D / 2
+            check_number("bed_base_grain_factor", self.bed_base_grain_factor, lo=2.0, hi=self.bed_size_ratio / 2.0)
         n_bed = self.bed_sphere_count()
         if n_bed > bounds.MAX_BED_SPHERES:
             raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
@@ -143,8 +142,8 @@ class RockfallSpec(SceneSpec):
         """About how many spheres the bed holds, its coarser base included."""
         n = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles, self.bed_depth_factor)
         if self.bed_base_depth_factor > 0:
-            n += bounds.bed_sphere_count(self.bed_base_size_ratio, self.bed_extent_factor * self.bed_tiles,
-                                         self.bed_base_depth_factor)
+            n += bounds.bed_sphere_count(self.bed_size_ratio / self.bed_base_grain_factor,
+                                         self.bed_extent_factor * self.bed_tiles, self.bed_base_depth_factor)
         return n
 
     def bed_params(self) -> dict:
@@ -155,7 +154,8 @@ class RockfallSpec(SceneSpec):
                "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
                "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
         if self.bed_base_depth_factor > 0:
-            bed.update({"base_d_m": D / self.bed_base_size_ratio, "base_depth_m": D * self.bed_base_depth_factor})
+            bed.update({"base_d_m": bed["d_m"] * self.bed_base_grain_factor,
+                        "base_depth_m": D * self.bed_base_depth_factor})
         return bed
 
     def impact_time_s(self) -> float:
@@ -204,7 +204,7 @@ class RockfallSpec(SceneSpec):
                          "bed_extent_factor": float(self.bed_extent_factor),
                          "bed_depth_factor": float(self.bed_depth_factor),
                          **({"bed_base_depth_factor": float(self.bed_base_depth_factor),
-                             "bed_base_size_ratio": float(self.bed_base_size_ratio)}
+                             "bed_base_grain_factor": float(self.bed_base_grain_factor)}
                             if self.bed_base_depth_factor > 0 else {}),
                          "bed_far_field": self.bed_far_field,
                          "bed_free_zone_factor": float(self.bed_free_zone_factor),
