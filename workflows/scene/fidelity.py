@@ -11,14 +11,18 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
 
 * bed side 3 D: 9 and 15 D move E1 by +1.0 % (h 50 m) and -2.9 % (h 200 m) on a D/5 ground;
 * bed depth 1 D: within 9 % of 3 D on a D/5 ground, but not converged on the D/10 ground: E1
-  +14.2 % against 2 D (median of three seeds, +12 to +39 %); 2 D costs 4 to 6 times the CPU;
+  +14.2 % (h 50 m) and +15.7 % (h 200 m) against 2 D (medians of three seeds, +3 to +39 %); 2 D
+  costs 3 to 6 times the CPU. The same 2 D bed with its lower half of grains twice as coarse
+  (``bed_base_depth_factor`` 1) is within 10 % of it on every seed (medians +1.1 and +2.0 %) at
+  1.0 to 1.4 times the 1 D bed's CPU: the lever, not yet the default (its beds are not shipped);
 * rigid walls (``"omitted"``): absorbing walls move E1 by -3.7 %;
 * time step 0.3 of the P-wave step: +5.1 % against 0.15;
 * breakage callback every step: 5 steps move E1 by +2.2 %;
 * smallest simulated fragment 0.1 D: not converged (on a D/4 ground Br moves by 0.03 to 0.04
   from 0.2 to 0.1 D at h 16.5 and 60 m, but by +0.11 at 200 m and +0.09 again to 0.05 D, where
   the cascade breaks every fragment down to the cut-off); a halving costs 3 to 17 times the CPU;
-* rest at 0.1 sqrt(g D): not measured yet.
+* rest at 0.1 sqrt(g D): within 0.3 % of 0.05 in the unbroken block's run-out at h 6 m (D/4
+  ground); not yet measured where blocks break.
 
 The bed's grain is not in it: it is the ground (the paper's D/10 on the grid), each job's own.
 """
