@@ -10,9 +10,9 @@ from workflows.run.bedcache import SHIPPED, bed_key, ensure_bed, reference_bed, 
 from workflows.scene.specs import RockfallSpec
 
 
-def _ref(lith, ratio, extent, depth):
+def _ref(lith, ratio, extent, depth, *base):
     p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent,
-                     bed_depth_factor=depth).to_params()
+                     bed_depth_factor=depth, bed_base_depth_factor=base[0] if base else 0.0).to_params()
     return reference_bed(p["bed"]), load_material(lith).to_dict()
 
 
@@ -29,8 +29,14 @@ def test_default_and_quick_beds_are_shipped_for_the_current_code(lith, ratios):
     with np.load(f) as z:
         xyzr = z["xyzr"]
     assert xyzr.shape == (meta["n_spheres"], 4)
-    assert np.allclose(xyzr[:, 3].mean(), bed["d_m"] / 2, rtol=0.05)
-    assert (xyzr[:, 2] + xyzr[:, 3]).max() <= bed["depth_m"] * 1.01
+    fine = xyzr[:, 3] < 0.375 * bed.get("base_d_m", 2 * bed["d_m"])   # radii: a coarser base's grains are twice the bed's
+    assert np.allclose(xyzr[fine, 3].mean(), bed["d_m"] / 2, rtol=0.05)
+    if "base_d_m" in bed:   # the base's grains below the bed's
+        assert np.allclose(xyzr[~fine, 3].mean(), bed["base_d_m"] / 2, rtol=0.05)
+        assert np.median(xyzr[~fine, 2]) < bed["base_depth_m"] < np.median(xyzr[fine, 2])
+    else:
+        assert fine.all()
+    assert (xyzr[:, 2] + xyzr[:, 3]).max() <= (bed["depth_m"] + bed.get("base_depth_m", 0.0)) * 1.01
 
 
 def test_fresh_cache_takes_the_shipped_bed_without_settling(tmp_path):

@@ -132,7 +132,8 @@ def shipped_dir(repo_root: Path | None = None) -> Path:
 #: the reference beds shipped in data/beds: (bed_size_ratio, bed_extent_factor, bed_depth_factor)
 #: of the rockfall scene's defaults (the grid's D/10 ground), of data/sweeps/quick.toml (the same
 #: bed on its D/4 ground) and the tests' small bed (D/4, 4 D x 0.5 D), bed_seed 0, every lithology
-SHIPPED = ((10.0, 3.0, 1.0), (4.0, 3.0, 1.0), (4.0, 4.0, 0.5))
+SHIPPED = ((10.0, 3.0, 1.0), (4.0, 3.0, 1.0), (4.0, 4.0, 0.5),
+           (10.0, 3.0, 1.0, 1.0))   # (bed_size_ratio, extent, depth[, base depth]): the last on a coarser base
 
 
 def _install_shipped(key: str, work: Path, repo_root: Path | None) -> bool:
@@ -161,9 +162,9 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for lith in lithologies:
-        for ratio, extent, depth in ratios:
-            p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent,
-                             bed_depth_factor=depth).to_params(repo_root)
+        for ratio, extent, depth, *base in ratios:
+            p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent, bed_depth_factor=depth,
+                             bed_base_depth_factor=base[0] if base else 0.0).to_params(repo_root)
             ref = reference_bed(p["bed"])
             mat = load_material(lith).to_dict()
             path = ensure_bed(ref, mat, cache_dir, progress=progress, repo_root=repo_root, use_shipped=False)
@@ -172,7 +173,8 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
                 np.savez_compressed(out / f"{key}.npz", xyzr=np.array(z["xyzr"]))
             meta = json.loads(Path(str(path) + ".json").read_text())
             meta.update({"lithology": lith, "material": {k: mat[k] for k in MATERIAL_KEYS},
-                         "ratios": {"bed_size_ratio": ratio, "bed_extent_factor": extent, "bed_depth_factor": depth},
+                         "ratios": {"bed_size_ratio": ratio, "bed_extent_factor": extent, "bed_depth_factor": depth,
+                                    **({"bed_base_depth_factor": base[0]} if base else {})},
                          "units": "xyzr: x, y, z, radius in m (reference bed of 0.1 m spheres)"})
             (out / f"{key}.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
             written += [out / f"{key}.npz", out / f"{key}.json"]
