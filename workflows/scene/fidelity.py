@@ -14,7 +14,8 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   +14.2 % (h 50 m) and +15.7 % (h 200 m) against 2 D (medians of three seeds, +3 to +39 %); 2 D
   costs 3 to 6 times the CPU. The same 2 D bed with its lower half of grains twice as coarse
   (``bed_base_depth_factor`` 1) is within 10 % of it on every seed (medians +1.1 and +2.0 %) at
-  1.0 to 1.4 times the 1 D bed's CPU: the lever, not yet the default (its beds are not shipped);
+  1.0 to 1.4 times the 1 D bed's CPU. On the quick study's D/4 ground 1 D is +17 / +20 % (h 16.5 /
+  60 m, four seeds) and the base, settled too thick in so narrow a box, is worse: not the default;
 * rigid walls (``"omitted"``): absorbing walls move E1 by -3.7 %;
 * time step 0.3 of the P-wave step: +5.1 % against 0.15;
 * breakage callback every step: 5 steps move E1 by +2.2 %;
