@@ -97,7 +97,13 @@ def _no_processes_left(out, names):
 
 @pytest.mark.slow
 def test_killed_sweep_resumes_without_repeating_completed_runs(tmp_path):
-    sf = _sweep_file(tmp_path, [1.0, 2.0, 3.0, 4.0])
+    # the point in flight at the SIGTERM (the second, with one worker) simulates 10 times longer, so that
+    # it cannot finish between the lock seen here and the stop on a loaded machine (seen once in CI)
+    sf = _sweep_file(tmp_path, [1.0, 2.0, 3.0, 4.0], extra=textwrap.dedent("""\
+        [[override]]
+        match = { height_m = 2.0 }
+        fidelity = { max_time_s = 0.1 }
+        """))
     names = [p.name for p in load_sweep(sf).points()]
     out = tmp_path / "out"
 
