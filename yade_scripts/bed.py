@@ -108,7 +108,7 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     r_min = min(r for _, r in sp)
     # YADE's unbalanced force leaves gravity out, so a cloud still falling looks balanced: a layered
     # bed first lets its top cloud land (1.5 x its fall time). A one-layer bed's settling is unchanged.
-    t_land_s = 1.5 * math.sqrt(2.0 * z0 / g) if len(layers) > 1 else 0.0
+    t_land_s = 1.5 * math.sqrt(2.0 * z0 / g) if len(layers) > 1 and g > 0 else 0.0
     while True:
         O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
         if factor == 1e-3 and t_land_s > 0:
