@@ -49,7 +49,7 @@ from .piece_counts import fines_pieces_at_least, largest_piece_m3
 __all__ = ["QUANTITIES", "LARGE_PIECE_FRACTION", "CLASS_RATIO", "fines_volume_below", "fines_log_sum",
            "rbsd_exponent", "member_quantities", "field_exponent", "field_fines_share", "field_bands",
            "compare_members", "verdict", "verdict_line", "COMPARISON_COLUMNS", "write_comparison_csv",
-           "no_breakage_blocks", "all_fines_blocks", "surrogate_members", "flat_comparison"]
+           "no_breakage_blocks", "all_fines_blocks", "surrogate_members", "replicate_members", "flat_comparison"]
 
 #: the four quantities, in the order of the table
 QUANTITIES = ("large_pieces", "rbsd_exponent", "fines_share", "largest_ratio")
@@ -146,8 +146,13 @@ def surrogate_members(event: FieldEvent, histories_by_ibsd: list, mat, law, min_
     """(a)-(d) of every simulated event of the field surrogate (``field_surrogate.replicate_blocks``, same
     arguments and so the same draws as its ``simulate_event``): one dict per IBSD and replicate."""
     kw = {} if t10_rule is None else {"t10_rule": t10_rule}
-    return [member_quantities(event, blocks) for _, _, blocks, _ in replicate_blocks(
-        histories_by_ibsd, mat, law, min_fragment_fraction, n_replicates, seed=seed, strengths=strengths, **kw)]
+    return replicate_members(event, replicate_blocks(histories_by_ibsd, mat, law, min_fragment_fraction, n_replicates,
+                                                     seed=seed, strengths=strengths, **kw))
+
+
+def replicate_members(event: FieldEvent, replicates) -> list:
+    """(a)-(d) of each simulated event of ``replicates`` (``field_surrogate.replicate_blocks``' items)."""
+    return [member_quantities(event, blocks) for _, _, blocks, _ in replicates]
 
 
 # --------------------------------------------------------------------------- Table 1's side

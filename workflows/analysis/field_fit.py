@@ -240,8 +240,7 @@ def fit_field(records: dict, families=DEFAULT_FAMILIES, n_replicates: int = DEFA
         pass over the replicates simulate_event draws (the same draws, so the same events)."""
         reps = list(replicate_blocks([blocks for _, blocks in records[n]], load_material(evs[n].lithology), law,
                                      min_fragment_fraction, n_replicates, seed, t10_rule))
-        return (outcomes_of(reps, float(evs[n].min_measured_volume_m3)),
-                [fcmp.member_quantities(evs[n], blocks) for _, _, blocks, _ in reps])
+        return outcomes_of(reps, float(evs[n].min_measured_volume_m3)), fcmp.replicate_members(evs[n], reps)
 
     fits, held = {}, []
     names = list(records)

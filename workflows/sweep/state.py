@@ -208,29 +208,7 @@ def _zombie(pid: int) -> bool:
 
 def point_state(sweep_dir, name: str) -> tuple[str, str]:
     """(state, reason) of the point ``name`` in ``sweep_dir``; see the module docstring."""
-    run_dir = runs_dir(sweep_dir) / name
-    lock = lock_state(sweep_dir, name)
-    if lock == "held":
-        return RUNNING, "held by a live sweep process"
-    info = read_run_json(run_dir)
-    status = (info or {}).get("status")
-    if status in KEPT_STATUSES:      # completed, or cut by the time guard: finished either way
-        bad = check_outputs(run_dir)
-        if bad is None:
-            return COMPLETED, ""
-        if lock == "stale":
-            return INTERRUPTED, f"sweep stopped while writing outputs ({bad})"
-        return INVALID, bad
-    if lock == "stale":
-        return INTERRUPTED, "the sweep that ran it was stopped during the run"
-    if info is None:
-        if run_dir.exists() and any(run_dir.iterdir()):
-            return INTERRUPTED, "run directory without a readable run.json"
-        return MISSING, ""
-    if status == "failed":
-        return FAILED, str(info.get("message") or info.get("error") or f"exit code {info.get('exit_code')}")
-    # "running" (or anything else) with no live lock holder: interrupted
-    return INTERRUPTED, f"run.json says {status!r} but no sweep process holds it"
+    return _point_state(sweep_dir, name)[:2]
 
 
 def result_state(sweep_dir, name: str) -> tuple[str, str]:
@@ -238,10 +216,37 @@ def result_state(sweep_dir, name: str) -> tuple[str, str]:
     the time guard stopped (run.json ``status = "cut"``) is :data:`CUT`, not :data:`COMPLETED`.
     The sweep counts a cut run as finished (it is not run again); an analysis counts it apart and
     rests nothing on it (issue 24: no published result rests on a cut run)."""
-    state, reason = point_state(sweep_dir, name)
-    if state == COMPLETED and (read_run_json(runs_dir(sweep_dir) / name) or {}).get("status") == "cut":
+    state, reason, status = _point_state(sweep_dir, name)
+    if state == COMPLETED and status == "cut":
         return CUT, "stopped by the time guard before the run's end"
     return state, reason
+
+
+def _point_state(sweep_dir, name: str) -> tuple[str, str, str | None]:
+    """(state, reason, run.json's status) of the point ``name``: one read of its run directory."""
+    run_dir = runs_dir(sweep_dir) / name
+    lock = lock_state(sweep_dir, name)
+    if lock == "held":
+        return RUNNING, "held by a live sweep process", None
+    info = read_run_json(run_dir)
+    status = (info or {}).get("status")
+    if status in KEPT_STATUSES:      # completed, or cut by the time guard: finished either way
+        bad = check_outputs(run_dir)
+        if bad is None:
+            return COMPLETED, "", status
+        if lock == "stale":
+            return INTERRUPTED, f"sweep stopped while writing outputs ({bad})", status
+        return INVALID, bad, status
+    if lock == "stale":
+        return INTERRUPTED, "the sweep that ran it was stopped during the run", status
+    if info is None:
+        if run_dir.exists() and any(run_dir.iterdir()):
+            return INTERRUPTED, "run directory without a readable run.json", status
+        return MISSING, "", status
+    if status == "failed":
+        return FAILED, str(info.get("message") or info.get("error") or f"exit code {info.get('exit_code')}"), status
+    # "running" (or anything else) with no live lock holder: interrupted
+    return INTERRUPTED, f"run.json says {status!r} but no sweep process holds it", status
 
 
 # ----------------------------------------------------------------------------- manifest
