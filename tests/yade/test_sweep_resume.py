@@ -107,18 +107,34 @@ def test_killed_sweep_resumes_without_repeating_completed_runs(tmp_path):
     names = [p.name for p in load_sweep(sf).points()]
     out = tmp_path / "out"
 
-    # 1. SIGTERM (a user's kill, a batch system's stop) after the first run completed
+    # 1. SIGTERM (a user's kill, a batch system's stop) after the first run completed. What is true
+    # whenever the signal lands (an observer starved on a loaded machine may send it late, after the
+    # next point finished too, as in two CI runs): every point booked completed ended by itself (exit
+    # code 0, outputs valid), the one in flight is interrupted, and nothing after it was started
     proc = _start(sf, out, "--workers", "1")
+    t_start = time.monotonic()
     first = _wait_for_completed(proc, out, names, 1)
+    t_first = time.monotonic()
     _wait_for_lock(out, set(names) - set(first))  # the next point is in flight
+    t_signal = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     text = proc.communicate(timeout=60)[0]
     assert proc.returncode == 128 + signal.SIGTERM, text   # 143: stopped by SIGTERM (docs/architecture.md)
     _no_processes_left(out, names)  # the in-flight YADE process was killed with the sweep
     rows = _points_csv(out)
-    assert [n for n in names if rows[n]["status"] == "completed"] == first, (first, rows, text)
+    seen = (f"first completion seen at {t_first - t_start:.1f} s, a lock at {t_signal - t_start:.1f} s "
+            f"(the signal); rows {rows}; output {text}")
+    done = [n for n in names if rows[n]["status"] == "completed"]
     in_flight = [n for n in names if rows[n]["status"] == "interrupted"]
-    assert len(in_flight) == 1, rows
+    assert set(first) <= set(done) and len(in_flight) == 1, seen
+    assert names.index(in_flight[0]) == len(done), seen      # points run in order, one at a time
+    assert all(rows[n]["status"] == "missing" for n in names[len(done) + 1:]), seen
+    for n in done:   # a killed run is never booked completed
+        info = json.loads((st.runs_dir(out) / n / "run.json").read_text())
+        assert info["status"] == "completed" and info["exit_code"] == 0, (n, info, seen)
+    killed = json.loads((st.runs_dir(out) / in_flight[0] / "run.json").read_text())
+    assert killed["status"] == "interrupted", (killed, seen)
+    first = done
     stamps = {n: _stamp(out, n) for n in first}
 
     # 2. SIGKILL (no clean-up at all) after one more run completed: its YADE child is orphaned

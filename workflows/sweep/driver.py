@@ -21,6 +21,7 @@ import sys
 import threading
 import time
 import traceback
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from ..core.signals import Interrupted
 from ..run.rundir import KEPT_STATUSES, check_outputs, read_run_json
 from ..run.runner import run_scene
 from . import state as st
-from .executors import LocalExecutor
+from .executors import WAKE_S, LocalExecutor
 from .sweepfile import Sweep, SweepPoint
 
 
@@ -397,6 +398,11 @@ def _after_run(hook, run_dir, followups: list, stream) -> None:
 def _wait_followups(followups: list, stream) -> None:
     for run_dir, fut in followups:
         try:
-            fut.result()
+            while True:   # woken every WAKE_S s, so that a signal's handler runs in the main thread
+                try:
+                    fut.result(timeout=WAKE_S)
+                    break
+                except FutureTimeout:
+                    continue
         except Exception as exc:
             print(f"warning: after-run step for {run_dir}: {type(exc).__name__}: {exc}", file=stream)

@@ -60,6 +60,14 @@ def _alive(proc) -> bool:
         return False
 
 
+#: how often the local pool's wait wakes to let the main thread run a signal handler (s). Python runs
+#: handlers in the main thread only, between bytecodes; a signal the kernel hands to another thread (a
+#: worker reading its YADE process's output) does not wake a main thread blocked in a lock wait, which
+#: then stopped only when a run finished (a stopped study went on for 8 min; twice in CI a SIGTERM took
+#: effect only after the run in flight had completed). tests/host/test_executor_stop.py
+WAKE_S = 0.25
+
+
 class LocalExecutor:
     """Run points on this machine, ``workers`` at a time (default: one per core)."""
 
@@ -96,7 +104,7 @@ class LocalExecutor:
                     break
                 pending.add(self._pool.submit(task_fn, t, str(sweep_dir), self.stop_event))
             while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                done, _ = wait(pending, timeout=WAKE_S, return_when=FIRST_COMPLETED)
                 for f in done:
                     pending.discard(f)
                     yield f.result()
