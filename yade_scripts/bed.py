@@ -4,10 +4,11 @@ The bed is a square box of side ``extent_m`` and depth ``depth_m`` filled with s
 mean diameter ``d_m`` (uniform radius spread of +-``polydispersity``), of the lithology's
 material (ViscElMat: E, rho, friction, restitution), on a fixed bottom wall.
 
-On a coarser base (``base_d_m``, ``base_depth_m``): the base's cloud settles first, the bed's
-above it, and the top is trimmed at ``base_depth_m + depth_m``; the base's grains are at least
-twice the bed's, too large for them to fall through its pores (the throat of a dense packing
-passes a sphere of 0.15 of its grains' radius).
+On a coarser base (``base_d_m``, ``base_depth_m``): the base's cloud settles and is trimmed at
+``base_depth_m``, then the bed's cloud settles on it and the top is trimmed at ``base_depth_m +
+depth_m``; the base's grains are at least
+twice the bed's (the throat of a dense packing passes a sphere of 0.15 of its grains' radius; the
+soft settling still lets a few in: on the D/10 ground 5 % of the bed's grains sit in the base's top half).
 
 Settling (:func:`settle`, run once per set of bed parameters by ``bed_settle.py``, then
 cached by the host): a random loose cloud (``SpherePack.makeCloud``, seeded) twice the
@@ -45,6 +46,10 @@ from . import ground
 from .contact import bed_material
 
 BED_ALGORITHM_VERSION = 2   # part of the cache key (workflows/run/bedcache.py): bump when settling changes
+#: part of the cache key of a bed on a coarser base only (a one-layer bed keeps its key): 2 = the base
+#: settles and is trimmed at its depth before the bed's cloud falls on it (1 = both clouds at once,
+#: which left the base 14 % too thick at D/10 and 2 D of D/2 grains where 1 D was asked at D/4)
+BASE_SETTLE_VERSION = 2
 
 
 def _walls(O, mat, extent_m: float, lateral: bool, bottom_mask: int = 1, lateral_mask: int = 1) -> list[int]:
@@ -83,20 +88,10 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     if bed.get("base_depth_m"):   # a coarser base under the bed: it settles first, the bed's grains on it
         layers.append((bed["base_d_m"], bed["base_depth_m"]))
         H = H + bed["base_depth_m"]
-    sp, z0 = [], 0.0
-    for k, (dk, hk) in enumerate(reversed(layers)):   # each layer's loose cloud above the one below
-        cloud = pack.SpherePack()
-        n_target = int(math.ceil(1.05 * 0.62 * L * L * hk / (math.pi / 6.0 * dk ** 3)))
-        cloud.makeCloud(minCorner=(-L / 2, -L / 2, z0), maxCorner=(L / 2, L / 2, z0 + 2.4 * hk), rMean=dk / 2.0,
-                        rRelFuzz=bed["polydispersity"], num=n_target, periodic=False, seed=int(bed["seed"]) + k)
-        sp += list(cloud)
-        z0 += 2.4 * hk + dk
     factor = 1e-3
     params["material"]["young_pa"] = E * factor
     mat = bed_material(params, O)
     _walls(O, mat, L, lateral=True)
-    for c, r in sp:
-        O.bodies.append(utils.sphere(c, r, material=mat))
     O.engines = [
         ForceResetter(),
         InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb()]),
@@ -104,28 +99,43 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
                         [Ip2_ViscElMat_ViscElMat_ViscElPhys()], [Law2_ScGeom_ViscElPhys_Basic()]),
         NewtonIntegrator(gravity=(0, 0, -g), damping=0.3),
     ]
-    steps = 0
-    r_min = min(r for _, r in sp)
-    # YADE's unbalanced force leaves gravity out, so a cloud still falling looks balanced: a layered
-    # bed first lets its top cloud land (1.5 x its fall time). A one-layer bed's settling is unchanged.
-    t_land_s = 1.5 * math.sqrt(2.0 * z0 / g) if len(layers) > 1 and g > 0 else 0.0
-    while True:
+    steps, r_min, z_top, top_k = 0, math.inf, 0.0, 0.0
+    for k, (dk, hk) in enumerate(reversed(layers)):   # bottom up: each layer settles and is trimmed on the one below
+        # a layer above a base also fills the base's rough top (valleys about half a base grain deep)
+        h_fill = top_k + hk - z_top + (0.5 * layers[-k][0] if k > 0 else 0.0)
+        top_k += hk
+        cloud = pack.SpherePack()
+        n_target = int(math.ceil(1.05 * 0.62 * L * L * h_fill / (math.pi / 6.0 * dk ** 3)))
+        cloud.makeCloud(minCorner=(-L / 2, -L / 2, z_top), maxCorner=(L / 2, L / 2, z_top + 2.4 * h_fill),
+                        rMean=dk / 2.0, rRelFuzz=bed["polydispersity"], num=n_target, periodic=False,
+                        seed=int(bed["seed"]) + k)
+        for c, r in cloud:
+            O.bodies.append(utils.sphere(c, r, material=mat))
+            r_min = min(r_min, r)
         O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
-        if factor == 1e-3 and t_land_s > 0:
-            n_land = int(math.ceil(t_land_s / O.dt))
+        # YADE's unbalanced force leaves gravity out, so a cloud still falling looks balanced: a layered
+        # bed's cloud first lands (1.5 x its fall time). A one-layer bed's settling is unchanged.
+        if len(layers) > 1 and g > 0:
+            n_land = int(math.ceil(1.5 * math.sqrt(2.0 * (2.4 * h_fill + dk) / g) / O.dt))
             O.run(n_land, True)
             steps += n_land
-        steps += _relax(O, 400000 if factor == 1e-3 else 5000)
+        steps += _relax(O, 400000)
         print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
-        if factor == 1e-3:   # trim the top once settled soft, then stiffen
-            for b in list(O.bodies):
-                if b is not None and b.dynamic and b.state.pos[2] + b.shape.radius > H:
-                    O.bodies.erase(b.id)
-        if factor >= 1.0:
-            break
+        # trim the layer once settled soft: the top flat (no sphere above the bed's depth); a base by its
+        # grains' centres, so that its surface lies about its depth, not a grain lower (a base of D/2 grains
+        # 1 D deep, trimmed flat, kept 50 of its grains and let the bed's grains through to the floor)
+        base = k < len(layers) - 1
+        for b in list(O.bodies):
+            if b is not None and b.dynamic and b.state.pos[2] + (0.0 if base else b.shape.radius) > top_k:
+                O.bodies.erase(b.id)
+        z_top = max(b.state.pos[2] + b.shape.radius for b in O.bodies if b is not None and b.dynamic)
+    while factor < 1.0:   # then stiffen by factors of 10 up to E, relaxing after each
         factor *= 10.0
         mat.young = E * factor
         O.interactions.clear()
+        O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
+        steps += _relax(O, 5000)
+        print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
     xyzr = np.array([[b.state.pos[0], b.state.pos[1], b.state.pos[2], b.shape.radius]
                      for b in O.bodies if b is not None and b.dynamic], dtype=float)
     top = float((xyzr[:, 2] + xyzr[:, 3]).max())

@@ -99,7 +99,9 @@ def test_engine_is_checked_in_sweep_files_and_on_the_command_line(tmp_path, caps
 
 
 def test_the_default_engine_leaves_the_run_identity_as_it_was():
-    spec = RockfallSpec("limestone", 0.5, 16.5, seed=1)
+    # a run as made before the later fields existed (on a rigid floor: no coarser base)
+    spec = RockfallSpec("limestone", 0.5, 16.5, seed=1, bed_base_depth_factor=0.0)
+    assert params_hash(spec_identity(RockfallSpec("limestone", 0.5, 16.5, seed=1))) != params_hash(spec_identity(spec))
     later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_grain_factor")
     without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in later}
     assert spec_identity(spec) == {"scene": "rockfall", "params": _canonical(without)}

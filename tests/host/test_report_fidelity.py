@@ -18,10 +18,16 @@ def test_a_parameter_fitted_elsewhere_is_reported(monkeypatch):
 
 
 def test_one_fitted_at_the_one_fidelity_is_not(monkeypatch):
-    f = DEFAULT_FIDELITY
-    monkeypatch.setattr(report, "load_material", lambda lith: _material(
-        {"bed_extent_D": f.bed_extent_D, "bed_depth_D": f.bed_depth_D, "min_fragment_D": f.min_fragment_D}))
+    monkeypatch.setattr(report, "load_material", lambda lith: _material(DEFAULT_FIDELITY.as_dict()))
     assert report.fitted_elsewhere_lines(["limestone"]) == []
+
+
+def test_a_setting_added_since_the_fit_is_a_departure(monkeypatch):
+    """A fit recorded before the coarser base existed was made on a rigid floor: not silently equal."""
+    before = {k: v for k, v in DEFAULT_FIDELITY.as_dict().items() if not k.startswith("bed_base")}
+    monkeypatch.setattr(report, "load_material", lambda lith: _material(before))
+    (line,) = report.fitted_elsewhere_lines(["limestone"])
+    assert "bed_base_depth_D not recorded (now 2.0)" in line
 
 
 def test_no_recorded_fidelity_is_not_taken_for_the_one(monkeypatch):

@@ -54,7 +54,7 @@ BASE_CASES = [
     C("run-set-bed-extent-0.5", "bounds", RUN1 + ["--set", "bed_extent_factor=0.5"], "bed_extent_factor must be >= 1"),
     C("run-set-bed-depth-0.1", "bounds", RUN1 + ["--set", "bed_depth_factor=0.1"], "bed_depth_factor must be >= 0.2"),
     C("run-bed-of-25-million-spheres", "bounds", RUN1 + ["--set", "bed_size_ratio=40", "--set", "bed_extent_factor=20"],
-      "bed_size_ratio, bed_extent_factor and bed_depth_factor", "more than 1,000,000"),
+      "bed_size_ratio, bed_extent_factor, bed_depth_factor and bed_base_depth_factor", "more than 1,000,000"),
     C("run-set-min-fragment-1e-5", "bounds", RUN1 + ["--set", "min_fragment_size_m=1e-5"],
       "--set min_fragment_size_m=1e-05", "must be >= 0.01"),
     C("run-set-max-time-100", "bounds", RUN1 + ["--set", "max_time_s=100"], "--set max_time_s=100",

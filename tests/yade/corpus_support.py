@@ -41,6 +41,7 @@ REAL_SWEEP = textwrap.dedent("""\
     bed_size_ratio = 4.0
     bed_extent_factor = 2.0
     bed_depth_factor = 0.5
+    bed_base_depth_factor = 0.0
     max_time_s = 0.0013
     end_criterion = "max_time"
     min_fragment_size_m = 0.04
@@ -50,7 +51,7 @@ REAL_SWEEP = textwrap.dedent("""\
     """)
 #: `rockfrag run` options that give the real run's spec (a run into it without --force is kept or refused)
 REAL_RUN = ["run", "rockfall", "--lithology", "limestone", "--block-size", "0.2", "--height", "10", "--seed", "1",
-            "--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=2.0", "--set", "bed_depth_factor=0.5",
+            "--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=2.0", "--set", "bed_depth_factor=0.5", "--set", "bed_base_depth_factor=0",
             "--set", "max_time_s=0.0013", "--set", 'end_criterion="max_time"', "--set", "min_fragment_size_m=0.04", "--set", "vtk_frames=0",
             "--set", "breakage_enabled=true", "--set", 'size_law="vogel_peukert"', "--quiet", "--no-figures"]
 

@@ -29,7 +29,7 @@ if shutil.which("yade") is None:  # pragma: no cover
     pytest.fail("yade is not installed: run bash .ci/setup", pytrace=False)
 
 SCENE = dict(breakage_enabled=True, min_fragment_size_m=0.1, bed_size_ratio=4.0, bed_extent_factor=2.0,
-             bed_depth_factor=0.5, vtk_frames=4)
+             bed_depth_factor=0.5, bed_base_depth_factor=0.0, vtk_frames=4)
 #: the defaults before: the whole impact one event, its t10 beyond the strength, the run ended once nothing can break
 OLD = dict(event_rule="impact", t10_rule="beyond_strength", end_criterion="impact_over")
 

@@ -76,7 +76,7 @@ def test_rockfall_scene_200m_4m_hs_sandstone(tmp_path):
     """
     spec = RockfallSpec(lithology="hs_sandstone", block_size_m=4.0, height_m=200.0, seed=1, breakage_enabled=True,
                         breakage_period_steps=1, min_fragment_size_m=0.8, vtk_frames=2,
-                        bed_size_ratio=5.0, bed_extent_factor=2.0, bed_depth_factor=0.5)
+                        bed_size_ratio=5.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0)
     res = run_scene(spec, tmp_path / "rf", timeout_s=3000)
     assert res.status == "completed", res.message
     v = spec.impact_velocity_m_per_s()

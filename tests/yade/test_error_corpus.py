@@ -147,10 +147,10 @@ def test_a_full_disk_gives_one_line_and_leaves_no_temporary_file(case_id, argv, 
 
 
 # --------------------------------------------------------------------------- signals
-SLOW = ["--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=4.0", "--set", "bed_depth_factor=0.5",
+SLOW = ["--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=4.0", "--set", "bed_depth_factor=0.5", "--set", "bed_base_depth_factor=0",
         "--set", "max_time_s=0.2", "--set", 'end_criterion="max_time"', "--set", "vtk_frames=0"]
 SLOW_SWEEP = SWEEP_OK.replace("[0.5]", "[0.2]") + ("[fidelity]\nbed_size_ratio = 4.0\nbed_extent_factor = 4.0\n"
-                                                    "bed_depth_factor = 0.5\nmax_time_s = 0.2\nend_criterion = \"max_time\"\nvtk_frames = 0\n")
+                                                    "bed_depth_factor = 0.5\nbed_base_depth_factor = 0.0\nmax_time_s = 0.2\nend_criterion = \"max_time\"\nvtk_frames = 0\n")
 SIGNALS = [("run-SIGTERM", "run", signal.SIGTERM), ("run-SIGHUP", "run", signal.SIGHUP),
            ("sweep-SIGTERM", "sweep", signal.SIGTERM), ("sweep-SIGHUP", "sweep", signal.SIGHUP)]
 

@@ -31,7 +31,7 @@ def run(request, tmp_path_factory):
     """The tiny rockfall of tests/yade/test_vtk_series.py (limestone 0.3 m from 20 m onto a D/4 bed),
     ended by the time guard so that the frame is written while the fragments fly."""
     spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.03,
-                        size_law="vogel_peukert", bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5,
+                        size_law="vogel_peukert", bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0,
                         max_time_s=0.02, vtk_frames=4, end_criterion="max_time", **REPRESENTATIONS[request.param])
     res = run_scene(spec, tmp_path_factory.mktemp("export") / "run", timeout_s=300)
     assert res.status in ("completed", "cut"), (res.message, (res.run_dir / "log.txt").read_text()[-3000:])

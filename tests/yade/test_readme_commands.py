@@ -98,7 +98,7 @@ COMMAND_LINES = readme_command_lines(README.read_text(encoding="utf-8"))
 
 #: a D/4 bed 4 D square and 0.5 D deep: the quick preset's ratios, whose settled beds are shipped
 #: (data/beds), so no run here settles a bed
-QUICK_BED = ["--set", "bed_size_ratio=4", "--set", "bed_extent_factor=4", "--set", "bed_depth_factor=0.5"]
+QUICK_BED = ["--set", "bed_size_ratio=4", "--set", "bed_extent_factor=4", "--set", "bed_depth_factor=0.5", "--set", "bed_base_depth_factor=0"]
 #: a rockfall of 0.01 s of simulated time, its intended end (a run to rest takes minutes here)
 SHORT_ROCKFALL = ["--set", "end_criterion=max_time", "--set", "max_time_s=0.01"]
 #: one tiny block for the field commands (d_eq 0.12 m), in the workspace
@@ -119,6 +119,7 @@ breakage_enabled = true
 bed_size_ratio = 4.0
 bed_extent_factor = 4.0
 bed_depth_factor = 0.5
+bed_base_depth_factor = 0.0
 end_criterion = "max_time"
 max_time_s = 0.01
 """

@@ -31,7 +31,7 @@ WIDTH = 640
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
-                        bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.02, vtk_frames=16,
+                        bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, max_time_s=0.02, vtk_frames=16,
                         end_criterion="max_time")
     res = run_scene(spec, tmp_path_factory.mktemp("render") / "run", timeout_s=300)
     assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
@@ -181,7 +181,7 @@ def test_render_command(run, tmp_path, capsys):
 def test_rockfrag_run_writes_the_pictures_unless_told_not_to(tmp_path, capsys):
     from workflows.cli import main
 
-    tiny = ["--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=2.0", "--set", "bed_depth_factor=0.5",
+    tiny = ["--set", "bed_size_ratio=4.0", "--set", "bed_extent_factor=2.0", "--set", "bed_depth_factor=0.5", "--set", "bed_base_depth_factor=0",
             "--set", "max_time_s=0.004", "--set", 'end_criterion="max_time"', "--quiet"]
     base = ["run", "rockfall", "--lithology", "limestone", "--block-size", "0.2", "--height", "1", "--seed", "1"]
     assert main(base + ["--out", str(tmp_path / "a")] + tiny) == 0

@@ -28,7 +28,7 @@ pytestmark = pytest.mark.yade
 if shutil.which("yade") is None:  # pragma: no cover - CI installs yade (.ci/setup)
     pytest.fail("yade is not installed: run bash .ci/setup", pytrace=False)
 
-ROCKFALL = RockfallSpec("limestone", 0.2, 10.0, 1, bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5,
+ROCKFALL = RockfallSpec("limestone", 0.2, 10.0, 1, bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0,
                         max_time_s=0.0013, end_criterion="max_time", min_fragment_size_m=0.04, vtk_frames=0,
                         size_law="vogel_peukert")   # breaks at the first impact (the default law: not here)
 DROP_WEIGHT = DropWeightSpec("limestone", 0.02, 3.5, 1, min_fragment_size_m=0.007, vtk_frames=0)

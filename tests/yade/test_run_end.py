@@ -16,7 +16,7 @@ pytestmark = pytest.mark.yade
 if shutil.which("yade") is None:  # pragma: no cover
     pytest.fail("yade is not installed: run bash .ci/setup", pytrace=False)
 
-TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.05, breakage_enabled=True,
+TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, max_time_s=0.05, breakage_enabled=True,
             fragment_representation="clump", event_rule="impact", end_criterion="impact_over")
 
 

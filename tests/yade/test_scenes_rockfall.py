@@ -14,7 +14,7 @@ from workflows.scene.specs import RockfallSpec
 
 # the energy the block loses over a fixed 20 ms (the "max_time" end: with "impact_over" an elastic
 # run ends once the block has left the bed, yade_scripts/run_end.py)
-TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.02, end_criterion="max_time")
+TINY = dict(bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, max_time_s=0.02, end_criterion="max_time")
 
 
 @pytest.fixture(scope="module")

@@ -56,6 +56,7 @@ def test_two_sweeps_on_one_directory_both_finish_with_a_right_manifest(tmp_path)
         bed_size_ratio = 4.0
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
+        bed_base_depth_factor = 0.0
         max_time_s = 0.01
         end_criterion = "max_time"
         """))

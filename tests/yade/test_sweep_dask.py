@@ -29,7 +29,7 @@ def test_dask_local_cluster_matches_local(tmp_path):
         "sweep": {"name": "rf", "scene": "rockfall", "lithologies": ["limestone"], "timeout_s": 300},
         "grid": {"block_size_m": [0.2], "height_m": [1.5, 4.0]},
         "replicates": {"seeds": [3]},
-        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "max_time_s": 0.01,
+        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "bed_base_depth_factor": 0.0, "max_time_s": 0.01,
                      "end_criterion": "max_time"},
     })
     names = [p.name for p in sweep.points()]

@@ -43,6 +43,7 @@ def _sweep_file(tmp_path: Path, heights, extra: str = "") -> Path:
         bed_size_ratio = 4.0
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
+        bed_base_depth_factor = 0.0
         max_time_s = 0.01
         end_criterion = "max_time"
         """) + extra)

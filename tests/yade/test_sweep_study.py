@@ -26,7 +26,7 @@ def test_study_runs_analyses_reports_and_resumes(tmp_path):
         "sweep": {"name": "mini", "scene": "rockfall", "lithologies": ["limestone"], "timeout_s": 300},
         "grid": {"block_size_m": [0.2], "height_m": [1.0, 3.0]},
         "replicates": {"seeds": [1, 2]},
-        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "max_time_s": 0.01,
+        "fidelity": {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "bed_base_depth_factor": 0.0, "max_time_s": 0.01,
                      "end_criterion": "max_time"},
     })
     opts = AnalysisOptions(n_boot=50)

@@ -36,6 +36,7 @@ def test_exported_table_runs_under_yade_batch_like_rockfrag_sweep(tmp_path):
         bed_size_ratio = 4.0
         bed_extent_factor = 2.0
         bed_depth_factor = 0.5
+        bed_base_depth_factor = 0.0
         max_time_s = 0.01
         end_criterion = "max_time"
         """))

@@ -24,7 +24,7 @@ def runs(tmp_path_factory):
     for rule, u in (("pb", None), ("beyond_strength", None), ("given_0.05", 0.05), ("given_0.0501", 0.0501),
                     ("given_0.25", 0.25), ("record", 0.25)):
         spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
-                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, size_law_d0_m=0.024,
+                            bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, size_law_d0_m=0.024,
                             t10_rule="pb" if rule == "pb" else "beyond_strength", initial_strength=u,
                             breakage_record_only=rule == "record", event_rule="impact", end_criterion="impact_over")
         res = run_scene(spec, tmp / rule, timeout_s=600)

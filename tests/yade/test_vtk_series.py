@@ -22,7 +22,7 @@ FIELDS = ("id", "parent_id", "generation", "mass_kg", "d_eq_m", "volume_m3")
 def run(tmp_path_factory):
     spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.03,
                         fragment_representation="sphere", bed_size_ratio=4.0, bed_extent_factor=2.0,
-                        bed_depth_factor=0.5, max_time_s=0.02, vtk_frames=10,
+                        bed_depth_factor=0.5, bed_base_depth_factor=0.0, max_time_s=0.02, vtk_frames=10,
                         end_criterion="max_time")
     res = run_scene(spec, tmp_path_factory.mktemp("series") / "run", timeout_s=300)
     assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])
@@ -87,7 +87,7 @@ def clump_run(tmp_path_factory):
     """The same tiny rockfall with clump fragments (the rockfall's default representation)."""
     spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.03,
                         fragment_representation="clump", size_law="vogel_peukert", bed_size_ratio=4.0,
-                        bed_extent_factor=2.0, bed_depth_factor=0.5, max_time_s=0.02, vtk_frames=4,
+                        bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, max_time_s=0.02, vtk_frames=4,
                         end_criterion="max_time")
     res = run_scene(spec, tmp_path_factory.mktemp("clumps") / "run", timeout_s=300)
     assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])

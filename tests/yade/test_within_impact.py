@@ -19,7 +19,7 @@ from workflows.scene.specs import RockfallSpec
 
 def _run(tmp_path, rule):
     spec = RockfallSpec("limestone", 0.3, 20.0, 1, breakage_enabled=True, min_fragment_size_m=0.06,
-                        bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, event_rule=rule,
+                        bed_size_ratio=4.0, bed_extent_factor=2.0, bed_depth_factor=0.5, bed_base_depth_factor=0.0, event_rule=rule,
                         t10_rule="pb", end_criterion="impact_over")
     res = run_scene(spec, tmp_path / rule, timeout_s=600)
     assert res.status == "completed", (res.message, (res.run_dir / "log.txt").read_text()[-3000:])

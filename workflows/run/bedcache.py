@@ -67,6 +67,11 @@ def bed_key(bed: dict, material: dict, repo_root: Path | None = None) -> str:
     ident = {"bed": {k: bed[k] for k in sorted(keys)},
              "material": {k: material[k] for k in MATERIAL_KEYS},
              "algorithm_version": int(m.group(1))}
+    if any(k in bed for k in BASE_KEYS):   # how a layered bed settles: its own version
+        mb = re.search(r"^BASE_SETTLE_VERSION = (\d+)", src, re.M)
+        if not mb:
+            raise RuntimeError("yade_scripts/bed.py lacks BASE_SETTLE_VERSION")
+        ident["base_settle_version"] = int(mb.group(1))
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:20]
 
 
@@ -132,8 +137,10 @@ def shipped_dir(repo_root: Path | None = None) -> Path:
 #: the reference beds shipped in data/beds: (bed_size_ratio, bed_extent_factor, bed_depth_factor)
 #: of the rockfall scene's defaults (the grid's D/10 ground), of data/sweeps/quick.toml (the same
 #: bed on its D/4 ground) and the tests' small bed (D/4, 4 D x 0.5 D), bed_seed 0, every lithology
-SHIPPED = ((10.0, 3.0, 1.0), (4.0, 3.0, 1.0), (4.0, 4.0, 0.5),
-           (10.0, 3.0, 1.0, 1.0))   # (bed_size_ratio, extent, depth[, base depth]): the last on a coarser base
+#: (bed_size_ratio, extent, depth, base depth): the default bed (D/10, 3 D x 1 D on a 2 D base of D/5), the
+#: quick study's on its D/4 ground, and the same three beds on a rigid floor (base 0: the former defaults)
+SHIPPED = ((10.0, 3.0, 1.0, 2.0), (4.0, 3.0, 1.0, 2.0), (10.0, 3.0, 1.0, 0.0), (4.0, 3.0, 1.0, 0.0),
+           (4.0, 4.0, 0.5, 0.0), (4.0, 4.0, 0.5, 2.0))
 
 
 def _install_shipped(key: str, work: Path, repo_root: Path | None) -> bool:
@@ -174,7 +181,7 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
             meta = json.loads(Path(str(path) + ".json").read_text())
             meta.update({"lithology": lith, "material": {k: mat[k] for k in MATERIAL_KEYS},
                          "ratios": {"bed_size_ratio": ratio, "bed_extent_factor": extent, "bed_depth_factor": depth,
-                                    **({"bed_base_depth_factor": base[0]} if base else {})},
+                                    **({"bed_base_depth_factor": base[0]} if base and base[0] else {})},
                          "units": "xyzr: x, y, z, radius in m (reference bed of 0.1 m spheres)"})
             (out / f"{key}.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
             written += [out / f"{key}.npz", out / f"{key}.json"]

@@ -72,6 +72,8 @@ BOUNDS = {
                             "the spheres grow as its cube"),
     "bed_extent_factor": Bound(1.0, 50.0, "bed side / D: at least the block, at most 2.5x the paper's 20 D"),
     "bed_depth_factor": Bound(0.2, 20.0, "bed depth / D: 0.2 D holds two layers of D/10 spheres; 10x the paper's 2 D"),
+    "bed_base_depth_factor": Bound(0.0, 40.0, "depth of the bed's coarser base / D: 0 (none) up to twice the "
+                                   "bed's own limit (a field event's shared bed puts 2 D_max under a block of D_max / 20)"),
     "min_fragment_fraction": Bound(0.01, 1.0,
                                    "smallest fragment / rock size: every body's time step is proportional to the "
                                    "smallest fragment; 0.01 gives 100x smaller steps than the rock's"),

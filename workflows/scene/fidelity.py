@@ -10,12 +10,13 @@ parameter fitted at this fidelity is used only at it.
 Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
 
 * bed side 3 D: 9 and 15 D move E1 by +1.0 % (h 50 m) and -2.9 % (h 200 m) on a D/5 ground;
-* bed depth 1 D: within 9 % of 3 D on a D/5 ground, but not converged on the D/10 ground: E1
-  +14.2 % (h 50 m) and +15.7 % (h 200 m) against 2 D (medians of three seeds, +3 to +39 %); 2 D
-  costs 3 to 6 times the CPU. The same 2 D bed with its lower half of grains twice as coarse
-  (``bed_base_depth_factor`` 1) is within 10 % of it on every seed (medians +1.1 and +2.0 %) at
-  1.0 to 1.4 times the 1 D bed's CPU. On the quick study's D/4 ground 1 D is +17 / +20 % (h 16.5 /
-  60 m, four seeds) and the base, settled too thick in so narrow a box, is worse: not the default;
+* bed 1 D deep on a 2 D base of grains twice as coarse (``bed_base_depth_D``, ``bed_base_grain_factor``):
+  a 1 D bed on the rigid floor is not converged (E1 against 2 D: +14.2 / +15.7 % on the D/10 ground
+  at h 50 / 200 m, three seeds; against 3 D on the D/4 ground: +18.6 / +14.1 % at h 16.5 / 60 m,
+  16 pairs of bed and block seeds), and 2 D of fine grains costs 2 to 6 times the CPU. On the D/4
+  ground the bed on its 2 D base is within 10 % of 3 D of fine grains (medians +6.6 / +5.2 %) at
+  1.5 to 1.8 times the 1 D bed's CPU; a 1 D base is not enough there (+4.6 / +11.9 %). On the D/10
+  ground the 2 D base is within 10 % of 2 D on the three runs made (+6.4 % at 50 m; +0.9, +9.5 % at 200 m);
 * rigid walls (``"omitted"``): absorbing walls move E1 by -3.7 %;
 * time step 0.3 of the P-wave step: +5.1 % against 0.15;
 * breakage callback every step: 5 steps move E1 by +2.2 %;
@@ -37,7 +38,9 @@ class Fidelity:
     """The numerical settings of a rockfall run, relative to the block (or the event's largest)."""
 
     bed_extent_D: float            # bed side / D
-    bed_depth_D: float             # bed depth / D
+    bed_depth_D: float             # bed depth / D (of the ground's grains)
+    bed_base_depth_D: float        # depth of the coarser base under it / D (0: a rigid floor under the bed)
+    bed_base_grain_factor: float   # the base's grain / the bed's
     bed_far_field: str             # what bounds the bed (yade_scripts/far_field.py)
     timestep_safety: float         # fraction of the P-wave step
     breakage_period_steps: int     # breakage callback period
@@ -50,7 +53,8 @@ class Fidelity:
 
 
 #: the fidelity of every rockfall job (module docstring)
-DEFAULT_FIDELITY = Fidelity(bed_extent_D=3.0, bed_depth_D=1.0, bed_far_field="omitted", timestep_safety=0.3,
+DEFAULT_FIDELITY = Fidelity(bed_extent_D=3.0, bed_depth_D=1.0, bed_base_depth_D=2.0, bed_base_grain_factor=2.0,
+                            bed_far_field="omitted", timestep_safety=0.3,
                             breakage_period_steps=1, min_fragment_D=0.1, end_criterion="rest",
                             end_rest_speed_fraction=0.1)
 
@@ -58,14 +62,20 @@ DEFAULT_FIDELITY = Fidelity(bed_extent_D=3.0, bed_depth_D=1.0, bed_far_field="om
 def departures(fitted_at: dict | None, fidelity: Fidelity = DEFAULT_FIDELITY) -> dict:
     """The settings where a parameter's fitting fidelity (``fitted_at``: a provenance's
     ``fidelity`` table, data/materials.toml) differs from ``fidelity``: {name: (fitted, now)}.
-    No ``fidelity`` recorded: {"fidelity": ("not recorded", ...)}, never silently equal.
+    No ``fidelity`` recorded, or a setting missing from it (one added since), is a departure too:
+    never silently equal.
 
-    >>> departures({"bed_extent_D": 2.0, "bed_depth_D": 0.5, "min_fragment_D": 0.25})
-    {'bed_extent_D': (2.0, 3.0), 'bed_depth_D': (0.5, 1.0), 'min_fragment_D': (0.25, 0.1)}
-    >>> departures({"bed_extent_D": 3.0, "bed_depth_D": 1.0})
+    >>> departures({"bed_extent_D": 2.0, "bed_depth_D": 0.5, "min_fragment_D": 0.25})["bed_depth_D"]
+    (0.5, 1.0)
+    >>> departures({**DEFAULT_FIDELITY.as_dict(), "bed_base_depth_D": 0.0})
+    {'bed_base_depth_D': (0.0, 2.0)}
+    >>> departures(DEFAULT_FIDELITY.as_dict())
     {}
     """
     if not fitted_at:
         return {"fidelity": ("not recorded", "one fidelity")}
     now = fidelity.as_dict()
-    return {k: (v, now[k]) for k, v in fitted_at.items() if k in now and v != now[k]}
+    return {k: (fitted_at.get(k, "not recorded"), v) for k, v in now.items() if fitted_at.get(k, _MISSING) != v}
+
+
+_MISSING = object()

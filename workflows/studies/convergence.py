@@ -75,6 +75,8 @@ SCENES = (RefScene("limestone_D0.5_h6", "limestone", 0.5, 6.0),
 # lands on one (the middle of the centre copy, not on the seam between copies): 3, 9, 15 D wide
 LADDERS = (Ladder("bed_extent", (1, 3, 5), "impact", "bed_tiles"),
            Ladder("bed_depth_factor", (0.5, 1.0, 2.0, 3.0), "impact", "bed_depth_factor"),
+           # the coarser base under the bed's 1 D: none (a rigid floor) to 3 D
+           Ladder("bed_base_depth_factor", (0.0, 1.0, 2.0, 3.0), "impact", "bed_base_depth_factor"),
            Ladder("bed_far_field", ("omitted", "absorbing"), "impact", "bed_far_field"),
            Ladder("bed_extent_absorbing", (1, 3, 5), "impact", "bed_tiles", extra=(("bed_far_field", "absorbing"),)),
            Ladder("bed_depth_absorbing", (0.5, 1.0, 2.0, 3.0), "impact", "bed_depth_factor",

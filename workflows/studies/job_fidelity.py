@@ -30,6 +30,8 @@ from .validation import DEFAULT_MIN_FRAGMENT_FRACTION, event_points
 NUMERICAL = {
     "bed_extent_D": lambda s, D, ref: round(s.bed_extent_factor * s.bed_tiles * D / ref, 6),
     "bed_depth_D": lambda s, D, ref: round(s.bed_depth_factor * D / ref, 6),
+    "bed_base_depth_D": lambda s, D, ref: round(s.bed_base_depth_factor * D / ref, 6),
+    "bed_base_grain_factor": lambda s, D, ref: s.bed_base_grain_factor,
     "bed_far_field": lambda s, D, ref: s.bed_far_field,
     "timestep_safety": lambda s, D, ref: s.timestep_safety,
     "breakage_period_steps": lambda s, D, ref: s.breakage_period_steps,

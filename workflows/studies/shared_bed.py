@@ -36,8 +36,9 @@ def _exact_factor(d: float, target: float):
     return None
 
 
-def shared_bed_fidelity(d: float, bed_d_m: float, extent_m: float, depth_m: float) -> tuple:
-    """(block size, bed_size_ratio, bed_extent_factor, bed_depth_factor) giving exactly the shared bed.
+def shared_bed_fidelity(d: float, bed_d_m: float, extent_m: float, depth_m: float, base_depth_m: float = 0.0) -> tuple:
+    """(block size, bed_size_ratio, bed_extent_factor, bed_depth_factor, bed_base_depth_factor) giving
+    exactly the shared bed (its coarser base ``base_depth_m`` deep; 0: none).
 
     RockfallSpec derives its bed from D (d_bed = D / ratio, side = D * factor, ...),
     and beds are cached by the exact values: the factors are chosen so the
@@ -49,8 +50,9 @@ def shared_bed_fidelity(d: float, bed_d_m: float, extent_m: float, depth_m: floa
         r = _exact_divisor(cand, bed_d_m)
         fe = _exact_factor(cand, extent_m)
         fd = _exact_factor(cand, depth_m)
-        if r is not None and fe is not None and fd is not None:
-            return cand, r, fe, fd
+        fb = _exact_factor(cand, base_depth_m) if base_depth_m else 0.0
+        if r is not None and fe is not None and fd is not None and fb is not None:
+            return cand, r, fe, fd, fb
         cand = float(np.nextafter(cand, math.inf))
     raise ValueError(f"no exact shared-bed factors for block_size_m={d!r}")
 

@@ -71,6 +71,8 @@ VALIDATION_FIDELITY = {
     "bed_size_ratio": 5.0,                              # D_max / bed particle diameter (the ground; paper: 10)
     "bed_extent_factor": DEFAULT_FIDELITY.bed_extent_D,  # bed side / D_max
     "bed_depth_factor": DEFAULT_FIDELITY.bed_depth_D,    # bed depth / D_max
+    "bed_base_depth_factor": DEFAULT_FIDELITY.bed_base_depth_D,   # its coarser base's depth / D_max
+    "bed_base_grain_factor": DEFAULT_FIDELITY.bed_base_grain_factor,
 }
 #: default smallest simulated fragment, fraction of its block's D: the one fidelity's
 DEFAULT_MIN_FRAGMENT_FRACTION = DEFAULT_FIDELITY.min_fragment_D
@@ -157,8 +159,10 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
         d = float(d)
         f = dict(fid)
         if bed == "shared":
-            d, f["bed_size_ratio"], f["bed_extent_factor"], f["bed_depth_factor"] = shared_bed_fidelity(
-                d, d_bed, d_max * fid["bed_extent_factor"], d_max * fid["bed_depth_factor"])
+            (d, f["bed_size_ratio"], f["bed_extent_factor"], f["bed_depth_factor"],
+             f["bed_base_depth_factor"]) = shared_bed_fidelity(
+                d, d_bed, d_max * fid["bed_extent_factor"], d_max * fid["bed_depth_factor"],
+                d_max * fid.get("bed_base_depth_factor", 0.0))
             f["bed_free_zone_factor"] = min(f.get("bed_free_zone_factor", 2.0), f["bed_extent_factor"])
         if min_fragment_fraction is not None:
             if not (0 < min_fragment_fraction < 1):

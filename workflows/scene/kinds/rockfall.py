@@ -57,9 +57,9 @@ class RockfallSpec(SceneSpec):
     bed_extent_factor: float = _F.bed_extent_D   # bed side / D
     bed_depth_factor: float = _F.bed_depth_D     # bed depth / D
     # a coarser base under the bed (grains bed_base_grain_factor x the bed's, depth bed_base_depth_factor D;
-    # 0: none): the compliance of a deeper bed at a fraction of its spheres (docs/convergence.md)
-    bed_base_depth_factor: float = 0.0
-    bed_base_grain_factor: float = 2.0
+    # 0: none, a rigid floor under the bed): the compliance of a deeper bed at a fraction of its spheres
+    bed_base_depth_factor: float = _F.bed_base_depth_D
+    bed_base_grain_factor: float = _F.bed_base_grain_factor
     bed_far_field: str = _F.bed_far_field        # FAR_FIELDS: rigid walls at the extent, absorbing walls, or fixed spheres
     bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
     bed_tiles: int = 1                     # the bed is bed_tiles x bed_tiles copies of the settled bed side by side
@@ -106,13 +106,14 @@ class RockfallSpec(SceneSpec):
         bounds.check("bed_extent_factor", self.bed_extent_factor)
         bounds.check("bed_depth_factor", self.bed_depth_factor)
         bounds.check_count("bed_tiles", self.bed_tiles)
-        check_number("bed_base_depth_factor", self.bed_base_depth_factor, lo=0.0, hi=10.0)
-        if self.bed_base_depth_factor > 0:   # too coarse for the bed's grains to fall through, at most D / 2
-            check_number("bed_base_grain_factor", self.bed_base_grain_factor, lo=2.0, hi=self.bed_size_ratio / 2.0)
+        bounds.check("bed_base_depth_factor", self.bed_base_depth_factor)
+        if self.bed_base_depth_factor > 0:   # too coarse for the bed's grains to fall through
+            check_number("bed_base_grain_factor", self.bed_base_grain_factor, lo=2.0, hi=10.0)
         n_bed = self.bed_sphere_count()
         if n_bed > bounds.MAX_BED_SPHERES:
-            raise ValueError(f"bed_size_ratio, bed_extent_factor and bed_depth_factor ({self.bed_size_ratio:g}, "
-                             f"{self.bed_extent_factor:g}, {self.bed_depth_factor:g}) give about {n_bed:,.0f} bed "
+            raise ValueError(f"bed_size_ratio, bed_extent_factor, bed_depth_factor and bed_base_depth_factor "
+                             f"({self.bed_size_ratio:g}, {self.bed_extent_factor:g}, {self.bed_depth_factor:g}, "
+                             f"{self.bed_base_depth_factor:g}) give about {n_bed:,.0f} bed "
                              f"spheres, more than {bounds.MAX_BED_SPHERES:,} (the paper's 20 D bed holds about "
                              "900,000; settling 1e6 takes about two days here)")
         check_choice("bed_far_field", self.bed_far_field, FAR_FIELDS)
