@@ -55,7 +55,7 @@ def test_sweep_with_engine_liggghts_gives_run_directories_the_analysis_reads(tmp
     sweep.write_text('[sweep]\nscene = "rockfall"\nlithologies = ["limestone"]\ntimeout_s = 600\n'
                      '[grid]\nblock_size_m = [0.5]\nheight_m = [4.0]\n[replicates]\nseeds = [1]\n'
                      '[fidelity]\nengine = "liggghts"\nbreakage_enabled = true\nbed_size_ratio = 4.0\n'
-                     'bed_extent_factor = 4.0\nbed_depth_factor = 0.5\nbed_base_depth_factor = 0.0\nbed_base_depth_factor = 0.0\nmax_time_s = 0.01\n')
+                     'bed_extent_factor = 4.0\nbed_depth_factor = 0.5\nbed_base_depth_factor = 0.0\nmax_time_s = 0.01\n')
     assert rockfrag(["sweep", str(sweep), "--out", str(tmp_path / "sw"), "--workers", "1", "--no-progress",
                      "--no-figures"]) == 0
     (run,) = list((tmp_path / "sw" / "runs").iterdir())
