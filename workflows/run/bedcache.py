@@ -55,23 +55,25 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "rockfrag" / "beds"
 
 
+def _settle_version(src: str, name: str) -> int:
+    """The integer constant ``name`` of yade_scripts/bed.py's source ``src`` (a settling-code version)."""
+    m = re.search(rf"^{name} = (\d+)", src, re.M)
+    if not m:
+        raise RuntimeError(f"yade_scripts/bed.py lacks {name}")
+    return int(m.group(1))
+
+
 def bed_key(bed: dict, material: dict, repo_root: Path | None = None) -> str:
     """Cache key (hex) of a bed: its parameters, the material values, the settling code."""
     repo_root = Path(repo_root) if repo_root else REPO_ROOT
     src = (repo_root / "yade_scripts" / "bed.py").read_text()
-    m = re.search(r"^BED_ALGORITHM_VERSION = (\d+)", src, re.M)
-    if not m:
-        raise RuntimeError("yade_scripts/bed.py lacks BED_ALGORITHM_VERSION")
-    keys = ("d_m", "extent_m", "depth_m", "polydispersity", "seed", "gravity_m_per_s2") + tuple(
-        k for k in BASE_KEYS if k in bed)   # a bed without a coarser base keeps the key it always had
+    base = tuple(k for k in BASE_KEYS if k in bed)   # a bed without a coarser base keeps the key it always had
+    keys = ("d_m", "extent_m", "depth_m", "polydispersity", "seed", "gravity_m_per_s2") + base
     ident = {"bed": {k: bed[k] for k in sorted(keys)},
              "material": {k: material[k] for k in MATERIAL_KEYS},
-             "algorithm_version": int(m.group(1))}
-    if any(k in bed for k in BASE_KEYS):   # how a layered bed settles: its own version
-        mb = re.search(r"^BASE_SETTLE_VERSION = (\d+)", src, re.M)
-        if not mb:
-            raise RuntimeError("yade_scripts/bed.py lacks BASE_SETTLE_VERSION")
-        ident["base_settle_version"] = int(mb.group(1))
+             "algorithm_version": _settle_version(src, "BED_ALGORITHM_VERSION")}
+    if base:   # how a layered bed settles: its own version
+        ident["base_settle_version"] = _settle_version(src, "BASE_SETTLE_VERSION")
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:20]
 
 

@@ -21,7 +21,7 @@ import sys
 import threading
 import time
 import traceback
-from concurrent.futures import TimeoutError as FutureTimeout
+from concurrent.futures import wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -398,11 +398,8 @@ def _after_run(hook, run_dir, followups: list, stream) -> None:
 def _wait_followups(followups: list, stream) -> None:
     for run_dir, fut in followups:
         try:
-            while True:   # woken every WAKE_S s, so that a signal's handler runs in the main thread
-                try:
-                    fut.result(timeout=WAKE_S)
-                    break
-                except FutureTimeout:
-                    continue
+            while not wait([fut], timeout=WAKE_S).done:   # woken every WAKE_S s: a signal's handler runs
+                pass
+            fut.result()
         except Exception as exc:
             print(f"warning: after-run step for {run_dir}: {type(exc).__name__}: {exc}", file=stream)
