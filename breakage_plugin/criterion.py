@@ -29,6 +29,7 @@ Pure numpy (runs on numpy 1.24 inside YADE and on current releases).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,6 +56,7 @@ __all__ = [
     "excess_t10",
     "StressOutcome",
     "stressing_outcome",
+    "breaking_energy_bound_j_per_kg",
     "T10_RULES",
     "DEFAULT_T10_RULE",
     "breakage_t10",
@@ -287,6 +289,43 @@ def stressing_outcome(e_damage_j_per_kg: float, e_event_j_per_kg: float, d_m: fl
     broke = bool(counts and pb >= u)
     return StressOutcome(counts=bool(counts), e_min_j_per_kg=emin, e_excess_j_per_kg=x, pb=pb, broke=broke,
                          e_damage_after_j_per_kg=x)
+
+
+#: relative margin of :func:`breaking_energy_bound_j_per_kg` (rounding of Eq. 6's inverse is ~1e-15)
+BOUND_MARGIN = 1e-9
+
+
+def breaking_energy_bound_j_per_kg(e_damage_j_per_kg: float, d_m: float, strength: float, material,
+                                   emin_scaling=DEFAULT_EMIN_SCALING) -> float:
+    """A lower bound of the event energy that breaks a body under :func:`stressing_outcome`, J/kg.
+
+    Eq. 6 inverted: Pb(Ecum) >= u iff Ecum >= x* = -ln(1 - u) / (S g(d)), and Ecum = E'cum + E - Emin
+    (Eq. 7) for a counting event (E > Emin), so the smallest breaking E is
+    Emin + max(x* - E'cum, 0), less a margin of :data:`BOUND_MARGIN` of the terms for rounding
+    (more as u -> 1, where Pb = u is ill-conditioned).
+    Every event below the bound leaves the body whole; one at or above it must be checked with
+    :func:`stressing_outcome` (the exact criterion). It is the breakage callback's cheap test,
+    asked for every loaded body at every step (yade_scripts/breakage/end_queries.py). A strength
+    of 1 or more returns 0 (no bound: the exact test is always asked).
+
+    >>> b = breaking_energy_bound_j_per_kg(0.0, 0.5, 0.5, "limestone")
+    >>> stressing_outcome(0.0, 0.999 * b, 0.5, 0.5, "limestone").broke
+    False
+    >>> stressing_outcome(0.0, 1.001 * b, 0.5, 0.5, "limestone").broke
+    True
+    """
+    mat = rock_material(material)
+    law = _check_scaling(emin_scaling, mat)
+    u = float(strength)
+    if not 0.0 <= u < 1.0:
+        return 0.0
+    d = float(check_positive("d_m", d_m))
+    dmg = float(check_finite_nonneg("e_damage_j_per_kg", e_damage_j_per_kg))
+    emin = float(_emin(d, mat, law))
+    x_star = -math.log1p(-u) / (mat.selection_s_kg_per_j * float(law.size_factor(d, mat.d_ref_m)))
+    # Pb's rounding near u -> 1 is ~eps / (1 - u) relative to x*: the margin grows with it
+    margin = BOUND_MARGIN + 1e-14 / (1.0 - u)
+    return max(emin + max(x_star - dmg, 0.0) - margin * (emin + x_star + dmg), 0.0)
 
 
 @dataclass(frozen=True, eq=False)

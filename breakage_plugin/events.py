@@ -284,8 +284,9 @@ class EventTracker:
         """Whether the body still moves along its first-contact direction faster than speed_fraction of that speed."""
         if ev.v0 is None or velocity is None:
             return False
-        v0 = np.asarray(ev.v0, dtype=float)
-        s0 = float(np.linalg.norm(v0))
+        v0 = ev.v0      # three floats: plain arithmetic (numpy's per-call overhead, every step for every loaded body)
+        s0 = math.sqrt(v0[0] * v0[0] + v0[1] * v0[1] + v0[2] * v0[2])
         if not s0 > 0.0:
             return False
-        return float(np.dot(np.asarray(velocity, dtype=float), v0)) / s0 > self.speed_fraction * s0
+        along = float(velocity[0]) * v0[0] + float(velocity[1]) * v0[1] + float(velocity[2]) * v0[2]
+        return along / s0 > self.speed_fraction * s0

@@ -7,7 +7,7 @@ energy would break it under the callback's own criterion.
 """
 from __future__ import annotations
 
-from breakage_plugin.criterion import stressing_outcome
+from breakage_plugin.criterion import breaking_energy_bound_j_per_kg, stressing_outcome
 
 
 class RunEndQueries:
@@ -59,6 +59,20 @@ class RunEndQueries:
             e = so_far + float(e_available_j_per_kg)
         else:
             e = max(float(e_available_j_per_kg), so_far)
-        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, 0.0 if self.record_only else info.strength,
-                                 self.material, self.size_law).broke
+        strength = 0.0 if self.record_only else info.strength
+        if e < self._breaking_bound(bid, info.e_damage_j_per_kg, info.d_eq_m, strength):
+            return False     # below the body's breaking energy: the exact test would say whole
+        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, strength, self.material, self.size_law).broke
+
+    def _breaking_bound(self, bid: int, e_damage: float, d_m: float, strength: float) -> float:
+        """The body's ``breaking_energy_bound_j_per_kg``, kept until its damage, size or strength changes
+        (asked for every loaded body at every step: the exact criterion there was half the callback's time,
+        docs/breakage-callback.md, section 7)."""
+        cache = self.__dict__.setdefault("_bound_cache", {})
+        key = (e_damage, d_m, strength)
+        hit = cache.get(bid)
+        if hit is None or hit[0] != key:
+            hit = cache[bid] = (key, breaking_energy_bound_j_per_kg(e_damage, d_m, strength, self.material,
+                                                                    self.size_law))
+        return hit[1]
 
