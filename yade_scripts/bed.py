@@ -74,6 +74,15 @@ def _relax(O, max_steps: int, check_every: int = 200, tol: float = 0.05) -> int:
     return done
 
 
+def _soft_dt(r_min_m: float, material: dict, young_pa: float) -> float:
+    """0.3 of the P-wave step of the smallest grain at the softened modulus of this stage."""
+    return 0.3 * r_min_m * math.sqrt(material["density_kg_per_m3"] / young_pa)
+
+
+def _progress(factor: float, steps: int, O) -> None:
+    print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
+
+
 def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
     """Settle the bed described by ``bed`` (keys of params["bed"]) and save it to ``out_path`` (.npz).
 
@@ -112,7 +121,7 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
         for c, r in cloud:
             O.bodies.append(utils.sphere(c, r, material=mat))
             r_min = min(r_min, r)
-        O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
+        O.dt = _soft_dt(r_min, material, E * factor)
         # YADE's unbalanced force leaves gravity out, so a cloud still falling looks balanced: a layered
         # bed's cloud first lands (1.5 x its fall time). A one-layer bed's settling is unchanged.
         if len(layers) > 1 and g > 0:
@@ -120,7 +129,7 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
             O.run(n_land, True)
             steps += n_land
         steps += _relax(O, 400000)
-        print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
+        _progress(factor, steps, O)
         # trim the layer once settled soft: the top flat (no sphere above the bed's depth); a base by its
         # grains' centres, so that its surface lies about its depth, not a grain lower (a base of D/2 grains
         # 1 D deep, trimmed flat, kept 50 of its grains and let the bed's grains through to the floor)
@@ -133,9 +142,9 @@ def settle(bed: dict, material: dict, out_path: str, O=None) -> dict:
         factor *= 10.0
         mat.young = E * factor
         O.interactions.clear()
-        O.dt = 0.3 * r_min * math.sqrt(material["density_kg_per_m3"] / (E * factor))
+        O.dt = _soft_dt(r_min, material, E * factor)
         steps += _relax(O, 5000)
-        print(f"rockfrag-progress: bed settle at E x {factor:g}: {steps} steps, {len(O.bodies)} bodies", flush=True)
+        _progress(factor, steps, O)
     xyzr = np.array([[b.state.pos[0], b.state.pos[1], b.state.pos[2], b.shape.radius]
                      for b in O.bodies if b is not None and b.dynamic], dtype=float)
     top = float((xyzr[:, 2] + xyzr[:, 3]).max())
