@@ -81,6 +81,7 @@ NUMBER_OPTIONS = [
     (["accuracy", "--quick", "--out", "{t}/ac", "--workers"], "--workers", "i"),
     (["stability", "--out", "{t}/sb", "--workers"], "--workers", "i"),
     (["stability", "--out", "{t}/sb", "--timeout"], "--timeout", "f"),
+    (["validate", "--event", "vallirana", "--out", "{t}/v", "--bed-base-depth-factor"], "--bed-base-depth-factor", "f"),
 ]
 #: the forms Python's float and int read and a user does not mean (or a value no count can be)
 FLOAT_FORMS = ("0_5", "١", "０.５", "inf", "1e400")

@@ -14,7 +14,8 @@ def test_tiny_validation_completes_and_resumes(tmp_path, monkeypatch, capsys):
     ibsd.write_text("volume_m3\n0.001\n0.0006\n")  # two blocks of d_eq 0.124 and 0.105 m
     out = tmp_path / "val"
     args = ["validate", "--event", "vallirana", "--ibsd", str(ibsd), "--bed-size-ratio", "3",
-            "--bed-extent-factor", "2", "--bed-depth-factor", "0.5", "--min-fragment-fraction", "0.3",
+            "--bed-extent-factor", "2", "--bed-depth-factor", "0.5", "--bed-base-depth-factor", "0",
+            "--min-fragment-fraction", "0.3",
             "--seed", "1", "--replicates", "2", "--workers", "2", "--timeout", "600", "--no-progress", "--out", str(out)]
     assert cli_main(args) == 0
     said = capsys.readouterr().out

@@ -9,7 +9,8 @@ from .argtypes import number
 from .run_options import add_engine_option, add_executor_options, engine_fields
 
 #: (option, lowest, highest) of the bed options, as RockfallSpec accepts them
-BED_OPTIONS = (("bed_size_ratio", 2.0, 50.0), ("bed_extent_factor", 1.0, 50.0), ("bed_depth_factor", 0.2, 20.0))
+BED_OPTIONS = (("bed_size_ratio", 2.0, 50.0), ("bed_extent_factor", 1.0, 50.0), ("bed_depth_factor", 0.2, 20.0),
+               ("bed_base_depth_factor", 0.0, 40.0))
 
 
 def seed_list(name, text) -> list:
@@ -41,11 +42,14 @@ def seed_list(name, text) -> list:
 
 
 def add_bed_options(p, what: str = "") -> None:
-    """--bed-size-ratio, --bed-extent-factor, --bed-depth-factor (defaults: the validation's)."""
+    """--bed-size-ratio, --bed-extent-factor, --bed-depth-factor, --bed-base-depth-factor (defaults: the validation's)."""
     p.add_argument("--bed-size-ratio", default=None, metavar="R",
                    help=f"largest block size / bed particle size{what} (default 5; the paper: 10)")
     p.add_argument("--bed-extent-factor", default=None, metavar="F", help=f"bed side / largest block (default: the one fidelity's, {_F.bed_extent_D:g})")
     p.add_argument("--bed-depth-factor", default=None, metavar="F", help=f"bed depth / largest block (default: the one fidelity's, {_F.bed_depth_D:g})")
+    p.add_argument("--bed-base-depth-factor", default=None, metavar="F",
+                   help=f"depth of the bed's coarser base / largest block (default: the one fidelity's, "
+                        f"{_F.bed_base_depth_D:g}; 0: the bed on the rigid floor)")
 
 
 def add_event_options(p, ibsd_help: str) -> None:
