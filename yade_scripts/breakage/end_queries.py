@@ -66,7 +66,7 @@ class RunEndQueries:
 
     def _breaking_bound(self, bid: int, e_damage: float, d_m: float, strength: float) -> float:
         """The body's ``breaking_energy_bound_j_per_kg``, kept until its damage, size or strength changes
-        (asked for every loaded body at every step: the exact criterion there was half the callback's time,
+        (asked for every loaded body at every step; cProfile put the exact criterion at half the callback,
         docs/breakage-callback.md, section 7)."""
         cache = self.__dict__.setdefault("_bound_cache", {})
         key = (e_damage, d_m, strength)
