@@ -139,6 +139,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self._young_rock = float(self.material.young_pa)
         self._share_cache: dict = {}
         self._emin_cache: dict = {}
+        self._bound_cache: dict = {}      # body id -> ((damage, d, strength), breaking-energy bound), end_queries.py
         self._last_time = float(O.time)
         self.replace_wall_s = 0.0     # wall time spent replacing bodies (breakage.json, not ledger.csv)
         self.replace_wall_s_each: list[float] = []    # per replacement, in ledger order (breakage.json)

@@ -68,11 +68,10 @@ class RunEndQueries:
         """The body's ``breaking_energy_bound_j_per_kg``, kept until its damage, size or strength changes
         (asked for every loaded body at every step; cProfile put the exact criterion at half the callback,
         docs/breakage-callback.md, section 7)."""
-        cache = self.__dict__.setdefault("_bound_cache", {})
         key = (e_damage, d_m, strength)
-        hit = cache.get(bid)
+        hit = self._bound_cache.get(bid)
         if hit is None or hit[0] != key:
-            hit = cache[bid] = (key, breaking_energy_bound_j_per_kg(e_damage, d_m, strength, self.material,
-                                                                    self.size_law))
+            bound = breaking_energy_bound_j_per_kg(e_damage, d_m, strength, self.material, self.size_law)
+            hit = self._bound_cache[bid] = (key, bound)
         return hit[1]
 
