@@ -152,3 +152,28 @@ def test_block_ground_entirely_to_fines_is_analysed(tmp_path):
     assert row["fines_fraction"] == pytest.approx(1.0)
     assert row["Br"] == pytest.approx(1.0, abs=0.05)
     assert abs(row["mass_balance_rel"]) < 1e-9
+
+
+def test_resolved_breakage_depends_only_on_the_simulated_sizes(tmp_path):
+    """Br_resolved (Br over [0.1 D, D], Hardin's Fu) is the passing fraction averaged over ln d on
+    that range: where the fines lie below 0.1 D does not move it, the full-range Br does move; moving
+    mass from the block into the fines moves both. A Br_resolved that were the full-range Br (or
+    a constant) fails the first or the last assertion."""
+    from analysis_fixtures import write_run
+    from workflows.analysis.analyze import RESOLVED_D_MIN_D, analyze_run
+
+    assert RESOLVED_D_MIN_D == 0.1
+    fine = write_run(tmp_path / "fine", "limestone", 1.0, 50.0, 1, w=0.6, fines_below_ratio=1.0,
+                     ultimate="hardin", d_min_ratio=1e-3)     # the fines at 0.5-1 mm
+    coarse = write_run(tmp_path / "coarse", "limestone", 1.0, 50.0, 1, w=0.6, fines_below_ratio=1.0,
+                       ultimate="hardin", d_min_ratio=0.09)   # the same mass at 45-90 mm
+    less = write_run(tmp_path / "less", "limestone", 1.0, 50.0, 1, w=0.3, fines_below_ratio=1.0,
+                     ultimate="hardin", d_min_ratio=1e-3)
+    r_fine, r_coarse, r_less = (analyze_run(rd)[0] for rd in (fine, coarse, less))
+
+    def by_hand(w):   # F = w from 0.1 D up to the core's size (1 - w)^(1/3) D, then 1: mean over ln d
+        return w + (1 - w) * math.log(1 / (1 - w) ** (1 / 3)) / math.log(1 / RESOLVED_D_MIN_D)
+    assert r_fine["Br_resolved"] == pytest.approx(by_hand(0.6), abs=2e-3)
+    assert r_coarse["Br_resolved"] == pytest.approx(r_fine["Br_resolved"], abs=1e-9)
+    assert r_fine["Br"] - r_coarse["Br"] > 0.3                  # the full range sees where the fines are
+    assert r_less["Br_resolved"] == pytest.approx(by_hand(0.3), abs=2e-3)

@@ -46,7 +46,10 @@ def test_paired_errors_and_verdicts(out):
             p = x["points"]["limestone_D0.5_h50"]
             err = sub.loc[str(val), "e_event_j_per_kg"] / finest - 1.0
             assert p["e1_paired_median_rel_error"] == pytest.approx(err)
-            assert x["converged"] == (abs(err) <= E1_TOLERANCE and abs(p["Br_paired_mean_error"]) <= BR_TOLERANCE)
+            assert x["converged"] == (abs(err) <= E1_TOLERANCE
+                                      and abs(p["Br_resolved_paired_mean_error"]) <= BR_TOLERANCE)
+            assert p["full_range_Br_converged"] == (abs(err) <= E1_TOLERANCE
+                                                    and abs(p["Br_paired_mean_error"]) <= BR_TOLERANCE)
     assert vals  # both settings reported
     for name in ("convergence.md", "convergence_e1.png", "convergence_br.png"):
         assert (out / name).stat().st_size > 0

@@ -34,6 +34,7 @@ from breakage_plugin import load_material
 from ..core.atomic_io import write_text_atomic
 from ..core.nodes import check_length, kind_of
 from ..core.physics import G_M_PER_S2, d_eq_from_volume
+from ..scene.fidelity import DEFAULT_FIDELITY
 from ..run.rundir import KEPT_STATUSES, MASS_BALANCE_TOL, check_outputs, read_params, run_status
 from . import fits as F
 from .breakage_metrics import (length_ratio, normalised_breakage_index, potential_breakage, relative_breakage,
@@ -47,7 +48,10 @@ from .scaling_variable import fit_scaling_exponent
 __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
            "BREAKAGE_COLUMNS"]
 
-BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Bp", "eta", "n_fragments", "largest_fragment_fraction",
+#: the smallest size of the resolved Br (``Br_resolved``), / dM: the one fidelity's fragment cut-off
+RESOLVED_D_MIN_D = DEFAULT_FIDELITY.min_fragment_D
+
+BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Br_resolved", "Bp", "eta", "n_fragments", "largest_fragment_fraction",
                     "fines_fraction", "seed", "run_dir", "scene", "energy_j_per_kg", "d0_m", "d0_source",
                     "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "ultimate"] + FATE_COLUMNS
 
@@ -241,6 +245,25 @@ def _rock_material(params: dict):
     return load_material(_lithology(params))
 
 
+def resolved_breakage(frag_d_m, frag_mass_kg, init_d_m, init_mass_kg, fines, options: AnalysisOptions) -> float:
+    """Br over the simulated sizes only, [RESOLVED_D_MIN_D dM, dM]: Eq. 12 with dm there and Hardin's Fu.
+
+    Below the one fidelity's fragment cut-off (0.1 D) the distribution is the fines' record: the
+    progeny curve of the breakage that made them, never broken again. The full-range Br (dm =
+    1e-3 dM) rests on that record and moves with the cut-off (+0.10 per halving where every piece
+    breaks again, docs/convergence.md, "The fragment cut-off"); this Br counts every mass below
+    0.1 D as passing, whatever its size there, so it depends only on what the run simulated.
+    """
+    d_max = float(np.max(np.concatenate([np.atleast_1d(init_d_m), np.atleast_1d(frag_d_m)])))
+    dist = run_distributions(frag_d_m, frag_mass_kg, init_d_m, init_mass_kg,
+                             fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
+                             d_min_m=RESOLVED_D_MIN_D * d_max, fractal_dimension=options.fractal_dimension,
+                             n_grid=options.n_grid,
+                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None,
+                             ultimate="hardin")
+    return relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
+
+
 def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=None) -> tuple[dict, RunDistributions]:
     """Row of breakage.csv and the distributions (F0, Fc, Fu) of one run directory.
 
@@ -282,6 +305,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                              material=_rock_material(params) if options.ultimate == "model" else None)
     br = relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
     bp = potential_breakage(dist.sizes_m, dist.F0, dist.Fu)
+    br_resolved = resolved_breakage(frag["d_eq_m"].to_numpy(float), mass, d_init, v_init / v0 * m0, fines, options)
     D = _lookup(params, "rock_size_m", "block_size_m", "particle_size_m", "D_m")
     if D is None:  # no nominal size recorded: use the block's equivalent diameter
         D = d0
@@ -299,7 +323,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
         raise Inconsistent(f"{run_dir}: fragments.csv + fines.csv hold {total:.10g} kg, the run started with "
                            f"{m0:.10g} kg ({v0_source}): mass balance off by {rel:+.3g} (tolerance "
                            f"{MASS_BALANCE_TOL:g})")
-    row = dict(lithology=_lithology(params), D_m=D, h_m=h, l=length_ratio(h, D), Br=br, Bp=bp,
+    row = dict(lithology=_lithology(params), D_m=D, h_m=h, l=length_ratio(h, D), Br=br, Br_resolved=br_resolved, Bp=bp,
                eta=normalised_breakage_index(br, bp), n_fragments=int(len(frag)),
                largest_fragment_fraction=float(mass.max() / total) if mass.size else 0.0, fines_fraction=fines_mass / total,
                seed=_lookup(params, "seed"), run_dir=_display_path(run_dir, out_dir),

@@ -41,7 +41,8 @@ from ..sweep.sweepfile import Sweep, SweepPoint
 CSV_COLUMNS = ["scene", "lithology", "D_m", "h_m", "knob", "value", "is_reference", "is_finest", "seed", "status",
                "Br", "d50_m", "n_fragments", "largest_fragment_fraction", "mass_closure_rel", "energy_closure_rel",
                "steps", "wall_s", "cpu_s", "e_event_j_per_kg", "e_min_j_per_kg", "Br_error", "d50_rel_error",
-               "e_event_rel_error", "Br_paired_error", "e_event_paired_rel_error", "run_dir", "message"]
+               "e_event_rel_error", "Br_paired_error", "e_event_paired_rel_error", "Br_resolved",
+               "Br_resolved_paired_error", "run_dir", "message"]
 
 
 @dataclass(frozen=True)
@@ -262,7 +263,8 @@ def table(study: Study, sets: list[Setting], sweep_dir: Path) -> pd.DataFrame:
         common = g["seed"].isin(by_seed.index)
         idx = g.index[common]
         seeds = g.loc[idx, "seed"]
-        df.loc[idx, "Br_paired_error"] = g.loc[idx, "Br"].to_numpy() - by_seed.loc[seeds, "Br"].to_numpy()
+        for c in ("Br", "Br_resolved"):
+            df.loc[idx, f"{c}_paired_error"] = g.loc[idx, c].to_numpy() - by_seed.loc[seeds, c].to_numpy()
         df.loc[idx, "e_event_paired_rel_error"] = (g.loc[idx, "e_event_j_per_kg"].to_numpy()
                                                    / by_seed.loc[seeds, "e_event_j_per_kg"].to_numpy() - 1.0)
     return df[CSV_COLUMNS]

@@ -17,8 +17,11 @@ Two tiers, by what a setting can change:
   and where it goes: breakage on, the scene's own end (rest).
 
 Verdict (issue 25): a value is converged at a point when the median over seeds of its paired E1
-error against the finest value is within :data:`E1_TOLERANCE` and its mean paired Br error within
-:data:`BR_TOLERANCE`; the default of a setting is converged when it is at every point.
+error against the finest value is within :data:`E1_TOLERANCE` and the mean paired error of the
+resolved Br (``analysis.analyze.resolved_breakage``: Br over the simulated sizes, down to the one
+fidelity's 0.1 D) within :data:`BR_TOLERANCE`; ``full_range_Br_converged`` says the same of the
+full-range Br, which rests on the fines' record below the cut-off. The default of a setting is
+converged when it is at every point.
 Outputs in DIR: convergence.csv (one row per point, setting, value, seed; the columns of
 ``studies.accuracy.CSV_COLUMNS``), convergence.json (the verdicts and costs), convergence.md,
 convergence_e1.png and convergence_br.png (error against the stepping loop's wall time); cost =
@@ -177,15 +180,21 @@ def verdicts(df: pd.DataFrame, sensitivity: frozenset = frozenset()) -> dict:
                 fin = ok[(ok["knob"] == kb) & (ok["scene"] == sc) & ok["is_finest"]]
                 e = done["e_event_paired_rel_error"].dropna()
                 b = done["Br_paired_error"].dropna()
+                br = done["Br_resolved_paired_error"].dropna()
                 e_med = float(e.median()) if len(e) else math.nan
                 b_mean = float(b.mean()) if len(b) else math.nan
+                br_mean = float(br.mean()) if len(br) else math.nan
                 cost = float(done["cpu_s"].mean() / fin["cpu_s"].mean()) if len(done) and len(fin) else math.nan
+                e_ok = len(done) == len(gs) and abs(e_med) <= E1_TOLERANCE
                 per[sc] = {"e1_paired_median_rel_error": e_med, "Br_paired_mean_error": b_mean,
+                           "Br_resolved_paired_mean_error": br_mean,
                            "e1_j_per_kg": float(done["e_event_j_per_kg"].median()) if len(done) else math.nan,
                            "cost_vs_finest": cost, "cpu_s": float(done["cpu_s"].mean()) if len(done) else math.nan,
                            "n_completed": int(len(done)), "n": int(len(gs)),
-                           "converged": bool(len(done) == len(gs) and abs(e_med) <= E1_TOLERANCE
-                                             and (not len(b) or abs(b_mean) <= BR_TOLERANCE))}
+                           # the verdict on the resolved Br (what the run simulated); the full-range
+                           # Br, which rests on the fines' record below the cut-off, has its own
+                           "converged": bool(e_ok and (not len(br) or abs(br_mean) <= BR_TOLERANCE)),
+                           "full_range_Br_converged": bool(e_ok and (not len(b) or abs(b_mean) <= BR_TOLERANCE))}
             vals[val] = {"is_default": bool(gv["is_reference"].iloc[0]), "is_finest": bool(gv["is_finest"].iloc[0]),
                          "sensitivity": kb in sensitivity,
                          "points": per, "converged": all(p["converged"] for p in per.values())}
@@ -217,7 +226,8 @@ def default_lines(v: dict) -> list[str]:
 def markdown(df: pd.DataFrame, doc: dict) -> str:
     """The verdict table: setting, value, per point E1 error / Br error / cost."""
     scenes = list(dict.fromkeys(df["scene"]))
-    head = "| setting | value | " + " | ".join(f"{sc}: E1 err, Br err, cost" for sc in scenes) + " | converged |"
+    head = ("| setting | value | " + " | ".join(f"{sc}: E1 err, Br err (resolved; full range), cost" for sc in scenes)
+            + " | converged |")
     L = [f"# Convergence ({doc['study']['name']})", "", head, "|" + "---|" * (len(scenes) + 3)]
     for kb, vals in doc["settings"].items():
         for val, x in vals.items():
@@ -226,7 +236,8 @@ def markdown(df: pd.DataFrame, doc: dict) -> str:
             for sc in scenes:
                 p = x["points"].get(sc)
                 cells.append("n/a" if p is None else
-                             f"{100 * p['e1_paired_median_rel_error']:+.1f} %, {p['Br_paired_mean_error']:+.3f}, "
+                             f"{100 * p['e1_paired_median_rel_error']:+.1f} %, "
+                             f"{p.get('Br_resolved_paired_mean_error', math.nan):+.3f}; {p['Br_paired_mean_error']:+.3f}, "
                              f"x{p['cost_vs_finest']:.2f}")
             L.append(f"| {kb} | {val}{tag} | " + " | ".join(cells) + f" | {'yes' if x['converged'] else 'no'} |")
     L += ["", *[f"- {line}" for line in doc["defaults"]], ""]
