@@ -16,7 +16,8 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   16 pairs of bed and block seeds), and 2 D of fine grains costs 2 to 6 times the CPU. On the D/4
   ground the bed on its 2 D base is within 10 % of 3 D of fine grains (medians +6.6 / +5.2 %) at
   1.5 to 1.8 times the 1 D bed's CPU; a 1 D base is not enough there (+4.6 / +11.9 %). On the D/10
-  ground the 2 D base is within 10 % of 2 D on the three runs made (+6.4 % at 50 m; +0.9, +9.5 % at 200 m);
+  ground the 2 D base is within 10 % of 2 D in each of six runs (medians of three seeds -3.8 % at
+  h 50 m, +6.7 % at 200 m);
 * rigid walls (``"omitted"``): absorbing walls move E1 by -3.7 %;
 * time step 0.3 of the P-wave step: +5.1 % against 0.15;
 * breakage callback every step: 5 steps move E1 by +2.2 %;

@@ -229,16 +229,19 @@ def markdown(df: pd.DataFrame, doc: dict) -> str:
     head = ("| setting | value | " + " | ".join(f"{sc}: E1 err, Br err (resolved; full range), cost" for sc in scenes)
             + " | converged |")
     L = [f"# Convergence ({doc['study']['name']})", "", head, "|" + "---|" * (len(scenes) + 3)]
+    # the impact tier records breakage without applying it: its Br is 0 by construction, not a measure
+    impact = {ld["name"] for ld in doc["study"].get("ladders", ()) if ld.get("tier") == "impact"}
     for kb, vals in doc["settings"].items():
         for val, x in vals.items():
             tag = " (default)" if x["is_default"] else (" (finest)" if x["is_finest"] else "")
             cells = []
             for sc in scenes:
                 p = x["points"].get(sc)
+                br = ("no breakage applied" if kb in impact else
+                      f"{p.get('Br_resolved_paired_mean_error', math.nan):+.3f}; {p['Br_paired_mean_error']:+.3f}"
+                      if p is not None else "")
                 cells.append("n/a" if p is None else
-                             f"{100 * p['e1_paired_median_rel_error']:+.1f} %, "
-                             f"{p.get('Br_resolved_paired_mean_error', math.nan):+.3f}; {p['Br_paired_mean_error']:+.3f}, "
-                             f"x{p['cost_vs_finest']:.2f}")
+                             f"{100 * p['e1_paired_median_rel_error']:+.1f} %, {br}, x{p['cost_vs_finest']:.2f}")
             L.append(f"| {kb} | {val}{tag} | " + " | ".join(cells) + f" | {'yes' if x['converged'] else 'no'} |")
     L += ["", *[f"- {line}" for line in doc["defaults"]], ""]
     return "\n".join(L).replace("nan", "n/a")
