@@ -25,7 +25,7 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   (-0.001 against 0.05 D, three seeds), not at 60 m (+0.22 / +0.36 / +0.11 from 0.2 D; -0.19
   against 0.05 D, one seed, the fragments' draws differing between cut-offs); the full-range Br is
   not converged anywhere pieces break again (+0.09 per halving at 200 m: the cascade breaks every
-  simulated piece again, the fines below the cut-off never); a halving costs 2 to 50 times the CPU
+  simulated piece again, the fines below the cut-off never); a halving costs 2 to 53 times the CPU
   (D/4 ground, docs/convergence.md);
 * rest at 0.1 sqrt(g D): within 0.3 % of 0.05 in the unbroken block's run-out at h 6 m and within
   1 % in the one piece's travel at 200 m (D/4 ground); not yet measured where broken pieces settle
