@@ -245,22 +245,18 @@ def _rock_material(params: dict):
     return load_material(_lithology(params))
 
 
-def resolved_breakage(frag_d_m, frag_mass_kg, init_d_m, init_mass_kg, fines, options: AnalysisOptions) -> float:
+def resolved_breakage(sizes: dict, d_max_m: float, n_grid: int = DEFAULT_N_GRID) -> float:
     """Br over the simulated sizes only, [RESOLVED_D_MIN_D dM, dM]: Eq. 12 with dm there and Hardin's Fu.
 
-    Below the one fidelity's fragment cut-off (0.1 D) the distribution is the fines' record: the
-    progeny curve of the breakage that made them, never broken again. The full-range Br (dm =
-    1e-3 dM) rests on that record and moves with the cut-off (+0.10 per halving where every piece
-    breaks again, docs/convergence.md, "The fragment cut-off"); this Br counts every mass below
-    0.1 D as passing, whatever its size there, so it depends only on what the run simulated.
+    ``sizes``: the fragments, initial bodies and fines as :func:`run_distributions` takes them;
+    ``d_max_m``: dM of the run's full-range distribution. Below the one fidelity's fragment cut-off
+    (0.1 D) the distribution is the fines' record: the progeny curve of the breakage that made them,
+    never broken again. The full-range Br (dm = 1e-3 dM) rests on that record and moves with the
+    cut-off (+0.09 per halving where every piece breaks again, docs/convergence.md, "The fragment
+    cut-off"); this Br counts every mass below 0.1 D as passing, whatever its size there, so it
+    depends only on what the run simulated.
     """
-    d_max = float(np.max(np.concatenate([np.atleast_1d(init_d_m), np.atleast_1d(frag_d_m)])))
-    dist = run_distributions(frag_d_m, frag_mass_kg, init_d_m, init_mass_kg,
-                             fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
-                             d_min_m=RESOLVED_D_MIN_D * d_max, fractal_dimension=options.fractal_dimension,
-                             n_grid=options.n_grid,
-                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None,
-                             ultimate="hardin")
+    dist = run_distributions(**sizes, d_min_m=RESOLVED_D_MIN_D * d_max_m, n_grid=n_grid, ultimate="hardin")
     return relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
 
 
@@ -296,16 +292,17 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
     d_init = d_eq_from_volume(v_init)
     d0 = float(d_init.max())
     m0 = v0 * density if density else float(mass.sum() + fines_mass)
-    dist = run_distributions(frag["d_eq_m"].to_numpy(float), mass, d_init, v_init / v0 * m0,
-                             fines["class_upper_m"].to_numpy(float), fines["mass_kg"].to_numpy(float),
-                             d_min_m=options.d_min_m, d_min_ratio=options.d_min_ratio,
+    sizes = dict(fragment_sizes_m=frag["d_eq_m"].to_numpy(float), fragment_masses_kg=mass,
+                 initial_sizes_m=d_init, initial_masses_kg=v_init / v0 * m0,
+                 fines_sizes_m=fines["class_upper_m"].to_numpy(float), fines_masses_kg=fines["mass_kg"].to_numpy(float),
+                 fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None)
+    dist = run_distributions(**sizes, d_min_m=options.d_min_m, d_min_ratio=options.d_min_ratio,
                              fractal_dimension=options.fractal_dimension, n_grid=options.n_grid,
-                             fines_lower_m=fines["class_lower_m"].to_numpy(float) if "class_lower_m" in fines else None,
                              ultimate=options.ultimate,
                              material=_rock_material(params) if options.ultimate == "model" else None)
     br = relative_breakage(dist.sizes_m, dist.F0, dist.Fc, dist.Fu)
     bp = potential_breakage(dist.sizes_m, dist.F0, dist.Fu)
-    br_resolved = resolved_breakage(frag["d_eq_m"].to_numpy(float), mass, d_init, v_init / v0 * m0, fines, options)
+    br_resolved = resolved_breakage(sizes, dist.d_max_m, options.n_grid)
     D = _lookup(params, "rock_size_m", "block_size_m", "particle_size_m", "D_m")
     if D is None:  # no nominal size recorded: use the block's equivalent diameter
         D = d0

@@ -65,12 +65,14 @@ def first_block_event_energy(run_dir: Path) -> tuple[float, float]:
 
 
 def measure(run_dir: Path) -> dict:
-    """Br (full range and resolved), d50, counts, closures, steps, wall time and first-block event energy of one completed run."""
+    """Br (full range and resolved), d50, counts, closures, steps, wall time and first-block event
+    energy of one completed run."""
     opt = AnalysisOptions(figures=False)
     row, dist = analyze_run(run_dir, opt)  # a block ground entirely to fines included
     info = read_run_json(run_dir) or {}
     loop = info.get("loop") or {}
-    return {"Br": float(row["Br"]), "Br_resolved": float(row["Br_resolved"]), "d50_m": d50_m(dist), "n_fragments": int(row["n_fragments"]),
+    return {"Br": float(row["Br"]), "Br_resolved": float(row["Br_resolved"]), "d50_m": d50_m(dist),
+            "n_fragments": int(row["n_fragments"]),
             "largest_fragment_fraction": float(row["largest_fragment_fraction"]),
             "mass_closure_rel": float(row["mass_balance_rel"]), "energy_closure_rel": energy_closure(run_dir),
             "steps": info.get("steps"), "wall_s": float(loop.get("loop_wall_s", info.get("wall_s", math.nan))),

@@ -12,6 +12,7 @@ import pandas as pd
 
 from breakage_plugin import load_material
 
+from ..analysis.analyze import RESOLVED_D_MIN_D
 from ..analysis.fate import fate_lines
 from ..analysis.fits import PAPER
 from ..core.atomic_io import write_text_atomic
@@ -189,10 +190,11 @@ def _method_lines(breakage: pd.DataFrame, settings: dict) -> list[str]:
              + (f" = {bp_closed:.4f} here, the same for every run, so η is Br times a constant "
                 f"1/[1 − exp(−Bp)] = {1 / (1 - math.exp(-bp_closed)):.4f}." if bp_closed else ".")),
             "- l = h/D with D the nominal block size of the run; specific impact energy g h (J/kg).",
-            "- Below the smallest simulated fragment (0.1 D) the sizes are the fines' record (the progeny curve "
-            "of the breakage that made them; fines never break again), so the Br above is not converged in that "
-            "cut-off where pieces break again (docs/convergence.md, \"The fragment cut-off\"). breakage.csv's "
-            "`Br_resolved` is Br over the simulated sizes alone, 0.1 D to dM with Hardin's Fu.",
+            f"- Below the smallest simulated fragment ({RESOLVED_D_MIN_D:g} D) the sizes are the fines' record (the "
+            "progeny curve of the breakage that made them; fines never break again), so the Br above is not "
+            "converged in that cut-off where pieces break again (docs/convergence.md, \"The fragment cut-off\"). "
+            f"breakage.csv's `Br_resolved` is Br over the simulated sizes alone, {RESOLVED_D_MIN_D:g} D to dM with "
+            "Hardin's Fu.",
             *(_data_notes(breakage)),
             f"- 95 % intervals: nonparametric bootstrap over runs ({settings.get('n_boot')} resamples, seed "
             f"{settings.get('seed')}, percentile); fits.json also gives covariance / asymptotic intervals (`ci95_cov`).",

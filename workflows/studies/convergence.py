@@ -237,11 +237,12 @@ def markdown(df: pd.DataFrame, doc: dict) -> str:
             cells = []
             for sc in scenes:
                 p = x["points"].get(sc)
+                if p is None:
+                    cells.append("n/a")
+                    continue
                 br = ("no breakage applied" if kb in impact else
-                      f"{p.get('Br_resolved_paired_mean_error', math.nan):+.3f}; {p['Br_paired_mean_error']:+.3f}"
-                      if p is not None else "")
-                cells.append("n/a" if p is None else
-                             f"{100 * p['e1_paired_median_rel_error']:+.1f} %, {br}, x{p['cost_vs_finest']:.2f}")
+                      f"{p['Br_resolved_paired_mean_error']:+.3f}; {p['Br_paired_mean_error']:+.3f}")
+                cells.append(f"{100 * p['e1_paired_median_rel_error']:+.1f} %, {br}, x{p['cost_vs_finest']:.2f}")
             L.append(f"| {kb} | {val}{tag} | " + " | ".join(cells) + f" | {'yes' if x['converged'] else 'no'} |")
     L += ["", *[f"- {line}" for line in doc["defaults"]], ""]
     return "\n".join(L).replace("nan", "n/a")
