@@ -181,3 +181,42 @@ def test_stratified_strengths_one_per_stratum_and_the_ensemble_precision_study(t
     assert cli_main(["ensemble-precision", str(tmp_path / "nowhere")]) == 2
     assert cli_main(["ensemble-precision", str(tmp_path), "--replicates", "30"]) == 2   # not whole batches of 20
     assert "multiple of 20" in capsys.readouterr().err
+
+
+def _record_run(tmp_path, name, d_m, **fields):
+    """A record run directory whose run.json holds the resolved spec of a block of size ``d_m`` on a bed
+    shared with a larger block (the validation's points: the bed's factors relative to this block)."""
+    import dataclasses
+    import json
+
+    from workflows.scene.kinds.rockfall import RockfallSpec
+    spec = RockfallSpec(lithology="limestone", block_size_m=d_m, height_m=16.5, **fields)
+    run = tmp_path / name
+    run.mkdir()
+    (run / "run.json").write_text(json.dumps({"spec": {"scene": "rockfall", **dataclasses.asdict(spec)}}))
+    return str(run)
+
+
+def test_record_fidelity_is_what_the_record_runs_were_made_at(tmp_path):
+    """The provenance's fidelity is read from the record runs' specs, each bed relative to its IBSD's
+    largest block: runs at the one fidelity give no departure; a run made at another time step does. A
+    fidelity written from a few settings (the record's bed alone) would leave the others 'not recorded'."""
+    from workflows.scene.fidelity import departures
+    from workflows.studies.field_calibration import record_fidelity
+    from workflows.studies.validation import VALIDATION_FIDELITY
+    D, d = 0.8, 0.4          # the IBSD's largest block and a smaller one on the same bed (made for D)
+    bed = {"bed_size_ratio": VALIDATION_FIDELITY["bed_size_ratio"] * d / D,
+           "bed_extent_factor": 3.0 * D / d, "bed_depth_factor": 1.0 * D / d, "bed_base_depth_factor": 2.0 * D / d}
+
+    def records(**extra):
+        blocks = [BlockHistory("vallirana", 1, 0, math.pi / 6 * D ** 3, D, run_dir=_record_run(tmp_path, f"a{len(extra)}", D,
+                                                                                         bed_size_ratio=VALIDATION_FIDELITY["bed_size_ratio"])),
+                  BlockHistory("vallirana", 1, 1, math.pi / 6 * d ** 3, d,
+                               run_dir=_record_run(tmp_path, f"b{len(extra)}", d, **bed, **extra))]
+        return {"vallirana": [(None, blocks)]}
+
+    f = record_fidelity(records())
+    assert departures(f) == {} and f["bed_grain"] == "D_max/5"
+    bad = record_fidelity(records(timestep_safety=0.6))
+    assert departures(bad) == {"timestep_safety": ("0.3-0.6", 0.3)}
+    assert record_fidelity({"vallirana": [(None, [BlockHistory("vallirana", 1, 0, 0.2, 0.7)])]}) == {}

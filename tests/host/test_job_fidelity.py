@@ -46,7 +46,7 @@ min_fragment_size_m = 0.1
     df = pd.DataFrame(jf._sweep_rows("q", quick))
     assert not agree(df)
     assert (df.bed_extent_D.iloc[0], df.bed_depth_D.iloc[0], df.min_fragment_D.iloc[0]) == (4.0, 0.5, 0.2)
-    run = pd.DataFrame([jf._row("r", jf.rockfall.RockfallSpec(lithology="limestone", block_size_m=1.0, height_m=10.0,
+    run = pd.DataFrame([jf.fidelity_row("r", jf.rockfall.RockfallSpec(lithology="limestone", block_size_m=1.0, height_m=10.0,
                                                                timestep_safety=0.6))])
     assert not agree(run)
     monkeypatch.setitem(vd.VALIDATION_FIDELITY, "bed_depth_factor", 0.5)

@@ -87,7 +87,7 @@ def main(args) -> int:
                        min_fragment_fraction=mff, t10_rule=rule)
     command = "rockfrag " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["calibrate-field"] \
         else "rockfrag calibrate-field " + " ".join(f"--event {e}" for e in events) + f" --out {args.out}"
-    files = fc.write_outputs(fit, records, args.out, command, bed_fidelity=runs.fidelity)
+    files = fc.write_outputs(fit, records, args.out, command)
     for fam, f in fit.fits.items():
         s = f["shared"]
         print(f"{fam}: {f['parameter']} = {s['value']:.4g} (95% {s['ci95']}), log-lik {s['loglik_max']:.2f}"

@@ -23,7 +23,7 @@ from ..analysis.field_fit import FAMILIES, FieldFit
 from ..core.atomic_io import write_text_atomic
 from ..present.field_calibration_figure import plot_field_fit
 from .field_records import histories_table
-from .validation import VALIDATION_FIDELITY
+from .job_fidelity import fidelity_of_runs
 
 __all__ = ["provenance", "material_toml", "write_outputs", "main_progress"]
 
@@ -77,19 +77,24 @@ def material_toml(lithology: str, fam: str, value: float, fit: dict, prov: dict)
     return "\n".join(lines) + "\n"
 
 
-def record_fidelity(bed_fidelity: dict, min_fragment_fraction: float) -> dict:
-    """The fidelity of the record runs a field parameter is fitted on, in the keys of
-    workflows/scene/fidelity.py (the bed relative to the event's largest block, the ground beside)."""
-    f = {**VALIDATION_FIDELITY, **(bed_fidelity or {})}
-    return {"bed_extent_D": float(f["bed_extent_factor"]), "bed_depth_D": float(f["bed_depth_factor"]),
-            "min_fragment_D": float(min_fragment_fraction), "bed_grain": f"D_max/{float(f['bed_size_ratio']):g}"}
+def record_fidelity(records: dict) -> dict:
+    """The fidelity of the record runs a field parameter is fitted on, read from their run.json specs
+    (the keys of workflows/scene/fidelity.py, each bed relative to its IBSD's largest block, which the
+    shared bed is made for) and the ground beside it (``bed_grain``: "D_max/R"); {} when the records have no
+    run directories (the fidelity then counts as not recorded)."""
+    beds = [(max(b.d_m for b in blocks), [b.run_dir for b in blocks if b.status == "completed"])
+            for per in records.values() for _, blocks in per if blocks]
+    f = fidelity_of_runs(beds)
+    if not f:
+        return {}
+    grain = f.pop("bed_grain_over_D")
+    return {**f, "bed_grain": f"D_max/{1.0 / grain:g}" if isinstance(grain, float) else f"D_max x {grain}"}
 
 
-def write_outputs(fit: FieldFit, records: dict, out_dir, command: str, bed_fidelity: dict | None = None) -> list:
+def write_outputs(fit: FieldFit, records: dict, out_dir, command: str) -> list:
     """field_fit.json, profile.csv, held_out.csv, histories.csv, a material TOML per lithology, the figure."""
     out_dir = Path(out_dir)
-    prov = {**provenance(command), "t10_rule": fit.settings["t10_rule"],
-            "fidelity": record_fidelity(bed_fidelity, fit.settings["min_fragment_fraction"])}
+    prov = {**provenance(command), "t10_rule": fit.settings["t10_rule"], "fidelity": record_fidelity(records)}
     files = []
     doc = {"provenance": prov, "adopted_family": fit.adopted, "fits": fit.fits, "settings": fit.settings,
            "observations": {n: {"blocks": int(fv.load_events()[n].rbsd_measured_blocks),

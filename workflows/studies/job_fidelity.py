@@ -14,6 +14,8 @@ be used only at that one.
 """
 from __future__ import annotations
 
+import dataclasses
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -43,7 +45,9 @@ NUMERICAL = {
 GROUND = {"bed_grain_over_D": lambda s, D, ref: round(D / s.bed_size_ratio / ref, 6)}
 
 
-def _row(job: str, spec, ref_D: float | None = None) -> dict:
+def fidelity_row(job: str, spec, ref_D: float | None = None) -> dict:
+    """One run's :data:`NUMERICAL` settings and :data:`GROUND` from its spec, its bed made for ``ref_D``
+    (default: its own block)."""
     D = float(spec.block_size_m)
     ref = float(ref_D) if ref_D else D
     return {"job": job, **{k: f(spec, D, ref) for k, f in NUMERICAL.items()},
@@ -52,7 +56,7 @@ def _row(job: str, spec, ref_D: float | None = None) -> dict:
 
 def _sweep_rows(job: str, path: Path) -> list[dict]:
     sw = load_sweep(path)
-    return [_row(job, rockfall.RockfallSpec(lithology=p.lithology, **p.axes, **p.fidelity)) for p in sw.points()]
+    return [fidelity_row(job, rockfall.RockfallSpec(lithology=p.lithology, **p.axes, **p.fidelity)) for p in sw.points()]
 
 
 def _field_rows(job: str) -> list[dict]:
@@ -63,7 +67,7 @@ def _field_rows(job: str) -> list[dict]:
         d_max = max(float(p.axes["block_size_m"]) for p in pts)     # the shared bed is made for it
         for p in pts:
             spec = rockfall.RockfallSpec(lithology=p.lithology, **p.axes, **p.fidelity)
-            rows.append(_row(f"{job} ({name})", spec, ref_D=d_max))
+            rows.append(fidelity_row(f"{job} ({name})", spec, ref_D=d_max))
     return rows
 
 
@@ -78,7 +82,7 @@ def _span(x: pd.Series):
 def job_fidelities() -> pd.DataFrame:
     """One row per job (columns: job, :data:`NUMERICAL`, :data:`GROUND`, n_runs); a setting on which
     a job's runs differ shows their range."""
-    rows = [_row("rockfrag run", rockfall.RockfallSpec(lithology="limestone", block_size_m=1.0, height_m=10.0))]
+    rows = [fidelity_row("rockfrag run", rockfall.RockfallSpec(lithology="limestone", block_size_m=1.0, height_m=10.0))]
     sweeps = Path(REPO_ROOT) / "data" / "sweeps"
     rows += _sweep_rows("study (quick)", sweeps / "quick.toml")
     rows += _sweep_rows("study --preset paper", sweeps / "paper.toml")
@@ -87,6 +91,27 @@ def job_fidelities() -> pd.DataFrame:
     out = df.groupby("job", sort=False).agg(_span)
     out["n_runs"] = df.groupby("job", sort=False).size()
     return out.reset_index()
+
+
+def fidelity_of_runs(run_dirs_by_bed) -> dict:
+    """The fidelity runs were made at, read from their run.json specs: ``run_dirs_by_bed`` is a list of
+    (the size the shared bed was made for (m), [run directories on it]). {setting: value} over
+    :data:`NUMERICAL` and :data:`GROUND` (a setting on which the runs differ: its range "lo-hi"); {} when
+    no run.json is found (a fidelity then counts as not recorded, workflows/scene/fidelity.departures)."""
+    names = {f.name for f in dataclasses.fields(rockfall.RockfallSpec)}
+    rows = []
+    for ref_D, dirs in run_dirs_by_bed:
+        for d in dirs:
+            p = Path(d) / "run.json" if d else None
+            if p is None or not p.is_file():
+                continue
+            spec = json.loads(p.read_text())["spec"]
+            rows.append(fidelity_row("runs", rockfall.RockfallSpec(**{k: v for k, v in spec.items() if k in names}),
+                                     ref_D=ref_D))
+    if not rows:
+        return {}
+    out = pd.DataFrame(rows).drop(columns="job").agg(_span)
+    return {k: (v.item() if hasattr(v, "item") else v) for k, v in out.items()}
 
 
 def agree(df: pd.DataFrame, fidelity=DEFAULT_FIDELITY) -> bool:
