@@ -35,6 +35,7 @@ def test_no_recorded_fidelity_is_not_taken_for_the_one(monkeypatch):
     assert "fidelity not recorded" in report.fitted_elsewhere_lines(["limestone"])[0]
 
 
-def test_the_shipped_d0_is_flagged_until_it_is_fitted_again():
-    """data/materials.toml's d0 were fitted on the field jobs' former bed: every report says so today."""
-    assert len(report.fitted_elsewhere_lines(["limestone", "ls_sandstone", "hs_sandstone"])) == 3
+def test_the_shipped_d0_were_fitted_at_the_one_fidelity():
+    """data/materials.toml's d0 were fitted on record runs at the one fidelity (their provenance, written by
+    calibrate-field from the runs' specs): no report flags them; a provenance of the former field bed would."""
+    assert report.fitted_elsewhere_lines(["limestone", "ls_sandstone", "hs_sandstone"]) == []
