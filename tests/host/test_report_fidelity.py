@@ -2,12 +2,14 @@
 (workflows/present/report.py fitted_elsewhere_lines, workflows/scene/fidelity.py departures)."""
 from types import SimpleNamespace
 
+from breakage_plugin import DEFAULT_T10_RULE
 from workflows.present import report
 from workflows.scene.fidelity import DEFAULT_FIDELITY
 
 
-def _material(fidelity):
-    return SimpleNamespace(provenance={"size_law_d0_m": {"date": "2026-12-17", "fidelity": fidelity}})
+def _material(fidelity, t10_rule=DEFAULT_T10_RULE):
+    return SimpleNamespace(provenance={"size_law_d0_m": {"date": "2026-12-17", "fidelity": fidelity,
+                                                         "t10_rule": t10_rule}})
 
 
 def test_a_parameter_fitted_elsewhere_is_reported(monkeypatch):
@@ -20,6 +22,15 @@ def test_a_parameter_fitted_elsewhere_is_reported(monkeypatch):
 def test_one_fitted_at_the_one_fidelity_is_not(monkeypatch):
     monkeypatch.setattr(report, "load_material", lambda lith: _material(DEFAULT_FIDELITY.as_dict()))
     assert report.fitted_elsewhere_lines(["limestone"]) == []
+
+
+def test_a_fit_under_another_t10_rule_is_reported(monkeypatch):
+    """The same fidelity under another t10 rule (the shipped d0 of 17 Dec: beyond_strength) is flagged too."""
+    monkeypatch.setattr(report, "load_material", lambda lith: _material(DEFAULT_FIDELITY.as_dict(), "beyond_strength"))
+    (line,) = report.fitted_elsewhere_lines(["limestone"])
+    assert f"t10_rule beyond_strength (now {DEFAULT_T10_RULE})" in line
+    monkeypatch.setattr(report, "load_material", lambda lith: _material(DEFAULT_FIDELITY.as_dict(), None))
+    assert "t10_rule not recorded" in report.fitted_elsewhere_lines(["limestone"])[0]
 
 
 def test_a_setting_added_since_the_fit_is_a_departure(monkeypatch):

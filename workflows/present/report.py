@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from breakage_plugin import load_material
+from breakage_plugin import DEFAULT_T10_RULE, load_material
 
 from ..analysis.analyze import RESOLVED_D_MIN_D
 from ..analysis.fate import fate_lines
@@ -117,14 +117,17 @@ def _data_notes(breakage: pd.DataFrame) -> list[str]:
 
 def fitted_elsewhere_lines(lithologies) -> list[str]:
     """A line per lithology whose size-law parameter d0 (data/materials.toml) was fitted at a fidelity other
-    than the one fidelity every job runs at (its provenance's ``fidelity``): a parameter used away from its
-    fidelity is said so, not used silently."""
+    than the one fidelity every job runs at (its provenance's ``fidelity``), or under a t10 rule other than
+    the scenes' default (its ``t10_rule``; not recorded counts as other): a parameter used away from where it
+    was fitted is said so, not used silently."""
     lines = []
     for lith in sorted(set(lithologies)):
         prov = load_material(lith).provenance.get("size_law_d0_m")
         if prov is None:
             continue
         off = departures(prov.get("fidelity"))
+        if prov.get("t10_rule") != DEFAULT_T10_RULE:
+            off["t10_rule"] = (prov.get("t10_rule") or "not recorded", DEFAULT_T10_RULE)
         if off:
             what = ", ".join(f"{k} {a} (now {b})" for k, (a, b) in off.items())
             lines.append(f"- **{lith}: d0 was fitted at another fidelity** ({what}; data/materials.toml, "
