@@ -15,13 +15,13 @@ be used only at that one.
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 
 import pandas as pd
 
 from ..analysis import field_validation as fv
 from ..core.paths import REPO_ROOT
+from ..run.rundir import read_run_json
 from ..scene.fidelity import DEFAULT_FIDELITY
 from ..scene.kinds import rockfall
 from ..sweep.sweepfile import load_sweep
@@ -102,10 +102,10 @@ def fidelity_of_runs(run_dirs_by_bed) -> dict:
     rows = []
     for ref_D, dirs in run_dirs_by_bed:
         for d in dirs:
-            p = Path(d) / "run.json" if d else None
-            if p is None or not p.is_file():
+            info = read_run_json(d, strict=True) if d else None
+            if info is None:
                 continue
-            spec = json.loads(p.read_text())["spec"]
+            spec = info["spec"]
             rows.append(fidelity_row("runs", rockfall.RockfallSpec(**{k: v for k, v in spec.items() if k in names}),
                                      ref_D=ref_D))
     if not rows:
