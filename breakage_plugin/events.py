@@ -103,6 +103,7 @@ class ContactSample:
     approach_m_per_s: float     # (v_other(c) - v_body(c)) . F_on_body / |F| (> 0 while overlap grows)
     share: float                # the body's share of the contact's work (stiffness_share)
     point: tuple                # contact point (m)
+    other_body_id: int = -1     # the rock body on the other side, where the engine gives it (LIGGGHTS), else -1
 
     @property
     def power_w(self) -> float:

@@ -26,9 +26,10 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
 from breakage_plugin.sampling import fines_class_masses
 from yade_scripts.breakage.ledger import BreakageLedger, energy_check
+from yade_scripts.breakage.refining import RefiningMixin
 
 from .mpi import world
-from .replace import fragments_of, obstacles_near
+from .replace import fragments_of, never_add_energy, obstacles_near
 
 #: the rule "impact" with a body broken within its open impact (as the YADE callback's)
 WITHIN_IMPACT_RULE = "impact_within"
@@ -36,9 +37,11 @@ DEFAULT_MIN_SIZE_FRACTION = 0.1
 EVENT_LOG_FRACTION = 1e-3
 
 
-class LiggghtsBreakage:
+class LiggghtsBreakage(RefiningMixin):
     """Breakage of the rock bodies of a LIGGGHTS scene (module doc). The scene calls :meth:`sample`
-    after every sampled step and :meth:`finish` at the end."""
+    after every sampled step and :meth:`finish` at the end. Under the t10 rule "stressing" the
+    families of fragments are refined once their stressing is over, as in the YADE scenes
+    (yade_scripts/breakage/refining.py; its quiet count is of sampled steps)."""
 
     def __init__(self, params: dict, registry, bodies, rng, energies, planes=(), out_dir: str = ".", refresh=None):
         self.params = params
@@ -87,6 +90,10 @@ class LiggghtsBreakage:
         self.replace_wall_s = 0.0
         self.replace_wall_s_each: list = []
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
+        self._init_families()
+        self._interval = 0.0
+        self._state = None
+        self._clock_now = (0, 0.0)        # (step, time s) of the sample being processed
         for i in registry.ids():
             self._draw_strength(i)
         given = b.get("initial_strength")
@@ -111,6 +118,7 @@ class LiggghtsBreakage:
         """One sampled step: update the events of every body with contacts or an open event, break
         what breaks (then LIGGGHTS advances one step to insert the fragments). True if it replaced."""
         self.n_calls += 1
+        self._state, self._interval, self._clock_now = state, interval_s, (int(step), float(now_s))
         if self._pending is not None:
             self._complete_pending()
         ended = []
@@ -119,6 +127,7 @@ class LiggghtsBreakage:
             compare = self.registry[bid].generation == 0
             if not s and not self.tracker.is_open(bid) and not (compare and self.compare_tracker.is_open(bid)):
                 continue
+            self._family_sample(bid, s)
             vel = tuple(float(x) for x in state["v"][state.row(bid)])
             if not self.tracker.is_open(bid):
                 self._open_speed[bid] = float(np.linalg.norm(vel))
@@ -133,6 +142,8 @@ class LiggghtsBreakage:
                 if cev is not None:
                     self._record_rule(cev, primary=False)
         broken = [row for row in (self._evaluate(ev, step, now_s) for ev in ended) if row is not None]
+        if self.families and self._pending is None:
+            broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
         if broken:
             self._replace_batch(broken, state, atoms, step, now_s)
         if self.n_calls % self.flush_every_calls == 0:
@@ -149,6 +160,22 @@ class LiggghtsBreakage:
             t_start_s=ev.t_start_s, t_end_s=ev.t_end_s, mass_kg=m, d_m=info.d_eq_m, work_j=ev.work_j,
             specific_energy_j_per_kg=ev.work_j / m, peak_work_j=ev.peak_work_j,
             loading_work_j=ev.loading_work_j, n_contacts_max=ev.n_contacts_max))
+
+    # ------------------------------------------------------------------ the engine, as refining.py reads it
+    def _rock_states(self, ids):
+        """Masses (n,), velocities (n, 3) and centroids (n, 3) of the rock bodies ``ids`` (the state of
+        the sample being processed)."""
+        st = self._state
+        rows = [st.row(i) for i in ids]
+        return (np.array([self.registry[i].mass_kg for i in ids], dtype=float),
+                np.asarray(st["v"][rows], dtype=float).reshape(-1, 3), np.asarray(st["x"][rows], dtype=float).reshape(-1, 3))
+
+    @staticmethod
+    def _other_rock(sample):
+        return sample.other_body_id if sample.other_body_id >= 0 else None
+
+    def _clock(self):
+        return self._clock_now
 
     # ------------------------------------------------------------------ the criterion
     def replacement_pending(self) -> bool:
@@ -250,6 +277,7 @@ class LiggghtsBreakage:
             row["parent_speed_m_per_s"] = float(np.linalg.norm(state["v"][r]))
             row["parent_kinetic_j"] = self.bodies.kinetic_energy_j(pid, state)
             row["parent_potential_j"] = info.mass_kg * g * float(state["x"][r][2])
+            row.setdefault("parent_velocity", tuple(float(x) for x in state["v"][r]))
             sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
             row["sampled_fines_mass_kg"] = row["parent_mass_kg"] * sample.fines_volume_m3 / info.volume_m3
             self.tracker.forget(pid)
@@ -261,16 +289,18 @@ class LiggghtsBreakage:
             rep = fragments_of(cells, vols, fines_idx, info.mass_kg, info.density_kg_per_m3, state["x"][r],
                                state["v"][r], state["w"][r], obstacles, self.min_size_m, self.crush_fraction,
                                pid, info.generation)
+            fines_kinetic_j = 0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r]))
+            fines_potential_j = rep.fines_mass_kg * g * float(state["x"][r][2])
+            energy_fix_j, velocity_scale = never_add_energy(
+                rep, row["parent_kinetic_j"] + row["parent_potential_j"], fines_kinetic_j + fines_potential_j, g)
             row.update(event=len(self.ledger.ledger) + len(per_row), n_fragments=len(rep.bodies),
                        fragments_mass_kg=math.fsum(rep.fragment_masses_kg), fines_mass_kg=rep.fines_mass_kg,
                        fines_lump_mass_kg=rep.fines_lump_mass_kg, crushed_mass_kg=rep.crushed_mass_kg,
                        n_clipped=rep.n_clipped, max_density_factor=rep.max_density_factor,
                        geometry_median_rel_error=med, representation="multisphere",
                        # the fines taken away with the parent's motion at its centroid (its spin left out)
-                       fines_kinetic_j=0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r])),
-                       fines_potential_j=rep.fines_mass_kg * g * float(state["x"][r][2]),
-                       energy_fix_j=0.0, velocity_scale=1.0, cause=row.get("cause", "strength"))
-            row.pop("parent_velocity", None)
+                       fines_kinetic_j=fines_kinetic_j, fines_potential_j=fines_potential_j,
+                       energy_fix_j=energy_fix_j, velocity_scale=velocity_scale, cause=row.get("cause", "strength"))
             self.fines_mass_kg += rep.fines_mass_kg
             new_bodies += rep.bodies
             per_row.append((row, sample, rep, len(rep.bodies), time.time() - t0))
@@ -278,7 +308,7 @@ class LiggghtsBreakage:
         ids = self.bodies.insert(new_bodies, delete_ids=[row["parent_id"] for row in rows],
                                  lithology=self.params.get("lithology", ""))
         ins_each = (time.time() - t_ins) / max(len(rows), 1)
-        st = self.bodies.state()
+        st = self._state = self.bodies.state()
         k = 0
         for row, sample, rep, n, wall in per_row:
             frag = ids[k:k + n]
@@ -295,6 +325,9 @@ class LiggghtsBreakage:
             self.replace_wall_s += wall + ins_each
             self.replace_wall_s_each.append(wall + ins_each)
             self._record_fines(row, sample, rep.fines_mass_kg)
+            if row.get("cause") != "refinement":
+                self._family_add(row, list(frag), rep.fines_mass_kg)
+            row.pop("parent_velocity", None)
             self.ledger.ledger.append(row)
         self._pending = rows
 
@@ -342,6 +375,7 @@ class LiggghtsBreakage:
             min_fragment_size_m=self.min_size_m, representation="multisphere",
             size_law=self.size_law.to_dict(), event_rule=WITHIN_IMPACT_RULE if self.within_impact else self.event_rule,
             t10_rule=self.t10_rule, record_only=self.record_only, calls=self.n_calls, time_s=float(now_s),
+            n_families=len(self.ledger.families),
             steps=int(steps), replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
             engine="liggghts")
 
@@ -353,6 +387,7 @@ class LiggghtsBreakage:
     def finish(self, now_s: float, step: int, state, atoms):
         """Close the events still open (evaluated like any other, then replaced), complete a
         pending row, write every file."""
+        self._state, self._clock_now = state, (int(step), float(now_s))
         if self._pending is not None:
             self._complete_pending()
         broken = []
@@ -366,6 +401,10 @@ class LiggghtsBreakage:
             row = self._evaluate(ev, step, now_s)
             if row is not None:
                 broken.append(row)
+        for fam in list(self.families):      # the stressing of an open family ends with the run
+            self._family_quiet[fam.root_id] = 10 ** 9
+            self._family_dir[fam.root_id] = (0.0, 0.0, 0.0)
+        broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
         for bid in self.compare_tracker.open_ids():
             cev = self.compare_tracker.close(bid, now_s)
             if cev is not None:

@@ -114,7 +114,7 @@ class Atoms:
 
 
 #: columns of a gathered contact set
-_COLS = ("body", "key", "ti", "tj", "wall", "delta_m", "px", "py", "pz", "force_n", "energy_j", "share")
+_COLS = ("body", "key", "ti", "tj", "wall", "delta_m", "px", "py", "pz", "force_n", "energy_j", "share", "other")
 
 
 @dataclass
@@ -132,12 +132,13 @@ class ContactSet:
     force_n: np.ndarray     # elastic (Hertz) normal force
     energy_j: np.ndarray    # elastic energy
     share: np.ndarray       # the rock body's share of the work
+    other: np.ndarray       # registry id of the rock body of the other atom (-1: a bed sphere, a ball, a wall)
 
     @classmethod
     def from_rows(cls, rows: np.ndarray) -> "ContactSet":
         rows = rows[np.lexsort((rows[:, 1], rows[:, 0]))] if len(rows) else rows
         c = {name: rows[:, k] for k, name in enumerate(_COLS)}
-        ints = {k: c[k].astype(np.int64) for k in ("body", "key", "ti", "tj", "wall")}
+        ints = {k: c[k].astype(np.int64) for k in ("body", "key", "ti", "tj", "wall", "other")}
         return cls(point=rows[:, 6:9].copy(), delta_m=c["delta_m"], force_n=c["force_n"], energy_j=c["energy_j"],
                    share=c["share"], **ints)
 
@@ -228,8 +229,11 @@ class ContactFinder:
         if self.frozen.size:
             share = np.where(np.isin(atoms.tag[j], self.frozen), 1.0, share)
         ta = atoms.tag[a].astype(np.int64)
+        k_other = np.searchsorted(ms_ids, atoms.body[j]).clip(max=len(ms_ids) - 1)
+        other = np.where(ms_ids[k_other] == atoms.body[j], reg_ids[k_other], -1)
         parts = [(a, atoms.tag[j].astype(np.int64), np.full(len(a), -1), delta,
-                  atoms.x[a] + (atoms.r[a] - 0.5 * delta)[:, None] * n, r_eff, y, share, PAIR_KEY_BASE * ta + atoms.tag[j])]
+                  atoms.x[a] + (atoms.r[a] - 0.5 * delta)[:, None] * n, r_eff, y, share, PAIR_KEY_BASE * ta + atoms.tag[j],
+                  other)]
         xr, rr = atoms.x[rock], atoms.r[rock]
         for w, pl in enumerate(self.planes):
             h = xr @ pl.normal - pl.offset
@@ -240,11 +244,11 @@ class ContactFinder:
                 parts.append((aw, np.full(len(aw), -1), np.full(len(aw), w), dw[hit],
                               atoms.x[aw] - h[hit][:, None] * pl.normal, atoms.r[aw],
                               self._y[atoms.type[aw], BED_TYPE], np.ones(len(aw)),
-                              WALL_KEY_BASE * (w + 1) + atoms.tag[aw].astype(np.int64)))
-        a, tj, wall, delta, point, r_eff, y, share, key = (np.concatenate([p[k] for p in parts]) for k in range(9))
+                              WALL_KEY_BASE * (w + 1) + atoms.tag[aw].astype(np.int64), np.full(len(aw), -1)))
+        a, tj, wall, delta, point, r_eff, y, share, key, other = (np.concatenate([p[k] for p in parts]) for k in range(10))
         body = reg_ids[np.searchsorted(ms_ids, atoms.body[a])]
         return np.column_stack([body, key, atoms.tag[a], tj, wall, delta, point, hertz_force_n(delta, r_eff, y),
-                                hertz_energy_j(delta, r_eff, y), share]).astype(float)
+                                hertz_energy_j(delta, r_eff, y), share, other]).astype(float)
 
     def find(self, atoms: Atoms, body_of_ms: dict) -> ContactSet:
         """Every contact of a rock ball now, of every process (a rock-rock contact once for each body)."""
@@ -264,7 +268,8 @@ class ContactFinder:
         for k in range(len(cs.key)):
             out.setdefault(int(cs.body[k]), []).append(ContactSample(
                 other_id=int(cs.key[k]), force_n=float(cs.force_n[k]), approach_m_per_s=float(approach[k]),
-                share=float(cs.share[k]), point=(float(cs.point[k, 0]), float(cs.point[k, 1]), float(cs.point[k, 2]))))
+                share=float(cs.share[k]), point=(float(cs.point[k, 0]), float(cs.point[k, 1]), float(cs.point[k, 2])),
+                other_body_id=int(cs.other[k])))
         return out
 
     @staticmethod

@@ -12,6 +12,11 @@ fines. Mass is exact: fragment k has m_k = M V_cell,k / V_parent, the mass of it
 at the clipped cell's centroid and with its inertia scaled to m_k (the density factor is
 recorded); the fines get M - fsum(m_k). Motion: the parent's rigid-body field, v_k = v + w x
 (c_k - c), w_k = w. The fragment's balls lie inside its clipped cell, so they overlap nothing.
+Clipping moves a centroid away from the obstacle and keeps the whole cell's mass there, so the
+fragments and the fines can hold more kinetic + potential energy than the parent did: the excess
+is taken from the fragments' kinetic energy, their velocities and spins scaled by one factor
+(:func:`never_add_energy`, item 6 of yade_scripts/breakage/replace.py), so a replacement never adds
+mechanical energy.
 """
 from __future__ import annotations
 
@@ -120,3 +125,37 @@ def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, den
         res.fragment_masses_kg.append(m_k)
     res.fines_mass_kg = parent_mass_kg - math.fsum(res.fragment_masses_kg)
     return res
+
+
+def instant_energy_j(body: NewBody, g: float) -> tuple[float, float]:
+    """(kinetic, potential) energy (J) of a fragment as it will be inserted: m v^2 / 2 + w . I w / 2,
+    I the inertia of its clipped cell at its mass (as ``bodies.RockBodies.insert`` gives LIGGGHTS),
+    and m g z of the cell's centroid."""
+    vol, c, g2 = mass_properties(body.vertices_m)
+    inertia = (body.mass_kg / vol) * (np.trace(g2) * np.eye(3) - g2)
+    v, w = np.asarray(body.velocity, dtype=float), np.asarray(body.omega, dtype=float)
+    return 0.5 * body.mass_kg * float(v @ v) + 0.5 * float(w @ inertia @ w), body.mass_kg * g * float(c[2])
+
+
+def never_add_energy(rep: Replacement, parent_mechanical_j: float, fines_mechanical_j: float, g: float) -> tuple:
+    """Scale the fragments' velocities and spins of ``rep`` by one factor so that fragments + fines hold
+    no more kinetic + potential energy than the parent (``parent_mechanical_j``) did; returns
+    (energy taken (J), the factor). Nothing changes when they hold no more.
+
+    >>> cube = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
+    >>> r = Replacement(bodies=[NewBody(vertices_m=cube, mass_kg=2.0, velocity=(2.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0))])
+    >>> take, factor = never_add_energy(r, parent_mechanical_j=3.0, fines_mechanical_j=0.0, g=0.0)
+    >>> round(take, 12), round(factor ** 2, 12), r.bodies[0].velocity     # 4 J of kinetic energy against 3 J
+    (1.0, 0.75, (1.7320508075688772, 0.0, 0.0))
+    """
+    energies = [instant_energy_j(b, g) for b in rep.bodies]
+    ke = math.fsum(e[0] for e in energies)
+    excess = ke + math.fsum(e[1] for e in energies) + fines_mechanical_j - parent_mechanical_j
+    if not (excess > 0.0 and ke > 0.0):
+        return 0.0, 1.0
+    take = min(excess, ke)
+    factor = math.sqrt(max(ke - take, 0.0) / ke)
+    for b in rep.bodies:
+        b.velocity = tuple(float(x) * factor for x in b.velocity)
+        b.omega = tuple(float(x) * factor for x in b.omega)
+    return take, factor

@@ -50,6 +50,34 @@ def test_breaking_run_keeps_mass_and_never_adds_energy(tmp_path):
     assert np.allclose(sorted(vtk["volume_m3"]), sorted(frag["volume_m3"]), rtol=1e-12)
 
 
+def test_families_are_refined_once_their_stressing_is_over_as_in_yade(tmp_path):
+    """Under the default rules (a body breaks during its loading, t10 rule "stressing") the fineness
+    follows the whole stressing: the block's family of fragments is refined with one common t10'
+    once it is over (yade_scripts/breakage/refining.py, shared with the YADE scenes). A LIGGGHTS
+    driver without families (as before) writes no families.csv row and no refinement."""
+    spec = RockfallSpec("limestone", 1.0, 16.5, 1, breakage_enabled=True, max_time_s=0.031, end_criterion="max_time",
+                        engine="liggghts", **QUICK)
+    res = run_scene(spec, tmp_path / "run")
+    assert res.status == "completed", res.message
+    assert json.loads((res.run_dir / "params.json").read_text())["breakage"]["t10_rule"] == "stressing"
+    fams = pd.read_csv(res.run_dir / "families.csv")
+    ledger = pd.read_csv(res.run_dir / "ledger.csv")
+    assert len(fams) >= 1
+    first = ledger.iloc[0]
+    root = fams[fams["family_root"] == first["parent_id"]].iloc[0]     # the block's own family
+    assert first["cause"] == "strength" and first["family_root"] == first["parent_id"]
+    # the whole stressing holds at least the work that broke the block (Ecum, Eq. 7: beyond Emin), so its
+    # target is no finer
+    assert root["family_e_cum_j_per_kg"] >= first["e_damage_before_j_per_kg"] + first["e_excess_j_per_kg"] - 1e-12
+    assert root["family_target_t10"] >= first["t10"]
+    refined = ledger[ledger["cause"] == "refinement"]
+    assert len(refined) >= 1, "this block's family (2 members at the end) is refined: t10' about 0.08"
+    assert (refined["family_root"] == first["parent_id"]).all()
+    assert np.allclose(refined["t10"], root["refinement_t10"], rtol=0, atol=0)
+    assert (refined["energy_ok"] == 1).all()
+    assert json.loads((res.run_dir / "breakage.json").read_text())["n_families"] == len(fams)
+
+
 def test_sweep_with_engine_liggghts_gives_run_directories_the_analysis_reads(tmp_path):
     sweep = tmp_path / "s.toml"
     sweep.write_text('[sweep]\nscene = "rockfall"\nlithologies = ["limestone"]\ntimeout_s = 600\n'

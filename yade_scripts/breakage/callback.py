@@ -39,6 +39,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 from breakage_plugin.events import EVENT_RULES, ContactSample, EventTracker, stiffness_share
 
 from .end_queries import RunEndQueries
+from .energy import vec
 from .ledger import BreakageLedger
 from .refining import RefiningMixin
 from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS
@@ -305,6 +306,23 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self._last_time = now
         if self.n_calls % self.flush_every_calls == 0:
             self.flush()
+
+    # ------------------------------------------------------------------ the engine, as refining.py reads it
+    def _rock_states(self, ids):
+        """Masses (n,), velocities (n, 3) and centroids (n, 3) of the rock bodies ``ids``."""
+        bodies = self.O.bodies
+        states = [bodies[i].state for i in ids]
+        return (np.array([s.mass for s in states], dtype=float),
+                np.array([vec(s.vel) for s in states], dtype=float).reshape(-1, 3),
+                np.array([vec(s.pos) for s in states], dtype=float).reshape(-1, 3))
+
+    def _other_rock(self, sample):
+        """The body on the other side of a contact sample (a clump member's clump)."""
+        ob = self.O.bodies[sample.other_id]
+        return ob.clumpId if ob.isClumpMember else sample.other_id
+
+    def _clock(self):
+        return self.O.iter, float(self.O.time)
 
     def _emin(self, bid, d):
         e = self._emin_cache.get(bid)

@@ -1,4 +1,4 @@
-"""The families of fragments and their refinement once the stressing is over (runs inside YADE).
+"""The families of fragments and their refinement once the stressing is over (either engine).
 
 Under the default rules (event rule "impact_within": a body breaks during its loading, as soon as
 the work so far reaches its strength; t10 rule "stressing") :class:`RefiningMixin`, part of
@@ -16,14 +16,17 @@ stressing. Why and how the fineness then follows the whole stressing: ``breakage
   its members at least d/10 across are broken once more with one common t10' (ledger
   ``cause`` = "refinement"), so that the family's expected mass finer than d/10 is
   A Pb(Ecum of the whole stressing).
+
+The mixin reads the engine through four methods of its host: ``_rock_states(ids)`` (masses,
+velocities and positions of rock bodies), ``_other_rock(sample)`` (the rock body on the other side
+of a contact sample, or None), ``_clock()`` (step and time) and the host's registry, tracker,
+material, size law and ledger; the YADE callback and ``liggghts_scripts.breakage`` provide them.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from breakage_plugin.families import Family, cumulative_pb, refinement_t10
-
-from .energy import vec
 
 #: calls (steps, at the default period) without external loading after which a family's stressing is over
 QUIET_CALLS = 100
@@ -52,8 +55,8 @@ class RefiningMixin:
                          t10_first=row["t10"])
             self.families.append(fam)
             self._family_quiet[pid] = 0
-            v = self.O.bodies[fragment_ids[0]].state.vel if fragment_ids else None
-            self._family_dir[pid] = (row.get("parent_velocity") or (tuple(v) if v is not None else (0.0, 0.0, 0.0)))
+            v = tuple(float(x) for x in self._rock_states(fragment_ids[:1])[1][0]) if fragment_ids else None
+            self._family_dir[pid] = (row.get("parent_velocity") or (v if v is not None else (0.0, 0.0, 0.0)))
         else:
             fam.members.pop(pid, None)
         fam.passed_kg += fines_mass_kg
@@ -72,11 +75,10 @@ class RefiningMixin:
         fam = self._family_of.get(bid)
         if fam is None or not samples:
             return
-        bodies, work = self.O.bodies, 0.0
+        work = 0.0
         for c in samples:
-            ob = bodies[c.other_id]
-            rock = ob.clumpId if ob.isClumpMember else c.other_id
-            if self._family_of.get(rock) is fam:
+            rock = self._other_rock(c)
+            if rock is not None and self._family_of.get(rock) is fam:
                 continue
             p = c.power_w
             if p > 0.0:
@@ -106,9 +108,7 @@ class RefiningMixin:
         s0 = float(np.linalg.norm(v0))
         if not s0 > 0.0:
             return False
-        bodies = self.O.bodies
-        m = np.array([bodies[i].state.mass for i in members])
-        v = np.array([vec(bodies[i].state.vel) for i in members])
+        m, v, _ = self._rock_states(members)
         v_cm = (m[:, None] * v).sum(axis=0) / m.sum()
         return float(v_cm @ v0) / s0 > self.tracker.speed_fraction * s0
 
@@ -119,7 +119,7 @@ class RefiningMixin:
         fam_row = {"family_root": fam.root_id, "family_e_cum_j_per_kg": e_cum, "family_target_t10": target,
                    "family_external_work_j": fam.external_work_j}
         self.ledger.families.append(dict(fam_row, parent_mass_kg=fam.parent_mass_kg, parent_d_m=fam.parent_d_m,
-                                         t10_first=fam.t10_first, members=len(members), time_s=float(self.O.time)))
+                                         t10_first=fam.t10_first, members=len(members), time_s=self._clock()[1]))
         if not members:
             return []
         sizes = [self.registry[i].d_eq_m for i in members]
@@ -131,12 +131,12 @@ class RefiningMixin:
         if not t10p > 0.0:
             return []
         rows = []
-        for i in members:
+        step, now_s = self._clock()
+        mass, _, pos = self._rock_states(members)
+        for i, m_kg, p in zip(members, mass, pos):
             info = self.registry[i]
-            b = self.O.bodies[i]
-            p = vec(b.state.pos)
-            rows.append(dict(step=self.O.iter, time_s=float(self.O.time), parent_id=i, generation=info.generation,
-                             parent_mass_kg=float(b.state.mass), parent_d_m=info.d_eq_m, specific_energy_j_per_kg=0.0,
+            rows.append(dict(step=step, time_s=now_s, parent_id=i, generation=info.generation,
+                             parent_mass_kg=float(m_kg), parent_d_m=info.d_eq_m, specific_energy_j_per_kg=0.0,
                              e_damage_before_j_per_kg=info.e_damage_j_per_kg, e_cum_j_per_kg=info.e_damage_j_per_kg,
                              e_min_j_per_kg=self._emin(i, info.d_eq_m), e_excess_j_per_kg=0.0, pb=0.0,
                              strength=info.strength, t10=t10p, contact_x_m=p[0], contact_y_m=p[1],

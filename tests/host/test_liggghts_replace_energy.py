@@ -1,0 +1,41 @@
+"""A LIGGGHTS replacement never adds mechanical energy (liggghts_scripts/replace.py, item 6 of
+yade_scripts/breakage/replace.py): a spinning cube cut in two, one half clipped by a sphere, so
+its whole mass sits at a centroid pushed outwards, holds more kinetic energy than the parent's
+share, and the fix takes exactly the excess from the fragments' motion."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from liggghts_scripts.replace import Obstacle, fragments_of, instant_energy_j, never_add_energy
+
+
+def _box(lo, hi):
+    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], dtype=float)
+
+
+def test_a_clipped_parent_on_the_ground_gives_no_more_energy_than_it_had():
+    rho, g = 2700.0, 9.81
+    cells = [_box((0, 0, 0), (0.5, 1, 1)), _box((0.5, 0, 0), (1, 1, 1))]     # a 1 m cube cut in two
+    mass = rho * 1.0
+    c, v, w = np.full(3, 0.5), np.array([3.0, 0.0, 0.0]), np.zeros(3)
+    parent_j = 0.5 * mass * v @ v + mass * g * c[2]
+    # a bed sphere pushing into the second half from below: clipped, its whole mass at a centroid
+    # lifted off the obstacle (potential energy the parent never had)
+    ob = Obstacle("sphere", centre=np.array([0.9, 0.5, -0.3]), radius=0.5)
+    rep = fragments_of(cells, [0.5, 0.5], None, mass, rho, c, v, w, [ob], min_size_m=0.0, crush_fraction=0.3,
+                       parent_id=1, generation=0)
+    assert rep.n_clipped == 1 and len(rep.bodies) == 2 and rep.max_density_factor > 1.0
+    before_fix = math.fsum(sum(instant_energy_j(b, g)) for b in rep.bodies)
+    take, factor = never_add_energy(rep, parent_j, 0.0, g)
+    after_fix = math.fsum(sum(instant_energy_j(b, g)) for b in rep.bodies)
+    # without the fix the pieces would hold more than the parent had (about 1.2 kJ here)
+    assert before_fix > parent_j + 1000.0
+    assert math.isclose(take, before_fix - parent_j, rel_tol=1e-12) and 0.0 < factor < 1.0
+    assert after_fix <= parent_j * (1.0 + 1e-12)
+    assert all(b.velocity[0] == 3.0 * factor for b in rep.bodies)       # one factor for all
+    # an unclipped split keeps the parent's energy to rounding and is left alone
+    rep2 = fragments_of(cells, [0.5, 0.5], None, mass, rho, c, v, w, [], 0.0, 0.3, 1, 0)
+    assert math.isclose(math.fsum(sum(instant_energy_j(b, g)) for b in rep2.bodies), parent_j, rel_tol=1e-9)
+    assert never_add_energy(rep2, parent_j * (1.0 + 1e-9), 0.0, g) == (0.0, 1.0)
