@@ -25,6 +25,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
                                        min_specific_energy, size_law_of, stressing_outcome)
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
 from breakage_plugin.sampling import fines_class_masses
+from yade_scripts.breakage.end_queries import RunEndQueries
 from yade_scripts.breakage.ledger import BreakageLedger, energy_check
 from yade_scripts.breakage.refining import RefiningMixin
 
@@ -37,7 +38,7 @@ DEFAULT_MIN_SIZE_FRACTION = 0.1
 EVENT_LOG_FRACTION = 1e-3
 
 
-class LiggghtsBreakage(RefiningMixin):
+class LiggghtsBreakage(RefiningMixin, RunEndQueries):
     """Breakage of the rock bodies of a LIGGGHTS scene (module doc). The scene calls :meth:`sample`
     after every sampled step and :meth:`finish` at the end. Under the t10 rule "stressing" the
     families of fragments are refined once their stressing is over, as in the YADE scenes
@@ -91,6 +92,7 @@ class LiggghtsBreakage(RefiningMixin):
         self.replace_wall_s_each: list = []
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         self._init_families()
+        self._bound_cache: dict = {}    # the run end's breaking-energy bounds (yade_scripts/breakage/end_queries.py)
         self._interval = 0.0
         self._state = None
         self._clock_now = (0, 0.0)        # (step, time s) of the sample being processed
@@ -177,38 +179,10 @@ class LiggghtsBreakage(RefiningMixin):
     def _clock(self):
         return self._clock_now
 
+    def _body_mass_kg(self, bid) -> float:
+        return self.registry[bid].mass_kg
+
     # ------------------------------------------------------------------ the criterion
-    def replacement_pending(self) -> bool:
-        return self._pending is not None
-
-    def open_impact_ratio(self, bid: int, e_now_j_per_kg: float, min_lost_fraction: float = 0.05):
-        """As the YADE callback's (the run end's k for an open impact)."""
-        if self.event_rule != "impact" or not self.tracker.is_open(bid):
-            return None
-        v = self._open_speed.get(bid, 0.0)
-        e0 = 0.5 * v * v
-        lost = e0 - float(e_now_j_per_kg)
-        if not (e0 > 0.0 and lost > min_lost_fraction * e0):
-            return None
-        m = self.registry[bid].mass_kg
-        return self.tracker.open_energy_j(bid) / m / lost if m > 0.0 else None
-
-    def loading_peaked(self, bid: int, fraction: float) -> bool:
-        if self.event_rule == "impact":
-            return True
-        peak = self._event_max.get(bid)
-        return peak is None or self._event_last[bid] <= fraction * peak
-
-    def could_break(self, bid: int, e_available_j_per_kg: float) -> bool:
-        """Whether an event of ``e_available_j_per_kg`` (plus the open event so far under "impact")
-        would break body ``bid`` under its own criterion (the YADE callback's rule)."""
-        info = self.registry[bid]
-        m = info.mass_kg
-        so_far = self.tracker.open_energy_j(bid) / m if m > 0 else 0.0
-        e = so_far + float(e_available_j_per_kg) if self.event_rule == "impact" else max(float(e_available_j_per_kg), so_far)
-        return stressing_outcome(info.e_damage_j_per_kg, e, info.d_eq_m, 0.0 if self.record_only else info.strength,
-                                 self.material, self.size_law).broke
-
     def _evaluate(self, ev, step: int, now_s: float):
         info = self.registry[ev.body_id]
         m = info.mass_kg

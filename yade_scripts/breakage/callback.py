@@ -324,6 +324,9 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
     def _clock(self):
         return self.O.iter, float(self.O.time)
 
+    def _body_mass_kg(self, bid) -> float:
+        return float(self.O.bodies[bid].state.mass)
+
     def _emin(self, bid, d):
         e = self._emin_cache.get(bid)
         if e is None:

@@ -1,6 +1,7 @@
-"""What the run end asks the breakage callback (runs inside YADE; yade_scripts/run_end.py).
+"""What the run end asks the breakage callback (either engine; yade_scripts/run_end.py).
 
-:class:`RunEndQueries` is part of :class:`yade_scripts.breakage.callback.BreakageCallback`:
+:class:`RunEndQueries` is part of :class:`yade_scripts.breakage.callback.BreakageCallback` and of
+``liggghts_scripts.breakage.LiggghtsBreakage`` (each gives ``_body_mass_kg(bid)``):
 whether a replacement waits for its energy check, how much of a body's kinetic energy its
 open impact has stored, whether its loading has peaked, and whether an event of a given
 energy would break it under the callback's own criterion.
@@ -30,7 +31,7 @@ class RunEndQueries:
         lost = e0 - float(e_now_j_per_kg)
         if not (e0 > 0.0 and lost > min_lost_fraction * e0):
             return None
-        m = float(self.O.bodies[bid].state.mass)
+        m = self._body_mass_kg(bid)
         return self.tracker.open_energy_j(bid) / m / lost if m > 0.0 else None
 
     def loading_peaked(self, bid: int, fraction: float) -> bool:
@@ -53,7 +54,7 @@ class RunEndQueries:
         (E > Emin), since every counting event moves Pb and so the outcome for some strength; it
         records until none can."""
         info = self.registry[bid]
-        m = float(self.O.bodies[bid].state.mass)
+        m = self._body_mass_kg(bid)
         so_far = self.tracker.open_energy_j(bid) / m if m > 0 else 0.0
         if self.event_rule == "impact":     # the open impact's energy so far plus what it may still store
             e = so_far + float(e_available_j_per_kg)
