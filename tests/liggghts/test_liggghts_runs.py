@@ -91,6 +91,8 @@ def test_sweep_with_engine_liggghts_gives_run_directories_the_analysis_reads(tmp
     assert rockfrag(["analyze", str(tmp_path / "sw"), "--out", str(tmp_path / "an")]) == 0
     b = pd.read_csv(tmp_path / "an" / "breakage.csv")
     assert len(b) == 1 and b["Br"].iloc[0] == pytest.approx(0.0)      # 4 m: the block does not break
+    assert rockfrag(["render", str(run), "--pictures", "--quiet"]) == 0     # the pictures read it unchanged
+    assert all((run / "figures" / f"{name}.png").stat().st_size > 10_000 for name in ("initial", "final"))
 
 
 def test_two_mpi_processes_run_the_same_scene(tmp_path):

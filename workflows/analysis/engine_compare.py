@@ -12,7 +12,10 @@ into the quantities the comparison sets side by side:
   that motion (the runs end before the block comes down again);
 * ``br``, ``fines_fraction``, ``largest_fragment_fraction``, ``n_fragments``: the analysis'
   (``analysis.analyze.analyze_run``, Hardin's ultimate distribution as ``rockfrag analyze``);
-* ``cpu_per_body_step_us``: the run's step loop CPU time over steps x bodies (completed.json).
+* ``cpu_per_body_step_us``: the run's step loop CPU time over steps x bodies (completed.json);
+* ``cut``: a physical run end stopped by the time guard (completed.json ``cut``): the pair stays in
+  the pairs table, marked, and is left out of the medians per point and of the summary, which
+  counts it (no compared number rests on a cut run).
 
 :func:`compare` joins two sets of runs on (lithology, D, h, seed) and gives each measure of both
 engines and their difference; :func:`point_table` the medians per point.
@@ -85,7 +88,8 @@ def run_measures(run_dir) -> dict:
             "br": float(row.get("Br", math.nan)), "fines_fraction": float(row.get("fines_fraction", math.nan)),
             "largest_fragment_fraction": float(row.get("largest_fragment_fraction", math.nan)),
             "n_fragments": int(row.get("n_fragments", 0)), "cpu_per_body_step_us": cost,
-            "end_reason": (done.get("summary") or {}).get("end_reason"), "run_dir": str(run_dir)}
+            "end_reason": (done.get("summary") or {}).get("end_reason"),
+            "cut": int(bool(done.get("cut") or (done.get("summary") or {}).get("cut"))), "run_dir": str(run_dir)}
 
 
 def measure_runs(run_dirs) -> pd.DataFrame:
@@ -97,13 +101,20 @@ def compare(a: pd.DataFrame, b: pd.DataFrame, names=("yade", "liggghts")) -> pd.
     m = a.merge(b, on=list(KEY), suffixes=tuple(f"_{n}" for n in names))
     for k in MEASURES:
         m[f"d_{k}"] = m[f"{k}_{names[1]}"] - m[f"{k}_{names[0]}"]
+    m["either_cut"] = ((m.get(f"cut_{names[0]}", 0) == 1) | (m.get(f"cut_{names[1]}", 0) == 1)).astype(int)
     return m
+
+
+def uncut(m: pd.DataFrame) -> pd.DataFrame:
+    """The pairs where neither run was cut by its time guard."""
+    return m[m["either_cut"] == 0] if "either_cut" in m else m
 
 
 def point_table(m: pd.DataFrame, names=("yade", "liggghts")) -> pd.DataFrame:
     """Medians over the seeds of each point (lithology, D, h), both engines side by side."""
     cols = {f"{k}_{n}": "median" for k in MEASURES for n in names}
     cols.update({f"broke_{n}": "sum" for n in names})
+    m = uncut(m)
     out = m.groupby(["lithology", "block_size_m", "height_m"]).agg({**cols, "seed": "count"})
     return out.rename(columns={"seed": "n_seeds"}).reset_index()
 
@@ -111,12 +122,14 @@ def point_table(m: pd.DataFrame, names=("yade", "liggghts")) -> pd.DataFrame:
 def summary(m: pd.DataFrame, names=("yade", "liggghts")) -> dict:
     """Over all pairs: agreement of the outcome, medians of the measures and of their ratios."""
     a, b = names
+    n_cut = int(m["either_cut"].sum()) if "either_cut" in m else 0
+    m = uncut(m)
     both = m[(m[f"broke_{a}"] == 0) & (m[f"broke_{b}"] == 0)]
     def med(col, frame=m):
         v = frame[col].to_numpy(dtype=float)
         v = v[np.isfinite(v)]
         return float(np.median(v)) if v.size else math.nan
-    return {"pairs": int(len(m)), "outcome_agrees": int((m[f"broke_{a}"] == m[f"broke_{b}"]).sum()),
+    return {"pairs": int(len(m)), "pairs_left_out_cut": n_cut, "outcome_agrees": int((m[f"broke_{a}"] == m[f"broke_{b}"]).sum()),
             f"broke_{a}": int(m[f"broke_{a}"].sum()), f"broke_{b}": int(m[f"broke_{b}"].sum()),
             "e1_ratio_median": med("e1_ratio", m.assign(e1_ratio=m[f"e1_j_per_kg_{b}"] / m[f"e1_j_per_kg_{a}"])),
             f"e1_over_gh_median_{a}": med(f"e1_over_gh_{a}"), f"e1_over_gh_median_{b}": med(f"e1_over_gh_{b}"),
