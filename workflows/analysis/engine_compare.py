@@ -6,6 +6,11 @@ into the quantities the comparison sets side by side:
 * ``e1_j_per_kg``: the block's first stressing event's specific energy (events.csv, the first row of
   generation 0; NaN when it had none above the logging floor), and ``e1_over_gh`` = E1 / (g h);
 * ``broke``: the block broke (ledger.csv has a row), ``n_breakages``;
+* ``ecum_stressing_j_per_kg``: for a broken block, Ecum of its whole stressing (families.csv, the
+  block's own family: damage + the energy at breakage + the work on its fragments since, per unit
+  of its mass, less Emin; docs/breakage-model.md). Under the default event rule a block breaks as
+  soon as its work so far reaches its strength, so its E1 is set by the strength it drew (the same
+  in both engines) and this is the broken block's energy that the engines can disagree on;
 * ``rebound_ratio``: the fastest upward motion of the block's centroid after its first contact
   over the impact speed, while the block is whole (energy.csv: z = pe_rock / (m g) per record,
   its rate between records); ``rebound_height_m`` = (ratio v)^2 / (2 g), the ballistic height of
@@ -35,7 +40,7 @@ from ..run.rundir import read_params, read_run_json
 from .analyze import AnalysisOptions, analyze_run
 
 KEY = ("lithology", "block_size_m", "height_m", "seed")
-MEASURES = ("e1_j_per_kg", "e1_over_gh", "broke", "n_breakages", "rebound_ratio", "rebound_height_m", "br",
+MEASURES = ("e1_j_per_kg", "e1_over_gh", "broke", "n_breakages", "ecum_stressing_j_per_kg", "rebound_ratio", "rebound_height_m", "br",
             "fines_fraction", "largest_fragment_fraction", "n_fragments", "cpu_per_body_step_us")
 
 
@@ -47,6 +52,22 @@ def _first_block_event(run_dir: Path) -> float:
         for row in csv.DictReader(fh):
             if int(row["generation"]) == 0:
                 return float(row["specific_energy_j_per_kg"])
+    return math.nan
+
+
+def _stressing_ecum(run_dir: Path) -> float:
+    """Ecum of the block's whole stressing: its own family's row of families.csv (NaN if none)."""
+    led, fam = run_dir / "ledger.csv", run_dir / "families.csv"
+    if not (led.is_file() and fam.is_file()):
+        return math.nan
+    with open(led) as fh:
+        first = next(csv.DictReader(fh), None)
+    if first is None:
+        return math.nan
+    with open(fam) as fh:
+        for row in csv.DictReader(fh):
+            if int(row["family_root"]) == int(first["parent_id"]):
+                return float(row["family_e_cum_j_per_kg"])
     return math.nan
 
 
@@ -83,7 +104,8 @@ def run_measures(run_dir) -> dict:
     ratio = _rebound_ratio(run_dir, mass, v, g, (done.get("summary") or {}).get("first_contact_time_s"))
     return {"engine": info.get("engine", params.get("engine", "yade")), "lithology": params["lithology"],
             "block_size_m": D, "height_m": h, "seed": int(params["seed"]), "e1_j_per_kg": e1,
-            "e1_over_gh": e1 / (g * h), "broke": int(n_brk > 0), "n_breakages": n_brk, "rebound_ratio": ratio,
+            "e1_over_gh": e1 / (g * h), "broke": int(n_brk > 0), "n_breakages": n_brk,
+            "ecum_stressing_j_per_kg": _stressing_ecum(run_dir), "rebound_ratio": ratio,
             "rebound_height_m": (ratio * v) ** 2 / (2.0 * g) if math.isfinite(ratio) else math.nan,
             "br": float(row.get("Br", math.nan)), "fines_fraction": float(row.get("fines_fraction", math.nan)),
             "largest_fragment_fraction": float(row.get("largest_fragment_fraction", math.nan)),
@@ -125,6 +147,7 @@ def summary(m: pd.DataFrame, names=("yade", "liggghts")) -> dict:
     n_cut = int(m["either_cut"].sum()) if "either_cut" in m else 0
     m = uncut(m)
     both = m[(m[f"broke_{a}"] == 0) & (m[f"broke_{b}"] == 0)]
+    broke = m[(m[f"broke_{a}"] == 1) & (m[f"broke_{b}"] == 1)]
     def med(col, frame=m):
         v = frame[col].to_numpy(dtype=float)
         v = v[np.isfinite(v)]
@@ -132,6 +155,10 @@ def summary(m: pd.DataFrame, names=("yade", "liggghts")) -> dict:
     return {"pairs": int(len(m)), "pairs_left_out_cut": n_cut, "outcome_agrees": int((m[f"broke_{a}"] == m[f"broke_{b}"]).sum()),
             f"broke_{a}": int(m[f"broke_{a}"].sum()), f"broke_{b}": int(m[f"broke_{b}"].sum()),
             "e1_ratio_median": med("e1_ratio", m.assign(e1_ratio=m[f"e1_j_per_kg_{b}"] / m[f"e1_j_per_kg_{a}"])),
+            "e1_ratio_median_unbroken": med("e1_ratio", both.assign(e1_ratio=both[f"e1_j_per_kg_{b}"]
+                                                                      / both[f"e1_j_per_kg_{a}"])),
+            "ecum_stressing_ratio_median_broken": med("r", broke.assign(
+                r=broke[f"ecum_stressing_j_per_kg_{b}"] / broke[f"ecum_stressing_j_per_kg_{a}"])),
             f"e1_over_gh_median_{a}": med(f"e1_over_gh_{a}"), f"e1_over_gh_median_{b}": med(f"e1_over_gh_{b}"),
             f"rebound_ratio_median_unbroken_{a}": med(f"rebound_ratio_{a}", both),
             f"rebound_ratio_median_unbroken_{b}": med(f"rebound_ratio_{b}", both),

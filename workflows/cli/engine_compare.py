@@ -5,7 +5,7 @@ directories, as ``rockfrag analyze``), measures each (workflows/analysis/engine_
 block's first event energy E1, its rebound, whether it broke, Br, fines, the largest fragment,
 the cost per body-step) and joins them on lithology, D, h and seed. Writes DIR/engines_runs.csv
 (one row per run), DIR/engines_pairs.csv (one row per point and seed both ran, both engines and
-their difference), DIR/engines_points.csv (medians per point) and DIR/engines_compare.json (the
+their difference; ``either_cut`` marks a pair with a run its time guard cut, left out of what follows), DIR/engines_points.csv (medians per point) and DIR/engines_compare.json (the
 summary it prints). docs/engines.md shows the commands and the numbers.
 """
 from __future__ import annotations
@@ -28,7 +28,8 @@ def _runs(paths, engine: str, flag: str):
     from ..analysis.analyze import find_run_dirs
     from ..run.rundir import read_run_json
 
-    dirs = [d for d in find_run_dirs(paths) if (read_run_json(d) or {}).get("status") == "completed"]
+    # cut runs too: marked in the pairs and left out of every median (workflows/analysis/engine_compare.py)
+    dirs = [d for d in find_run_dirs(paths) if (read_run_json(d) or {}).get("status") in ("completed", "cut")]
     if not dirs:
         raise ValueError(f"{flag}: no completed run under {', '.join(map(str, paths))}")
     wrong = [d for d in dirs if (read_run_json(d) or {}).get("engine", "yade") != engine]
