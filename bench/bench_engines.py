@@ -2,8 +2,8 @@
 
     .venv/bin/python bench/bench_engines.py [--lithology limestone] [--bed-steps 500] [--max-time 0.02] [--out DIR]
 
-1. A settled-bed step: the default bed (D/10 spheres, 3 D x 3 D x 1 D, 8,787 spheres for
-   limestone, shipped in data/beds, scaled to D = 0.5 m) at rest under gravity with its walls, each
+1. A settled-bed step: the default bed (D/10 spheres, 3 D x 3 D x 1 D on its 2 D base of D/5
+   spheres, 11,732 spheres for limestone, shipped in data/beds, scaled to D = 0.5 m) at rest under gravity with its walls, each
    engine with its scene's law (YADE: ViscElMat, linear; LIGGGHTS: Hertz-Mindlin), the same time
    step; CPU time per step and per sphere-step, ``--bed-steps`` steps after 50 of warm-up.
 2. A breaking run: the rockfall of a 0.5 m limestone block from 60 m on that bed
