@@ -61,6 +61,9 @@ def flight_step_s(gaps_m, speeds_m_per_s, g_m_per_s2: float, fraction: float = 0
     return min(fraction * t, MAX_FLIGHT_STEP_S)
 
 
+#: label of the scene's per-step PyRunner that calls the control (dead while the bed is awake)
+RUNNER_LABEL = "sleep_runner"
+
 class SleepControl:
     """The bed's sleep and the flights of a rockfall run (module doc). ``check()`` at every
     monitor check; ``__call__()`` every step (a PyRunner)."""
@@ -180,11 +183,11 @@ class SleepControl:
         if not awake:
             return self._refused("all_at_rest")  # the run is about to end
         self.contact_dt_s = float(self.O.dt)
+        if self._bed_kinetic_j() >= self.quiet_fraction * self.ke0_j:
+            return self._refused("bed_moving")   # asked first: it needs no tree of the bed
         self._build_tree()
         if self._near(awake, resting):
             return self._refused("near_bed")
-        if self._bed_kinetic_j() >= self.quiet_fraction * self.ke0_j:
-            return self._refused("bed_moving")
         self._sleep(resting)
         return True
 
@@ -219,6 +222,7 @@ class SleepControl:
         self.asleep_rocks = list(resting)
         self.bed_asleep = True
         self.naps += 1
+        self._runner_alive(True)
 
     def _wake(self) -> None:
         bodies = self.O.bodies
@@ -231,8 +235,16 @@ class SleepControl:
                 bodies[i].dynamic = True
         self.asleep_rocks = []
         self.bed_asleep = self.in_flight = False
+        self._runner_alive(False)
         self.O.dt = self.contact_dt_s
         set_timestep(self.O, self.params, self.registry)     # the contact step at today's speeds
+
+    def _runner_alive(self, alive: bool) -> None:
+        """The per-step runner (label ``sleep_runner``) runs only while the bed sleeps: awake it does
+        nothing, and each call of a PyRunner costs about 40 us of YADE's string execution."""
+        r = next((e for e in self.O.engines if getattr(e, "label", "") == RUNNER_LABEL), None)
+        if r is not None:
+            r.dead = not alive
 
     def __call__(self) -> None:
         """Every step: while the bed sleeps, wake everything or set the step (module doc)."""

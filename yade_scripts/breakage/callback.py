@@ -50,6 +50,9 @@ WITHIN_IMPACT_RULE = "impact_within"
 
 #: default minimum simulated fragment size, as a fraction of the largest initial rock body (d_eq)
 DEFAULT_MIN_SIZE_FRACTION = 0.1
+#: least callback calls between a flush and the next one asked for after a replacement
+#: (BreakageCallback.flush_soon; calls, not wall time: docs/breakage-callback.md, section 6)
+FLUSH_MIN_CALLS = 1000
 #: stressing events below this fraction of Emin(d) are not written to events.csv (resting contacts)
 EVENT_LOG_FRACTION = 1e-3
 
@@ -77,7 +80,8 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
     (relative tolerance of the cells' volumes against the sampled fragment volumes, 1e-3),
     ``end_drop`` ("first_drop" end, 0.1), ``end_fraction`` and ``speed_fraction`` ("impact" end, 0.1 each),
     ``crush_fraction`` (0.5), ``flush_every_calls`` (calls between flushes, 1000; files are also
-    written after each breakage: a schedule in wall time would make runs unrepeatable).
+    written after a breakage, unless they were less than :data:`FLUSH_MIN_CALLS` calls ago; the periodic
+    flush is skipped when no table has grown since the last).
     ``params["material"]``: the lithology (Material.to_dict()).
 
     Bodies of generation 0 are also tracked with the other event rule (``event_rules.csv``),
@@ -304,8 +308,8 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         if broken:
             self._replace_batch(broken)
         self._last_time = now
-        if self.n_calls % self.flush_every_calls == 0:
-            self.flush()
+        if self.n_calls % self.flush_every_calls == 0 and self._table_sizes() != getattr(self, "_flushed_sizes", None):
+            self.flush(reuse=True)      # the periodic flush, when a table has grown since the last one
 
     # ------------------------------------------------------------------ the engine, as refining.py reads it
     def _rock_states(self, ids):
@@ -407,8 +411,22 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             n_families=len(self.ledger.families),
         )
 
-    def flush(self):
-        self.ledger.flush(self.summary())
+    def flush(self, reuse: bool = False):
+        """Write the breakage files (``reuse``: a flush during the run, ledger.py's module doc)."""
+        self.ledger.flush(self.summary(), reuse=reuse)
+        self._flushed_call = self.n_calls
+        self._flushed_sizes = self._table_sizes()
+
+    def _table_sizes(self) -> tuple:
+        led = self.ledger
+        return len(led.ledger), len(led.events), len(led.fines), len(led.rules), len(led.families), self._pending is None
+
+    def flush_soon(self):
+        """Flush unless the files were written less than :data:`FLUSH_MIN_CALLS` calls ago: each flush
+        rewrites the growing tables whole, and after every replacement of a breaking cascade it took
+        13 % of the step loop (py-spy, limestone D 0.5 m, h 60 m); the run's end writes everything."""
+        if self.n_calls - getattr(self, "_flushed_call", -FLUSH_MIN_CALLS) >= FLUSH_MIN_CALLS:
+            self.flush(reuse=True)
 
     def finish(self):
         """Close the events still open (evaluated like any other), complete a pending row, write every file."""

@@ -14,7 +14,10 @@
 * ``breakage.json``: the mass balance of the run.
 
 Every file is written to a temporary file and moved into place (os.replace),
-so a reader never sees a half-written file and a killed run keeps the last flush.
+so a reader never sees a half-written file and a killed run keeps the last flush. A flush
+during the run may reuse the text of rows it formatted before (``reuse``; all but the last
+:data:`REFORMAT_TAIL`, which a completing replacement may still change); the run's last flush
+formats every row afresh, so its files do not depend on when the flushes before it were.
 """
 from __future__ import annotations
 
@@ -64,15 +67,37 @@ def _fmt(x):
     return str(x)
 
 
-def write_csv_atomic(path: str, columns: list, rows: list) -> None:
+#: rows at the end of a table formatted again at every flush that reuses text (module doc)
+REFORMAT_TAIL = 16
+
+
+def _csv_lines(columns: list, rows) -> list:
+    """The CSV text of each row (csv's quoting, "\\n" line ends)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
+    ends = []
     for r in rows:
         w.writerow([_fmt(r.get(c, "")) for c in columns])
+        ends.append(buf.tell())
+    text = buf.getvalue()
+    return [text[a:b] for a, b in zip([0] + ends[:-1], ends)]
+
+
+def write_csv_atomic(path: str, columns: list, rows: list, cache: list | None = None) -> None:
+    """Write ``rows`` under ``columns`` to ``path`` atomically. ``cache`` (a list kept by the caller):
+    the formatted lines of an earlier call, reused for all rows but the last :data:`REFORMAT_TAIL`
+    and extended with the rest (each row is one line: the values hold no newline)."""
+    if cache is None:
+        lines = _csv_lines(columns, rows)
+    else:
+        keep = max(0, min(len(cache), len(rows)) - REFORMAT_TAIL)
+        del cache[keep:]
+        cache.extend(_csv_lines(columns, rows[keep:]))
+        lines = cache
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(buf.getvalue())
+        fh.write(_csv_lines(columns, [dict(zip(columns, columns))])[0])
+        fh.write("".join(lines))
     os.replace(tmp, path)
 
 
@@ -98,12 +123,14 @@ class BreakageLedger:
     def path(self, name: str) -> str:
         return os.path.join(self.out_dir, name)
 
-    def flush(self, summary: dict | None = None) -> None:
-        write_csv_atomic(self.path("ledger.csv"), LEDGER_COLUMNS, self.ledger)
-        write_csv_atomic(self.path("events.csv"), EVENT_COLUMNS, self.events)
-        write_csv_atomic(self.path("fines.csv"), FINES_COLUMNS, self.fines)
-        write_csv_atomic(self.path("event_rules.csv"), RULE_COLUMNS, self.rules)
-        write_csv_atomic(self.path("families.csv"), FAMILY_COLUMNS, self.families)
+    def flush(self, summary: dict | None = None, reuse: bool = False) -> None:
+        """Write every file; ``reuse``: the text of rows formatted by an earlier reusing flush is kept
+        (module doc), for the flushes during a run."""
+        caches = self.__dict__.setdefault("_line_cache", {})
+        for name, columns, rows in (("ledger.csv", LEDGER_COLUMNS, self.ledger), ("events.csv", EVENT_COLUMNS, self.events),
+                                    ("fines.csv", FINES_COLUMNS, self.fines), ("event_rules.csv", RULE_COLUMNS, self.rules),
+                                    ("families.csv", FAMILY_COLUMNS, self.families)):
+            write_csv_atomic(self.path(name), columns, rows, caches.setdefault(name, []) if reuse else None)
         if summary is not None:
             write_json_atomic(self.path("breakage.json"), summary)
 

@@ -165,7 +165,7 @@ class ReplacingMixin:
             row.setdefault("checked_after_step", 1)
         self._pending = None
         self._set_period(0)
-        self.flush()   # each breakage is on disk (a killed run keeps it)
+        self.flush_soon()   # a killed run keeps its breakages but those of its last FLUSH_MIN_CALLS calls
 
     def _update_timestep(self):
         O = self.O

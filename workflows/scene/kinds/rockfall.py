@@ -258,7 +258,7 @@ def script(params: dict) -> ScriptParts:
                                       "  # the apron: a rock of size D\n",
                        after_monitor=after_monitor, timestep_guard="not sleep.active",
                        step_lines="            elif monitor.touched:\n                sleep.check()  # can the bed sleep?\n",
-                       engines='    O.engines = O.engines + [PyRunner(command="sleep()", iterPeriod=1, label="sleep_runner")]\n'
+                       engines='    O.engines = O.engines + [PyRunner(command="sleep()", iterPeriod=1, label="sleep_runner", dead=True)]\n'
                                + (absorbing_install if absorbing else ""),
                        before_outputs="    keeper.place_at_rest()  # the bodies handed to the lumped run-out, where they came to rest\n",
                        outputs=outputs)
