@@ -424,7 +424,8 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
     def flush_soon(self):
         """Flush unless the files were written less than :data:`FLUSH_MIN_CALLS` calls ago: each flush
         rewrites the growing tables whole, and after every replacement of a breaking cascade it took
-        13 % of the step loop (py-spy, limestone D 0.5 m, h 60 m); the run's end writes everything."""
+        13 % of the step thread's Python samples (py-spy, limestone D 0.5 m, h 60 m); the run's end
+        writes everything."""
         if self.n_calls - getattr(self, "_flushed_call", -FLUSH_MIN_CALLS) >= FLUSH_MIN_CALLS:
             self.flush(reuse=True)
 
