@@ -145,7 +145,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
                     self._record_rule(cev, primary=False)
         broken = [row for row in (self._evaluate(ev, step, now_s) for ev in ended) if row is not None]
         if self.families and self._pending is None:
-            broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
+            broken += self._refinements_besides(broken)
         if broken:
             self._replace_batch(broken, state, atoms, step, now_s)
         if self.n_calls % self.flush_every_calls == 0:
@@ -375,10 +375,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             row = self._evaluate(ev, step, now_s)
             if row is not None:
                 broken.append(row)
-        for fam in list(self.families):      # the stressing of an open family ends with the run
-            self._family_quiet[fam.root_id] = 10 ** 9
-            self._family_dir[fam.root_id] = (0.0, 0.0, 0.0)
-        broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
+        broken += self._refinements_besides(broken, run_end=True)   # open families' stressing ends with the run
         for bid in self.compare_tracker.open_ids():
             cev = self.compare_tracker.close(bid, now_s)
             if cev is not None:

@@ -40,8 +40,9 @@ from ..run.rundir import read_params, read_run_json
 from .analyze import AnalysisOptions, analyze_run
 
 KEY = ("lithology", "block_size_m", "height_m", "seed")
-MEASURES = ("e1_j_per_kg", "e1_over_gh", "broke", "n_breakages", "ecum_stressing_j_per_kg", "rebound_ratio", "rebound_height_m", "br",
-            "fines_fraction", "largest_fragment_fraction", "n_fragments", "cpu_per_body_step_us")
+MEASURES = ("e1_j_per_kg", "e1_over_gh", "broke", "n_breakages", "ecum_stressing_j_per_kg", "rebound_ratio",
+            "rebound_height_m", "br", "fines_fraction", "largest_fragment_fraction", "n_fragments",
+            "cpu_per_body_step_us")
 
 
 def _first_block_event(run_dir: Path) -> float:

@@ -5,8 +5,9 @@ directories, as ``rockfrag analyze``), measures each (workflows/analysis/engine_
 block's first event energy E1, its rebound, whether it broke, Br, fines, the largest fragment,
 the cost per body-step) and joins them on lithology, D, h and seed. Writes DIR/engines_runs.csv
 (one row per run), DIR/engines_pairs.csv (one row per point and seed both ran, both engines and
-their difference; ``either_cut`` marks a pair with a run its time guard cut, left out of what follows), DIR/engines_points.csv (medians per point) and DIR/engines_compare.json (the
-summary it prints). docs/engines.md shows the commands and the numbers.
+their difference; ``either_cut`` marks a pair with a run its time guard cut, left out of what
+follows), DIR/engines_points.csv (medians per point) and DIR/engines_compare.json (the summary it
+prints). docs/engines.md shows the commands and the numbers.
 """
 from __future__ import annotations
 

@@ -145,6 +145,8 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self._share_cache: dict = {}
         self._emin_cache: dict = {}
         self._bound_cache: dict = {}      # body id -> ((damage, d, strength), breaking-energy bound), end_queries.py
+        self._flushed_call = -FLUSH_MIN_CALLS   # the call of the last flush, and the tables' sizes then
+        self._flushed_sizes = None
         self._last_time = float(O.time)
         self.replace_wall_s = 0.0     # wall time spent replacing bodies (breakage.json, not ledger.csv)
         self.replace_wall_s_each: list[float] = []    # per replacement, in ledger order (breakage.json)
@@ -304,11 +306,11 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             if row is not None:
                 broken.append(row)
         if self.families and self._pending is None:
-            broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
+            broken += self._refinements_besides(broken)
         if broken:
             self._replace_batch(broken)
         self._last_time = now
-        if self.n_calls % self.flush_every_calls == 0 and self._table_sizes() != getattr(self, "_flushed_sizes", None):
+        if self.n_calls % self.flush_every_calls == 0 and self._table_sizes() != self._flushed_sizes:
             self.flush(reuse=True)      # the periodic flush, when a table has grown since the last one
 
     # ------------------------------------------------------------------ the engine, as refining.py reads it
@@ -426,7 +428,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         rewrites the growing tables whole, and after every replacement of a breaking cascade it took
         13 % of the step thread's Python samples (py-spy, limestone D 0.5 m, h 60 m); the run's end
         writes everything."""
-        if self.n_calls - getattr(self, "_flushed_call", -FLUSH_MIN_CALLS) >= FLUSH_MIN_CALLS:
+        if self.n_calls - self._flushed_call >= FLUSH_MIN_CALLS:
             self.flush(reuse=True)
 
     def finish(self):
@@ -445,10 +447,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             row = self._evaluate(ev)
             if row is not None:
                 broken.append(row)
-        for fam in list(self.families):      # the stressing of an open family ends with the run
-            self._family_quiet[fam.root_id] = 10 ** 9
-            self._family_dir[fam.root_id] = (0.0, 0.0, 0.0)
-        broken += [r for r in self._families_due() if r["parent_id"] not in {x["parent_id"] for x in broken}]
+        broken += self._refinements_besides(broken, run_end=True)   # open families' stressing ends with the run
         for bid in self.compare_tracker.open_ids():
             cev = self.compare_tracker.close(bid, now)
             if cev is not None:

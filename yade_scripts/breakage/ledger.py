@@ -96,7 +96,7 @@ def write_csv_atomic(path: str, columns: list, rows: list, cache: list | None = 
         lines = cache
     tmp = f"{path}.tmp{os.getpid()}"
     with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(_csv_lines(columns, [dict(zip(columns, columns))])[0])
+        csv.writer(fh, lineterminator="\n").writerow(columns)
         fh.write("".join(lines))
     os.replace(tmp, path)
 
@@ -118,6 +118,7 @@ class BreakageLedger:
         self.fines: list[dict] = []
         self.rules: list[dict] = []
         self.families: list[dict] = []
+        self._line_cache: dict[str, list] = {}     # file name -> formatted rows of the reusing flushes
         os.makedirs(out_dir, exist_ok=True)
 
     def path(self, name: str) -> str:
@@ -126,11 +127,10 @@ class BreakageLedger:
     def flush(self, summary: dict | None = None, reuse: bool = False) -> None:
         """Write every file; ``reuse``: the text of rows formatted by an earlier reusing flush is kept
         (module doc), for the flushes during a run."""
-        caches = self.__dict__.setdefault("_line_cache", {})
         for name, columns, rows in (("ledger.csv", LEDGER_COLUMNS, self.ledger), ("events.csv", EVENT_COLUMNS, self.events),
                                     ("fines.csv", FINES_COLUMNS, self.fines), ("event_rules.csv", RULE_COLUMNS, self.rules),
                                     ("families.csv", FAMILY_COLUMNS, self.families)):
-            write_csv_atomic(self.path(name), columns, rows, caches.setdefault(name, []) if reuse else None)
+            write_csv_atomic(self.path(name), columns, rows, self._line_cache.setdefault(name, []) if reuse else None)
         if summary is not None:
             write_json_atomic(self.path("breakage.json"), summary)
 

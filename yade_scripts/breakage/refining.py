@@ -87,6 +87,16 @@ class RefiningMixin:
             fam.external_work_j += work * self._interval
             self._family_quiet[fam.root_id] = -1     # loaded in this call
 
+    def _refinements_besides(self, broken: list, run_end: bool = False) -> list:
+        """The refinement rows due now (:meth:`_families_due`) of bodies not already in ``broken``; at the
+        run's end (``run_end``) the stressing of every open family is over."""
+        if run_end:
+            for fam in self.families:
+                self._family_quiet[fam.root_id] = 10 ** 9
+                self._family_dir[fam.root_id] = (0.0, 0.0, 0.0)
+        breaking = {x["parent_id"] for x in broken}
+        return [r for r in self._families_due() if r["parent_id"] not in breaking]
+
     def _families_due(self) -> list:
         """Rows of the refinements due now (the families whose stressing is over), or []."""
         rows = []
