@@ -36,11 +36,14 @@ from scipy.spatial import cKDTree
 from yade import Vector3
 
 from .breakage.energy import body_kinetic_energy_j, vec
+from .bulk import Coordinates
 from .run_end import fastest_point_speed_m_per_s
 from .timestep import set_timestep
 
 #: largest flight step (s): the VTK frames and the monitor's checks stay frequent
 MAX_FLIGHT_STEP_S = 2e-3
+#: bed spheres summed between two looks at the partial kinetic energy (SleepControl._bed_moving)
+BED_KE_CHUNK = 64
 
 
 def time_to_cover_s(gap_m: float, speed_m_per_s: float, accel_m_per_s2: float) -> float:
@@ -98,6 +101,11 @@ class SleepControl:
         self._radius: dict[int, float] = {}
         self._mask = None
         self.tree = None
+        self.bed_r = None                 # the bed spheres' radii (m), at the first tree
+        self._all_bed_xyz = Coordinates(O, self.all_bed)   # their positions, one C++ pass an axis
+        self._free_z = Coordinates(O, self.free_bed)
+        # the free spheres' m / 2 (kg), radii (m) and order from the bed's centre out, at the first ask
+        self._free_half_m = self._free_r = self._free_order = None
         self.refusals: dict[str, int] = {}     # why the bed did not sleep at a check, counted
 
     @property
@@ -121,9 +129,11 @@ class SleepControl:
         return r
 
     def _build_tree(self) -> None:
-        bodies = self.O.bodies
-        self.bed_xyz = np.array([vec(bodies[i].state.pos) for i in self.all_bed], dtype=float).reshape(-1, 3)
-        self.bed_r = np.array([bodies[i].shape.radius for i in self.all_bed], dtype=float)
+        if self.bed_r is None:
+            bodies = self.O.bodies
+            self.bed_r = np.array([bodies[i].shape.radius for i in self.all_bed], dtype=float)
+        xyz = self._all_bed_xyz
+        self.bed_xyz = np.array([xyz.axis(k) for k in range(3)], dtype=float).T.reshape(-1, 3)
         self.tree = cKDTree(self.bed_xyz) if len(self.bed_xyz) else None
 
     def _bed_gap(self, p, r) -> float:
@@ -183,7 +193,7 @@ class SleepControl:
         if not awake:
             return self._refused("all_at_rest")  # the run is about to end
         self.contact_dt_s = float(self.O.dt)
-        if self._bed_kinetic_j() >= self.quiet_fraction * self.ke0_j:
+        if self._bed_moving():
             return self._refused("bed_moving")   # asked first: it needs no tree of the bed
         self._build_tree()
         if self._near(awake, resting):
@@ -191,12 +201,32 @@ class SleepControl:
         self._sleep(resting)
         return True
 
-    def _bed_kinetic_j(self) -> float:
-        """Kinetic energy (J) of the ground proper: the bed spheres whose bottom is below the bed's
-        top (ejecta in the air are left out: they sleep where they are, and fall on when it wakes)."""
+    def _bed_moving(self) -> bool:
+        """Whether the kinetic energy of the ground proper (the bed spheres whose bottom is below the
+        bed's top: ejecta in the air are left out, they sleep where they are and fall on when it
+        wakes) is at or above ``quiet_fraction`` of the block's at impact.
+
+        The same answer as comparing the whole sum with the threshold, at less cost: the spheres are
+        summed from the impact point outward, :data:`BED_KE_CHUNK` at a time, and the answer is yes
+        as soon as a partial sum reaches the threshold (the terms are not negative and ``math.fsum``
+        is correctly rounded, so the whole sum cannot be smaller). Each sphere's m / 2 and radius are
+        read once (they do not change), the heights in one C++ pass."""
         bodies, top = self.O.bodies, self.z_top_m
-        return math.fsum(0.5 * b.state.mass * b.state.vel.squaredNorm() for b in (bodies[i] for i in self.free_bed)
-                         if b.state.pos[2] - b.shape.radius <= top)
+        if self._free_half_m is None:
+            self._free_half_m = [0.5 * bodies[i].state.mass for i in self.free_bed]
+            self._free_r = [bodies[i].shape.radius for i in self.free_bed]
+            xy = np.array([[bodies[i].state.pos[0], bodies[i].state.pos[1]] for i in self.free_bed], dtype=float)
+            self._free_order = np.argsort(np.hypot(xy[:, 0], xy[:, 1]), kind="stable").tolist() if len(xy) else []
+        threshold = self.quiet_fraction * self.ke0_j
+        z, half_m, r, ids, order = self._free_z.axis(2), self._free_half_m, self._free_r, self.free_bed, self._free_order
+        terms = []
+        for start in range(0, len(order), BED_KE_CHUNK):
+            for k in order[start:start + BED_KE_CHUNK]:
+                if z[k] - r[k] <= top:
+                    terms.append(half_m[k] * bodies[ids[k]].state.vel.squaredNorm())
+            if math.fsum(terms) >= threshold:
+                return True
+        return math.fsum(terms) >= threshold    # no sphere (an empty bed): the whole, empty, sum
 
     def _refused(self, why: str) -> bool:
         self.refusals[why] = self.refusals.get(why, 0) + 1

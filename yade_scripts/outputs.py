@@ -23,6 +23,7 @@ from yade import Vector3, utils
 from yade.wrapper import Polyhedra, Sphere
 
 from . import vtk_xml
+from .bulk import Coordinates
 
 FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m",
                     "x_m", "y_m", "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s", "speed_m_per_s",
@@ -129,6 +130,7 @@ class EnergyRecorder:
         self.g = float(params.get("gravity_m_per_s2", 9.81))
         self.rows: list[dict] = []
         self._yade_keys: list[str] = []
+        self._bed_mg = self._bed_z = None     # the bed's m g (N) and its z reader, at the first record
         # the polyhedra law keeps its friction work in its own accumulator (traceEnergy=True)
         self._poly_laws = [f for e in self.O.engines if hasattr(e, "lawDispatcher") for f in e.lawDispatcher.functors
                            if type(f).__name__ == "Law2_PolyhedraGeom_PolyhedraPhys_Volumetric" and f.traceEnergy]
@@ -145,8 +147,13 @@ class EnergyRecorder:
         return ke, pe
 
     def _bed_pe(self) -> float:
-        bodies, g = self.O.bodies, self.g
-        return sum(bodies[i].state.mass * g * bodies[i].state.pos[2] for i in self.bed_ids)
+        """m g z of the bed (J), summed in the bed's id order: each sphere's m g once (masses do not
+        change), its z from one C++ pass (:class:`yade_scripts.bulk.Coordinates`)."""
+        if self._bed_mg is None:
+            bodies, g = self.O.bodies, self.g
+            self._bed_mg = [bodies[i].state.mass * g for i in self.bed_ids]
+            self._bed_z = Coordinates(self.O, self.bed_ids)
+        return sum(mg * z for mg, z in zip(self._bed_mg, self._bed_z.axis(2)))
 
     def _ke_as_yade_counts(self, ke_rock: float) -> float:
         """The rock kinetic energy as ``utils.kineticEnergy`` counts it: clumps by their members."""
