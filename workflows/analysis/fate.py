@@ -22,7 +22,8 @@ import pandas as pd
 #: the columns :func:`fate_row` adds to breakage.csv
 FATE_COLUMNS = ["status", "end_reason", "n_breakages", "breakages_at_run_end", "n_refinements",
                 "median_travel_m", "median_travel_D", "mass_median_travel_m", "farthest_travel_m", "farthest_travel_D",
-                "cloud_spread_m", "n_run_out", "n_left_domain", "n_moving_at_end", "budget_residual_rel"]
+                "cloud_spread_m", "n_run_out", "n_left_domain", "n_moving_at_end", "budget_residual_rel",
+                "n_energy_check_failed", "max_energy_change_rel"]
 
 
 def travel_stats(travel_m, mass_kg, xy_m, D_m: float) -> dict:
@@ -61,6 +62,11 @@ def fate_row(run_dir, D_m: float, status: str | None = None) -> dict:
         row["n_refinements"] = int((led.get("cause", pd.Series(dtype=str)) == "refinement").sum())
     elif not len(led):
         row["breakages_at_run_end"] = row["n_refinements"] = 0
+    if len(led) and "energy_ok" in led:   # each replacement's check (yade_scripts/breakage/ledger.py)
+        row["n_energy_check_failed"] = int((led["energy_ok"] != 1).sum())
+        row["max_energy_change_rel"] = float(led["energy_change_rel"].max())
+    elif not len(led):
+        row["n_energy_check_failed"] = 0
     if "travel_m" in frag and frag["travel_m"].notna().any():
         pieces = frag if int(len(led)) else frag.iloc[0:0]      # a block that never broke has no pieces
         row.update(travel_stats(pieces["travel_m"], pieces["mass_kg"], pieces[["x_m", "y_m"]].to_numpy(), D_m))
@@ -94,7 +100,14 @@ def fate_summary(breakage: pd.DataFrame) -> dict:
     broken = df["n_breakages"].fillna(0) > 0
     kept = df[broken & ~cut]
     travel = kept["median_travel_D"].dropna()
-    return {"n_runs": n, "n_cut": int(cut.sum()), "n_ended_by_physics": int((~cut).sum()),
+    checked = df["n_energy_check_failed"].notna() if "n_energy_check_failed" in df else pd.Series(False, index=df.index)
+    gain = df["max_energy_change_rel"].dropna() if "max_energy_change_rel" in df else pd.Series(dtype=float)
+    residual = df["budget_residual_rel"].dropna() if "budget_residual_rel" in df else pd.Series(dtype=float)
+    energy = {"n_runs_energy_checked": int(checked.sum()),
+              "n_energy_check_failed": int(df.loc[checked, "n_energy_check_failed"].sum()) if checked.any() else 0,
+              "max_energy_change_rel": float(gain.max()) if len(gain) else None,
+              "budget_residual_rel_range": [float(residual.min()), float(residual.max())] if len(residual) else None}
+    return {**energy, "n_runs": n, "n_cut": int(cut.sum()), "n_ended_by_physics": int((~cut).sum()),
             "n_broken": int(broken.sum()), "n_broken_ended_by_physics": int(len(kept)),
             "breakages": int(df["n_breakages"].fillna(0).sum()),
             "breakages_at_run_end": int(df["breakages_at_run_end"].fillna(0).sum()),
@@ -118,4 +131,12 @@ def fate_lines(s: dict) -> list[str]:
                      f"runs; smallest {s['min_median_travel_D']:.2f} D; {s['n_broken_below_1D']} run(s) below 1 D)")
     else:
         lines.append("fragments: no broken block ended by physics")
+    if s.get("n_runs_energy_checked"):
+        gain = s.get("max_energy_change_rel")
+        rng = s.get("budget_residual_rel_range")
+        lines.append(f"energy (ledger.csv's energy_ok, potential energy included): {s['n_energy_check_failed']} of "
+                     f"{s['breakages']} replacements fail the check"
+                     + (f"; the largest change of a replacement's energy {gain:+.2g} of the parent's kinetic + elastic energy" if gain is not None else "")
+                     + (f"; the runs' budget residuals {rng[0]:+.1%} to {rng[1]:+.1%} of the block's initial kinetic energy"
+                        if rng else ""))
     return lines
