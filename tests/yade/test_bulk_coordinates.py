@@ -3,10 +3,7 @@ own, and stay so when a body below them is erased (YADE's list then shifts by on
 notice and read the bodies one by one, which a reader indexing the C++ list blindly does not)."""
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import subprocess
+from yade_snippet import run_yade_snippet
 
 SCRIPT = r'''
 import json, sys
@@ -31,13 +28,7 @@ json.dump(out, open("bulk.json", "w"))
 
 
 def test_bulk_coordinates_are_the_bodies_own_and_survive_an_erased_body_below(tmp_path):
-    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    (tmp_path / "bulk.py").write_text(SCRIPT.format(repo=repo))
-    assert shutil.which("yade")
-    proc = subprocess.run(["yade", "-x", "-n", "-j1", "bulk.py"], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=120, env=dict(os.environ, OMP_NUM_THREADS="1"))
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    out = json.loads((tmp_path / "bulk.json").read_text())
+    out = run_yade_snippet(tmp_path, "bulk.py", SCRIPT, "bulk.json")
     assert out["before"] == out["truth_before"]          # the same floats, bit for bit
     assert out["blind_after"] != out["truth_after"][2]   # the shifted list is wrong: the check matters
     assert out["after"] == out["truth_after"]

@@ -1,14 +1,11 @@
 """Fragment representations in real YADE: clumps of spheres carry exactly their cell's mass,
 centroid and inertia; "polyhedron_above" mixes polyhedra and clumps; a fragment keeps the
 parent's spin (YADE integrates aspherical bodies from their angular momentum)."""
-import json
-import os
-import shutil
-import subprocess
 
 import pytest
 
 from test_breakage_callback import check_ledger, run_trials
+from yade_snippet import run_yade_snippet
 
 pytestmark = pytest.mark.yade
 
@@ -81,12 +78,6 @@ json.dump(out, open("spin.json", "w"))
 
 
 def test_fragments_keep_the_spin_they_are_given(tmp_path):
-    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    (tmp_path / "spin.py").write_text(SPIN.format(repo=repo))
-    assert shutil.which("yade")
-    proc = subprocess.run(["yade", "-x", "-n", "-j1", "spin.py"], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=120, env=dict(os.environ, OMP_NUM_THREADS="1"))
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    out = json.loads((tmp_path / "spin.json").read_text())
+    out = run_yade_snippet(tmp_path, "spin.py", SPIN, "spin.json")
     for name in ("polyhedron", "clump"):   # one step of torque-free motion: the spin is kept (was lost: 0)
         assert out[name] == pytest.approx(out["w0"], rel=1e-4, abs=1e-5), name
