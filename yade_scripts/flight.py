@@ -103,7 +103,7 @@ class SleepControl:
         self.tree = None
         self.bed_r = None                 # the bed spheres' radii (m), at the first tree
         self._all_bed_xyz = Coordinates(O, self.all_bed)   # their positions, one C++ pass an axis
-        self._free_z = Coordinates(O, self.free_bed)
+        self._free_xyz = Coordinates(O, self.free_bed)
         # the free spheres' m / 2 (kg), radii (m) and order from the bed's centre out, at the first ask
         self._free_half_m = self._free_r = self._free_order = None
         self.refusals: dict[str, int] = {}     # why the bed did not sleep at a check, counted
@@ -215,10 +215,10 @@ class SleepControl:
         if self._free_half_m is None:
             self._free_half_m = [0.5 * bodies[i].state.mass for i in self.free_bed]
             self._free_r = [bodies[i].shape.radius for i in self.free_bed]
-            xy = np.array([[bodies[i].state.pos[0], bodies[i].state.pos[1]] for i in self.free_bed], dtype=float)
-            self._free_order = np.argsort(np.hypot(xy[:, 0], xy[:, 1]), kind="stable").tolist() if len(xy) else []
+            x, y = (np.array(self._free_xyz.axis(k), dtype=float) for k in (0, 1))
+            self._free_order = np.argsort(np.hypot(x, y), kind="stable").tolist()
         threshold = self.quiet_fraction * self.ke0_j
-        z, half_m, r, ids, order = self._free_z.axis(2), self._free_half_m, self._free_r, self.free_bed, self._free_order
+        z, half_m, r, ids, order = self._free_xyz.axis(2), self._free_half_m, self._free_r, self.free_bed, self._free_order
         terms = []
         for start in range(0, len(order), BED_KE_CHUNK):
             for k in order[start:start + BED_KE_CHUNK]:

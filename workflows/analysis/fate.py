@@ -100,11 +100,9 @@ def fate_summary(breakage: pd.DataFrame) -> dict:
     broken = df["n_breakages"].fillna(0) > 0
     kept = df[broken & ~cut]
     travel = kept["median_travel_D"].dropna()
-    checked = df["n_energy_check_failed"].notna() if "n_energy_check_failed" in df else pd.Series(False, index=df.index)
-    gain = df["max_energy_change_rel"].dropna() if "max_energy_change_rel" in df else pd.Series(dtype=float)
-    residual = df["budget_residual_rel"].dropna() if "budget_residual_rel" in df else pd.Series(dtype=float)
-    energy = {"n_runs_energy_checked": int(checked.sum()),
-              "n_energy_check_failed": int(df.loc[checked, "n_energy_check_failed"].sum()) if checked.any() else 0,
+    failed, gain, residual = (df.get(c, pd.Series(dtype=float)).dropna()
+                              for c in ("n_energy_check_failed", "max_energy_change_rel", "budget_residual_rel"))
+    energy = {"n_runs_energy_checked": int(len(failed)), "n_energy_check_failed": int(failed.sum()),
               "max_energy_change_rel": float(gain.max()) if len(gain) else None,
               "budget_residual_rel_range": [float(residual.min()), float(residual.max())] if len(residual) else None}
     return {**energy, "n_runs": n, "n_cut": int(cut.sum()), "n_ended_by_physics": int((~cut).sum()),
@@ -136,7 +134,8 @@ def fate_lines(s: dict) -> list[str]:
         rng = s.get("budget_residual_rel_range")
         lines.append(f"energy (ledger.csv's energy_ok, potential energy included): {s['n_energy_check_failed']} of "
                      f"{s['breakages']} replacements fail the check"
-                     + (f"; the largest change of a replacement's energy {gain:+.2g} of the parent's kinetic + elastic energy" if gain is not None else "")
+                     + (f"; the largest change of a replacement's energy {gain:+.2g} of the parent's kinetic + "
+                        "elastic energy" if gain is not None else "")
                      + (f"; the runs' budget residuals {rng[0]:+.1%} to {rng[1]:+.1%} of the block's initial kinetic energy"
                         if rng else ""))
     return lines
