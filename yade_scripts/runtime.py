@@ -4,7 +4,9 @@
 * :class:`Progress` prints ``rockfrag-progress: ...`` lines (the host streams them).
 * :func:`check_state` is the stability guard: NaN/inf state or a rock body faster than
   ``guard_speed_factor`` times the scene's impact speed stops the run with a message
-  naming the check (raised as :class:`SceneFailure`).
+  naming the check (raised as :class:`SceneFailure`); so does a check a scene's part added
+  (:func:`add_guard`: the breakage callback's energy check of each replacement), and a run
+  whose energy budget does not close fails at :func:`write_completion` (:func:`check_budget`).
 * :func:`execute` runs the scene's ``main()``; on success ``main`` writes the completion
   marker ``completed.json`` (:func:`write_completion`); on any exception ``failed.json``
   is written with the traceback and YADE exits with code 1. The host trusts neither the
@@ -133,8 +135,21 @@ class Progress:
               flush=True)
 
 
+#: name -> callable raising SceneFailure: checks the scene's parts add to :func:`check_state` (one per
+#: name, so a later scene in the same process replaces an earlier one's)
+GUARDS: dict = {}
+
+
+def add_guard(name: str, check) -> None:
+    """Have :func:`check_state` call ``check()`` too (it raises SceneFailure naming what failed)."""
+    GUARDS[name] = check
+
+
 def check_state(O, registry, params: dict) -> None:
-    """Raise SceneFailure if a rock body's state is not finite or is faster than the guard allows."""
+    """Raise SceneFailure if a rock body's state is not finite or is faster than the guard allows, or
+    if a check in :data:`GUARDS` fails (the breakage callback's energy check of each replacement)."""
+    for check in GUARDS.values():
+        check()
     v_guard = params["guards"]["speed_factor"] * max(params.get("impact_velocity_m_per_s", 0.0), 1.0)
     for i in registry.ids():
         s = O.bodies[i].state
@@ -147,11 +162,29 @@ def check_state(O, registry, params: dict) -> None:
                                f"({params['guards']['speed_factor']} x impact speed) at step {O.iter}")
 
 
+#: largest |residual| of a run's energy budget (outputs.energy_budget), as a fraction of the block's
+#: initial kinetic energy, for the run to count as completed: the 46 runs of docs/results/quick have
+#: -2.4 % to +1.2 %; a run whose contacts made energy had -192 % (docs/scenes.md, "Energy budget")
+BUDGET_RESIDUAL_FRACTION = 0.05
+
+
+def check_budget(summary: dict) -> None:
+    """Raise SceneFailure if the run's energy budget does not close within :data:`BUDGET_RESIDUAL_FRACTION`."""
+    budget = (summary or {}).get("energy_budget") or {}
+    e0 = budget.get("initial_kinetic_j")
+    if e0 and abs(budget["residual_j"]) > BUDGET_RESIDUAL_FRACTION * e0:
+        raise SceneFailure(f"guard energy_budget: the run's energy budget leaves {budget['residual_j']:.4g} J unaccounted, "
+                           f"{budget['residual_j'] / e0:+.3g} of the block's initial kinetic energy "
+                           f"(bound {BUDGET_RESIDUAL_FRACTION:g})")
+
+
 def write_completion(params: dict, t_wall0: float, extra: dict | None = None, O=None) -> None:
     """Write the completion marker ``completed.json`` (last file a successful scene writes), with
     the record of the tables written before it (``outputs``: sha256, bytes, rows, mass), of the
     inputs the run read (``inputs``: params.json, scene.py, bed.npz; ``params``: the params it
-    loaded) and the rock mass balance (``mass_balance``) of :mod:`yade_scripts.output_record`."""
+    loaded) and the rock mass balance (``mass_balance``) of :mod:`yade_scripts.output_record`.
+    A run whose energy budget does not close (:func:`check_budget`) fails instead."""
+    check_budget((extra or {}).get("summary"))
     O = O or yade.O
     d = {"status": "completed", "steps": O.iter, "sim_time_s": O.time, "dt_s": O.dt,
          "wall_s": time.time() - t_wall0, "cpu_s": time.process_time(), "threads": O.numThreads, "seed": params["seed"],

@@ -156,6 +156,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self.replace_wall_s = 0.0     # wall time spent replacing bodies (breakage.json, not ledger.csv)
         self.replace_wall_s_each: list[float] = []    # per replacement, in ledger order (breakage.json)
         self._pending = None          # rows waiting for the "after" energies of the next step
+        self.energy_failure = None    # the first failed energy check's message (check_energy raises it)
         self._sphere_mat = None
         self.initial_mass_kg = math.fsum(O.bodies[i].state.mass for i in registry.ids())
         self.fines_mass_kg = 0.0
@@ -181,6 +182,8 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self._interval = 0.0
         self.keeper = None            # the scene's DomainKeeper, if any: parked bodies are not refined
         silence_polyhedra_warnings()
+        from .. import runtime
+        runtime.add_guard("breakage_energy", self.check_energy)   # a replacement that made energy fails the run
 
     def _draw_strength(self, bid: int) -> None:
         """The body's strength u in [0, 1): one uniform draw from the run's generator, at creation."""
@@ -514,3 +517,4 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
                 row["checked_after_step"] = 0
             self._complete_pending()
         self.flush()
+        self.check_energy()   # the ledger is written first: it holds the row that failed

@@ -139,16 +139,36 @@ def bodies_in_box(O, lo, hi, skip=()) -> list:
     A clump's cell reaches beyond its contact spheres, so a body can lie inside the cell of
     a clump without touching it; when that clump breaks, its fragments must be clipped
     against such bodies too (a fragment placed across a bed sphere was shot out at 256 m/s).
+    A body appended since the collider last ran (a fragment of an earlier replacement of the same
+    batch) has no bound yet: its box is taken from its shape (:func:`shape_box`). Missing it let
+    two families refined at one step overlap by centimetres: 36 ledger rows gained 3 J to 96 kJ
+    and pieces left at 277 m/s (docs/breakage-callback.md, "Placement"). Mass points (not
+    bounded) have no contacts and are left out.
     A Python loop over the scene's bodies (a few ms per thousand).
     """
     out = []
     for b in O.bodies:
-        if b is None or b.id in skip or b.bound is None or b.isClump:
+        if b is None or b.id in skip or b.isClump or not b.bounded:
             continue
-        bmin, bmax = b.bound.min, b.bound.max
+        box = (b.bound.min, b.bound.max) if b.bound is not None else shape_box(b)
+        if box is None:
+            continue
+        bmin, bmax = box
         if all(bmin[k] <= hi[k] and bmax[k] >= lo[k] for k in range(3)):
             out.append(b.id)
     return out
+
+
+def shape_box(b):
+    """(min, max) corners (m) of the axis-aligned box of a sphere or polyhedron body from its shape
+    and position, for a body the collider has not bounded yet; None for another shape."""
+    if isinstance(b.shape, Sphere):
+        c, r = vec(b.state.pos), float(b.shape.radius)
+        return c - r, c + r
+    if isinstance(b.shape, Polyhedra):
+        v = world_vertices(b)
+        return v.min(axis=0), v.max(axis=0)
+    return None
 
 
 class _Obstacle:

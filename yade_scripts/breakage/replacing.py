@@ -19,7 +19,7 @@ from breakage_plugin.sampling import fines_class_masses
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
 from .energy import body_kinetic_energy_j, elastic_energy_j, interactions_of, vec, world_vertices
-from .ledger import energy_check
+from .ledger import ENERGY_CHECK_FRACTION, energy_check
 from .replace import replace_body
 
 
@@ -163,9 +163,21 @@ class ReplacingMixin:
             row["fragments_mechanical_after_j"] = mech
             row.update(energy_check(row))
             row.setdefault("checked_after_step", 1)
+            if not row["energy_ok"] and self.energy_failure is None:
+                self.energy_failure = (
+                    f"guard energy_check: replacement {row['event']} (rock body {row['parent_id']}, step {row['step']}) "
+                    f"raised kinetic + potential + elastic energy by {row['energy_change_j']:.4g} J, "
+                    f"{row['energy_change_rel']:.4g} of the parent's kinetic + elastic energy > {ENERGY_CHECK_FRACTION:g}")
         self._pending = None
         self._set_period(0)
         self.flush_soon()   # a killed run keeps its breakages but those of its last FLUSH_MIN_CALLS calls
+
+    def check_energy(self):
+        """Raise SceneFailure once a replacement has failed its energy check (the first one's row
+        named): a run whose replacements made energy is not a result (runtime.check_state calls this)."""
+        if self.energy_failure is not None:
+            from ..runtime import SceneFailure
+            raise SceneFailure(self.energy_failure)
 
     def _update_timestep(self):
         O = self.O
