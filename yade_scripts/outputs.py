@@ -155,25 +155,16 @@ class EnergyRecorder:
             self._bed_z = Coordinates(self.O, self.bed_ids)
         return sum(mg * z for mg, z in zip(self._bed_mg, self._bed_z.axis(2)))
 
-    def _ke_as_yade_counts(self, ke_rock: float) -> float:
-        """The rock kinetic energy as ``utils.kineticEnergy`` counts it: clumps by their members."""
-        bodies, reg = self.O.bodies, self.registry
-        clumps = [i for i in reg.ids() if reg[i].representation == "clump"]
-        if not clumps:
-            return ke_rock
-        members = [m for i in clumps for m in reg[i].extra["members"] + reg[i].extra["mass_points"]]
-        return (ke_rock - sum(kinetic_energy_j(bodies[i]) for i in clumps)
-                + sum(kinetic_energy_j(bodies[m]) for m in members))
-
     def record(self) -> dict:
         O = self.O
         ke_r, pe_r = self._group(self.registry.ids())
         ke_i, pe_i = self._group(self.impactor_ids)
         if self.bed_ids:
             # the bed is every moving body that is neither rock nor impactor: its kinetic
-            # energy is YADE's total (C++) minus theirs, which avoids a Python loop over it
-            # (YADE's total counts a clump's members, not the clump)
-            ke_b, pe_b = max(utils.kineticEnergy() - self._ke_as_yade_counts(ke_r) - ke_i, 0.0), self._bed_pe()
+            # energy is YADE's total (C++) minus theirs, which avoids a Python loop over it.
+            # YADE's total counts a clump, not its members (measured: equal to the clumps' sum to
+            # the last bit, for 8 spinning clump fragments; their members' sum differs by 1e-14)
+            ke_b, pe_b = max(utils.kineticEnergy() - ke_r - ke_i, 0.0), self._bed_pe()
         else:
             ke_b, pe_b = 0.0, 0.0
         vmax = max((O.bodies[i].state.vel.norm() for i in self.registry.ids()), default=0.0)

@@ -1,0 +1,59 @@
+"""energy.csv's bed kinetic energy (YADE's C++ total less the rock's and the impactor's) equals the bed
+spheres' own sum while clump fragments spin beside them: YADE's total counts a clump once, not its
+members (outputs.EnergyRecorder.record). Real YADE."""
+
+import pytest
+
+from yade_snippet import run_yade_snippet
+
+pytestmark = pytest.mark.yade
+
+SCRIPT = r'''
+import json, sys
+sys.path.insert(0, {repo!r})
+import numpy as np
+from yade import O, Vector3, polyhedra_utils, utils
+from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
+                          Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
+                          NewtonIntegrator, PolyhedraMat)
+from yade_scripts.registry import RockInfo, RockRegistry
+from yade_scripts.breakage.replace import replace_body, set_angular_velocity
+from yade_scripts.outputs import EnergyRecorder, kinetic_energy_j
+from breakage_plugin.fragmentation import fragment_polyhedron
+
+params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}},
+          "gravity_m_per_s2": 9.81}}
+O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Polyhedra_Aabb()]),
+             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
+                             [Law2_ScGeom_FrictPhys_CundallStrack()]),
+             NewtonIntegrator(gravity=(0, 0, -9.81))]
+O.dt = 1e-6
+rng = np.random.default_rng(2)
+bed = [O.bodies.append(utils.sphere((x, 3.0, 0.1), 0.05)) for x in np.linspace(-1, 1, 9)]
+for i in bed:
+    O.bodies[i].state.vel = Vector3(*rng.normal(size=3) * 0.3)
+reg = RockRegistry()
+m = PolyhedraMat(density=2710.0, young=2e10); O.materials.append(m)
+cube = np.array([[x, y, z] for x in (-0.2, 0.2) for y in (-0.2, 0.2) for z in (-0.2, 0.2)]) + [0, 0, 5]
+pid = O.bodies.append(polyhedra_utils.polyhedra(m, v=[Vector3(*p) for p in cube]))
+reg.add(RockInfo(body_id=pid, lithology="limestone", volume_m3=0.064, density_kg_per_m3=2710.0))
+O.bodies[pid].state.vel = Vector3(3, -2, 1)
+frag = fragment_polyhedron(cube, np.full(8, 0.008), np.array([0, 0, 5.0]), rng)
+ids = replace_body(O, reg, params, pid, list(frag.cells), None, representation="clump").fragment_ids
+for i in ids:
+    set_angular_velocity(O.bodies[i].state, Vector3(*rng.normal(size=3) * 5))
+O.run(20, True)
+rec = EnergyRecorder(params, reg, None, impactor_ids=[], bed_ids=bed)
+row = rec.record()
+members = [k for i in ids for k in reg[i].extra["members"] + reg[i].extra["mass_points"]]
+json.dump({{"ke_bed_j": row["ke_bed_j"], "bed_sum_j": sum(kinetic_energy_j(O.bodies[i]) for i in bed),
+           "ke_rock_j": row["ke_rock_j"], "members_sum_j": sum(kinetic_energy_j(O.bodies[k]) for k in members),
+           "n_clumps": len(ids)}}, open("rec.json", "w"))
+'''
+
+
+def test_bed_kinetic_energy_is_the_bed_spheres_own_beside_spinning_clumps(tmp_path):
+    out = run_yade_snippet(tmp_path, "rec.py", SCRIPT, "rec.json")
+    assert out["n_clumps"] == 8 and out["ke_rock_j"] > 1000 * out["bed_sum_j"] > 0, out
+    assert out["members_sum_j"] == pytest.approx(out["ke_rock_j"], rel=1e-12)   # a rigid clump: the same energy
+    assert out["ke_bed_j"] == pytest.approx(out["bed_sum_j"], rel=1e-9, abs=1e-9 * out["ke_rock_j"]), out
