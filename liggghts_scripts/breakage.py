@@ -26,11 +26,12 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
 from breakage_plugin.sampling import fines_class_masses
 from yade_scripts.breakage.end_queries import RunEndQueries
-from yade_scripts.breakage.ledger import BreakageLedger, energy_check
+from yade_scripts.breakage.ledger import BreakageLedger, energy_check, energy_failure_message
 from yade_scripts.breakage.refining import RefiningMixin
 
 from .mpi import world
-from .replace import fragments_of, never_add_energy, obstacles_near
+from .runtime import SceneFailure
+from .replace import batch_obstacles, fragments_of, never_add_energy, obstacles_near
 
 #: the rule "impact" with a body broken within its open impact (as the YADE callback's)
 WITHIN_IMPACT_RULE = "impact_within"
@@ -259,7 +260,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             if cev is not None:
                 self._record_rule(cev, primary=False, truncated=True)
             cells, vols, fines_idx, med = self._cells(row, verts, sample)
-            obstacles = obstacles_near(verts, atoms, self.bodies.ms_of[pid], self.planes)
+            obstacles = obstacles_near(verts, atoms, self.bodies.ms_of[pid], self.planes) + batch_obstacles(verts, new_bodies)
             rep = fragments_of(cells, vols, fines_idx, info.mass_kg, info.density_kg_per_m3, state["x"][r],
                                state["v"][r], state["w"][r], obstacles, self.min_size_m, self.crush_fraction,
                                pid, info.generation)
@@ -333,8 +334,11 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             row["fragments_elastic_after_j"] = math.fsum(self.parent_elastic_j(i) for i in ids)
             row.update(energy_check(row))
             row.setdefault("checked_after_step", 1)
+        failed = next((r for r in self._pending if not r["energy_ok"]), None)
         self._pending = None
         self.flush()
+        if failed is not None:    # the ledger holding the failed row is written first
+            raise SceneFailure(energy_failure_message(failed))
 
     # ------------------------------------------------------------------ outputs
     def summary(self, now_s: float = 0.0, steps: int = 0) -> dict:

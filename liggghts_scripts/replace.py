@@ -7,7 +7,8 @@ every cell is scaled by 1 - ``gap_rel`` about its vertex mean (neighbours do not
 clipped against whatever lies inside the parent's cell but is not the parent: a sphere (bed
 sphere, drop-weight ball, a ball of another rock body) by the plane tangent to it on the side of
 the parent (normal from the sphere's centre towards the parent's centroid), a wall by its
-plane. A cell clipped below ``crush_fraction`` of its volume is crushed: its mass goes to the
+plane, a fragment made earlier in the same batch (:func:`batch_obstacles`) by the plane normal
+to the line of centroids at its deepest reach into the cell. A cell clipped below ``crush_fraction`` of its volume is crushed: its mass goes to the
 fines. Mass is exact: fragment k has m_k = M V_cell,k / V_parent, the mass of its whole cell,
 at the clipped cell's centroid and with its inertia scaled to m_k (the density factor is
 recorded); the fines get M - fsum(m_k). Motion: the parent's rigid-body field, v_k = v + w x
@@ -34,17 +35,26 @@ from .bodies import NewBody
 
 @dataclass
 class Obstacle:
-    """A sphere (centre, radius) or a plane (normal inward, offset) near the parent."""
+    """A sphere (centre, radius), a plane (normal inward, offset) or a convex polytope (vertices: a
+    fragment made earlier in the same batch, not in LIGGGHTS yet) near the parent."""
 
     kind: str
     centre: np.ndarray = None
     radius: float = 0.0
     normal: np.ndarray = None
     offset: float = 0.0
+    vertices: np.ndarray = None
 
     def clip(self, verts, parent_centroid):
         """(vertices or None, clipped?) of a convex cell against this obstacle (module doc)."""
-        if self.kind == "sphere":
+        if self.kind == "polytope":   # by the plane normal to the line of centroids, at its deepest reach
+            n = np.asarray(parent_centroid, dtype=float) - self.vertices.mean(axis=0)
+            norm = float(np.linalg.norm(n))
+            n = n / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
+            h = clip.max_projection_in_intersection(verts, self.vertices, n)
+            if h is None:
+                return verts, False
+        elif self.kind == "sphere":
             if clip.distance_point_polytope(self.centre, verts) >= self.radius:
                 return verts, False
             n = np.asarray(parent_centroid, dtype=float) - self.centre
@@ -82,6 +92,16 @@ def obstacles_near(verts, atoms, exclude_body: int, planes) -> list:
     out = [Obstacle("sphere", centre=row[1:4].copy(), radius=float(row[4])) for row in rows]
     out += [Obstacle("plane", normal=np.asarray(p.normal, dtype=float), offset=float(p.offset)) for p in planes]
     return out
+
+
+def batch_obstacles(verts, made) -> list:
+    """The fragments ``made`` earlier in the same batch (NewBody list) whose cell's box meets the box of
+    the parent cell ``verts``, as polytopes: they are not in LIGGGHTS until the batch is inserted, and
+    two pieces of a family refined at one step can have interpenetrating cells (the YADE scenes'
+    ``replace.bodies_in_box``, docs/breakage-callback.md section 4)."""
+    lo, hi = verts.min(axis=0), verts.max(axis=0)
+    return [Obstacle("polytope", vertices=np.asarray(b.vertices_m, dtype=float)) for b in made
+            if np.all(np.asarray(b.vertices_m).min(axis=0) <= hi) and np.all(np.asarray(b.vertices_m).max(axis=0) >= lo)]
 
 
 def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, density_kg_per_m3: float,

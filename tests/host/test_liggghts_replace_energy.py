@@ -8,7 +8,11 @@ import math
 
 import numpy as np
 
-from liggghts_scripts.replace import Obstacle, fragments_of, instant_energy_j, never_add_energy
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+from liggghts_scripts.replace import Obstacle, batch_obstacles, fragments_of, instant_energy_j, never_add_energy
+from yade_scripts.breakage import clip
 
 
 def _box(lo, hi):
@@ -39,3 +43,31 @@ def test_a_clipped_parent_on_the_ground_gives_no_more_energy_than_it_had():
     rep2 = fragments_of(cells, [0.5, 0.5], None, mass, rho, c, v, w, [], 0.0, 0.3, 1, 0)
     assert math.isclose(math.fsum(sum(instant_energy_j(b, g)) for b in rep2.bodies), parent_j, rel_tol=1e-9)
     assert never_add_energy(rep2, parent_j * (1.0 + 1e-9), 0.0, g) == (0.0, 1.0)
+
+
+
+def _overlap_m3(p, q):
+    """Volume (m^3) of the intersection of two convex polytopes (vertex arrays), 0 if they do not meet."""
+    hs = np.vstack([clip.halfspaces(p), clip.halfspaces(q)])
+    # the deepest interior point (Chebyshev centre of the intersection), for Qhull's halfspace intersection
+    res = linprog(c=[0, 0, 0, -1], A_ub=np.hstack([hs[:, :3], np.linalg.norm(hs[:, :3], axis=1)[:, None]]),
+                  b_ub=-hs[:, 3], bounds=[(None, None)] * 3 + [(None, 1.0)], method="highs")
+    if res.status != 0 or -res.fun <= 1e-9:
+        return 0.0
+    return float(ConvexHull(HalfspaceIntersection(hs, res.x[:3]).intersections).volume)
+
+
+def test_a_later_parent_of_a_batch_is_clipped_against_the_fragments_made_before_it():
+    """Two cells 0.2 m into each other (as the cells of two clumped pieces resting on each other can
+    be): the second parent's fragment is clipped against the first one's, made earlier in the same
+    batch and not in LIGGGHTS yet; without ``batch_obstacles`` they overlap by 0.14 m^3."""
+    rho, still = 2700.0, np.zeros(3)
+    a_cell, b_cell = _box((0, 0, 0), (1, 1, 1)), _box((0.8, 0.2, 0.1), (1.8, 1.2, 1.1))
+    first = fragments_of([a_cell], [1.0], None, rho, rho, a_cell.mean(axis=0), still, still, [], 0.0, 0.3, 1, 0).bodies
+
+    def second(obstacles):
+        return fragments_of([b_cell], [1.0], None, rho, rho, b_cell.mean(axis=0), still, still, obstacles,
+                            0.0, 0.3, 2, 0).bodies[0].vertices_m
+
+    assert _overlap_m3(first[0].vertices_m, second([])) > 0.1
+    assert _overlap_m3(first[0].vertices_m, second(batch_obstacles(b_cell, first))) == 0.0

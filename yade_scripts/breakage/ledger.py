@@ -140,6 +140,14 @@ class BreakageLedger:
 ENERGY_CHECK_FRACTION = 0.01
 
 
+def energy_failure_message(row: dict) -> str:
+    """The one-line failure of a run whose replacement ``row`` failed its :func:`energy_check` (both
+    engines raise it: a run whose replacements made energy is not a result)."""
+    return (f"guard energy_check: replacement {row['event']} (rock body {row['parent_id']}, step {row['step']}) "
+            f"raised kinetic + potential + elastic energy by {row['energy_change_j']:.4g} J, "
+            f"{row['energy_change_rel']:.4g} of the parent's kinetic + elastic energy > {ENERGY_CHECK_FRACTION:g}")
+
+
 def energy_check(row: dict) -> dict:
     """The energy check of one ledger row: before = the parent's kinetic + potential energy and the
     elastic energy of its contacts (deleted: fracture work); after = the fragments' kinetic +

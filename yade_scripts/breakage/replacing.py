@@ -19,7 +19,7 @@ from breakage_plugin.sampling import fines_class_masses
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
 from .energy import body_kinetic_energy_j, elastic_energy_j, interactions_of, vec, world_vertices
-from .ledger import ENERGY_CHECK_FRACTION, energy_check
+from .ledger import energy_check, energy_failure_message
 from .replace import replace_body
 
 
@@ -164,10 +164,7 @@ class ReplacingMixin:
             row.update(energy_check(row))
             row.setdefault("checked_after_step", 1)
             if not row["energy_ok"] and self.energy_failure is None:
-                self.energy_failure = (
-                    f"guard energy_check: replacement {row['event']} (rock body {row['parent_id']}, step {row['step']}) "
-                    f"raised kinetic + potential + elastic energy by {row['energy_change_j']:.4g} J, "
-                    f"{row['energy_change_rel']:.4g} of the parent's kinetic + elastic energy > {ENERGY_CHECK_FRACTION:g}")
+                self.energy_failure = energy_failure_message(row)
         self._pending = None
         self._set_period(0)
         self.flush_soon()   # a killed run keeps its breakages but those of its last FLUSH_MIN_CALLS calls
