@@ -140,10 +140,9 @@ def bodies_in_box(O, lo, hi, skip=()) -> list:
     a clump without touching it; when that clump breaks, its fragments must be clipped
     against such bodies too (a fragment placed across a bed sphere was shot out at 256 m/s).
     A body appended since the collider last ran (a fragment of an earlier replacement of the same
-    batch) has no bound yet: its box is taken from its shape (:func:`shape_box`). Missing it let
-    two families refined at one step overlap by centimetres: 36 ledger rows gained 3 J to 96 kJ
-    and pieces left at 277 m/s (docs/breakage-callback.md, "Placement"). Mass points (not
-    bounded) have no contacts and are left out.
+    batch) has no bound yet: its box is taken from its shape (:func:`shape_box`), or pieces of two
+    families refined at one step are placed into each other (docs/breakage-callback.md, section 4).
+    Mass points (not bounded) have no contacts and are left out.
     A Python loop over the scene's bodies (a few ms per thousand).
     """
     out = []
