@@ -109,3 +109,22 @@ def test_a_run_the_guard_stops_is_cut_and_no_fit_uses_it(runs, tmp_path):
     out = tabulate([runs["default"].run_dir, res.run_dir], tmp_path / "an", figures=False)
     assert sorted(out.breakage["status"]) == ["completed", "cut"]
     assert out.fits["n_cut"] == 1 and out.fits["n_runs"] == 1
+
+
+def test_the_budget_through_the_run_ends_at_the_run_s_budget(runs, tmp_path):
+    """workflows/analysis/budget_series.py sums the same parts record by record: it starts at a zero
+    residual and its last record's residual is the end-of-run budget's (the spin of pieces that left
+    the bed, which the series leaves out, aside); the figure of it is drawn."""
+    from workflows.present.budget_series_figure import draw_budget_series, read_series
+
+    d = runs["default"].run_dir
+    s = read_series(d)
+    b = read_run_json(d)["summary"]["energy_budget"]
+    frag = pd.read_csv(d / "fragments.csv")
+    gone = frag["exit_time_s"].notna().sum() if "exit_time_s" in frag else 0
+    assert s["residual_j"].iloc[0] == 0.0 and len(s) == len(pd.read_csv(d / "energy.csv"))
+    tol = 1e-9 if not gone else 0.01     # a piece that left took its spin too
+    assert s["residual_j"].iloc[-1] == pytest.approx(b["residual_j"], abs=tol * b["initial_kinetic_j"]), (gone, b)
+    assert s["fracture_work_j"].iloc[-1] == pytest.approx(b["fracture_work_j"], rel=1e-9)
+    png, svg = draw_budget_series(s, tmp_path / "energy_over_time")
+    assert png.stat().st_size > 10_000 and svg.is_file()

@@ -212,6 +212,7 @@ def main(args) -> int:
 
 def _pictures(run_dir) -> None:
     """figures/initial.png and final.png; a failure is a warning (the run itself is complete)."""
+    from ..present.budget_series_figure import draw_budget_series, read_series
     from ..present.energy_budget_figure import draw_energy_budget, read_budget
     from ..present.run_pictures import render_run_pictures
 
@@ -226,3 +227,8 @@ def _pictures(run_dir) -> None:
         paths = draw_energy_budget({f"{Path(run_dir).name}": budget}, Path(run_dir) / "figures" / "energy_budget",
                                    title="Where the block's energy went (run.json summary.energy_budget)")
         print(f"energy budget: {paths[0]}")
+    series = read_series(run_dir)
+    if series is not None and (series["time_s"] > 0).any():
+        paths = draw_budget_series(series, Path(run_dir) / "figures" / "energy_over_time",
+                                   title="Where the block's energy is, through the run (energy.csv, ledger.csv)")
+        print(f"energy through the run: {paths[0]}")
