@@ -227,8 +227,11 @@ def _pictures(run_dir) -> None:
         paths = draw_energy_budget({f"{Path(run_dir).name}": budget}, Path(run_dir) / "figures" / "energy_budget",
                                    title="Where the block's energy went (run.json summary.energy_budget)")
         print(f"energy budget: {paths[0]}")
-    series = read_series(run_dir)
+    series = read_series(run_dir) if budget and budget.get("initial_kinetic_j") else None   # the budget's parts in time
     if series is not None and (series["time_s"] > 0).any():
-        paths = draw_budget_series(series, Path(run_dir) / "figures" / "energy_over_time",
-                                   title="Where the block's energy is, through the run (energy.csv, ledger.csv)")
-        print(f"energy through the run: {paths[0]}")
+        try:
+            paths = draw_budget_series(series, Path(run_dir) / "figures" / "energy_over_time",
+                                       title="Where the block's energy is, through the run (energy.csv, ledger.csv)")
+            print(f"energy through the run: {paths[0]}")
+        except ValueError as exc:
+            print(f"warning: no energy-over-time figure for {run_dir}: {exc}", file=sys.stderr)

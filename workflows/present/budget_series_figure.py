@@ -41,6 +41,9 @@ def draw_budget_series(series: pd.DataFrame, stem, title: str = "Energy through 
     s = series[series["time_s"] > 0]
     if not len(s):
         raise ValueError("the energy series has no record after t = 0")
+    bad = [k for k in series.columns if not np.isfinite(series[k].to_numpy(dtype=float)).all()]
+    if bad:
+        raise ValueError(f"the energy series has values that are not finite in {', '.join(bad)}")
     t = s["time_s"].to_numpy()
     e_in = float(series["kinetic_j"].iloc[0]) + np.maximum(0.0, -s["potential_change_j"].to_numpy())
     plt = pyplot()
