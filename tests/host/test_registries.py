@@ -102,7 +102,7 @@ def test_the_default_engine_leaves_the_run_identity_as_it_was():
     # a run as made before the later fields existed (on a rigid floor: no coarser base)
     spec = RockfallSpec("limestone", 0.5, 16.5, seed=1, bed_base_depth_factor=0.0)
     assert params_hash(spec_identity(RockfallSpec("limestone", 0.5, 16.5, seed=1))) != params_hash(spec_identity(spec))
-    later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_grain_factor")
+    later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_grain_factor", "fragment_release")
     without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in later}
     assert spec_identity(spec) == {"scene": "rockfall", "params": _canonical(without)}
     other = spec.replace(engine="liggghts")

@@ -22,6 +22,7 @@ REPO = Path(__file__).resolve().parents[2]
 TIES = {
     "REPRESENTATIONS": ("yade_scripts/breakage/replace.py", "REPRESENTATIONS"),
     "SMALL_REPRESENTATIONS": ("yade_scripts/breakage/replace.py", "SMALL_REPRESENTATIONS"),
+    "FRAGMENT_RELEASES": ("yade_scripts/breakage/replace.py", "FRAGMENT_RELEASES"),
     "DRAW_MODES": ("yade_scripts/draws.py", "DRAW_MODES"),
     "END_CRITERIA": ("yade_scripts/run_end.py", "CRITERIA"),
     "OVERLAP_SPEEDS": ("yade_scripts/timestep.py", "OVERLAP_SPEEDS"),

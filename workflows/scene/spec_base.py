@@ -32,6 +32,8 @@ from . import bounds
 REPRESENTATIONS = ("polyhedron", "sphere", "clump", "polyhedron_above")
 #: the smaller cells of "polyhedron_above" (yade_scripts/breakage/replace.py SMALL_REPRESENTATIONS)
 SMALL_REPRESENTATIONS = ("sphere", "clump")
+#: what fragments get of the parent's contact energy (yade_scripts/breakage/replace.py FRAGMENT_RELEASES)
+FRAGMENT_RELEASES = ("parent", "contact_energy")
 #: the default size law of the breakage criterion (docs/breakage-model.md says why)
 DEFAULT_SIZE_LAW = "tavares"
 #: stressing-event rules: the tracker's (breakage_plugin/events.py) and "impact_within", the impact's
@@ -112,6 +114,7 @@ class SceneSpec(_SizeLawOverrides):
     size_law: str = DEFAULT_SIZE_LAW           # Emin(d) and the size factor of S (breakage_plugin/size_law.py)
     event_rule: str = "impact_within"          # break during the loading, once the work so far reaches the strength
     t10_rule: str = DEFAULT_T10_RULE           # "stressing": the fineness of the whole stressing; "pb", "beyond_strength"
+    fragment_release: str = "parent"           # "contact_energy": the fragments get their share of the parent's contact energy (a sensitivity, docs/scenes.md)
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     initial_strength: float | None = None      # strength u in [0, 1) of the initial rock body (None: drawn, the default)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
@@ -168,6 +171,7 @@ class SceneSpec(_SizeLawOverrides):
         self.resolved_size_law()
         check_choice("event_rule", self.event_rule, EVENT_RULES)
         check_choice("t10_rule", self.t10_rule, T10_RULES)
+        check_choice("fragment_release", self.fragment_release, FRAGMENT_RELEASES)
         if not isinstance(self.breakage_record_only, bool):
             raise ValueError(f"breakage_record_only must be true or false, got {self.breakage_record_only!r}")
         if self.initial_strength is not None:
@@ -184,6 +188,9 @@ class SceneSpec(_SizeLawOverrides):
         check_number("guard_speed_factor", self.guard_speed_factor, lo=1, lo_open=True)
         if not isinstance(self.engine, str) or not self.engine:
             raise ValueError(f"engine must be an engine's name, got {self.engine!r}")
+        if self.fragment_release != "parent" and self.engine != DEFAULT_ENGINE:
+            raise ValueError(f"fragment_release = {self.fragment_release!r} is built for the {DEFAULT_ENGINE} engine only, "
+                             f"got engine {self.engine!r}")
         return self
 
     # ---------------------------------------------------------------- (de)serialisation
@@ -251,7 +258,9 @@ class SceneSpec(_SizeLawOverrides):
                          "sphere_below_m": float(self.polyhedron_above_fraction) * self.rock_size_m(),
                          "small_representation": self.small_fragment_representation,
                          "clump_max_spheres": int(self.clump_max_spheres),
-                         "volume_tol": float(self.fragment_volume_tol)},
+                         "volume_tol": float(self.fragment_volume_tol),
+                         # only when set: the params of the runs made before the option stay as they were
+                         **({"fragment_release": self.fragment_release} if self.fragment_release != "parent" else {})},
             "draws": {"mode": self.draws, "key": self.draw_key()},
             "guards": {"speed_factor": float(self.guard_speed_factor)},
             "paths": {"repo": str(repo_root) if repo_root else str(REPO_ROOT)},

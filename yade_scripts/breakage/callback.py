@@ -42,7 +42,7 @@ from .end_queries import RunEndQueries
 from .energy import vec
 from .ledger import BreakageLedger
 from .refining import RefiningMixin
-from .replace import REPRESENTATIONS, SMALL_REPRESENTATIONS
+from .replace import FRAGMENT_RELEASES, REPRESENTATIONS, SMALL_REPRESENTATIONS
 from .replacing import ReplacingMixin
 
 #: the rule "impact" with a body broken within its open impact (see ``within_impact``)
@@ -131,6 +131,11 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             raise ValueError(f"params['breakage']['small_representation'] must be one of {SMALL_REPRESENTATIONS}, "
                              f"got {self.small_representation!r}")
         self.clump_max_spheres = int(b.get("clump_max_spheres", 5))
+        self.fragment_release = b.get("fragment_release", FRAGMENT_RELEASES[0])
+        if self.fragment_release not in FRAGMENT_RELEASES:
+            raise ValueError(f"params['breakage']['fragment_release'] must be one of {FRAGMENT_RELEASES}, "
+                             f"got {self.fragment_release!r}")
+        self.released_j = 0.0         # the parents' contact energy given to fragments (fragment_release)
         self.volume_tol = float(b.get("volume_tol", 1e-3))   # cells' volumes within this of the sampled ones
         self.crush_fraction = float(b.get("crush_fraction", 0.5))
         self.flush_every_calls = int(b.get("flush_every_calls", 1000))
@@ -470,6 +475,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
             n_refinements=sum(1 for r in self.ledger.ledger if r.get("cause") == "refinement"),
             n_families=len(self.ledger.families),
+            fragment_release=self.fragment_release, released_j=self.released_j,
         )
 
     def flush(self, reuse: bool = False):

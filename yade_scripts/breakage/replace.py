@@ -85,6 +85,8 @@ class Replacement:
     fines_potential_j: float = 0.0
     energy_fix_j: float = 0.0          # kinetic energy taken from the fragments so that none is added
     velocity_scale: float = 1.0        # the factor their velocities were scaled by
+    released_j: float = 0.0            # the parent's contact energy given to the fragments (release_j's share)
+    release_speed_m_per_s: float = 0.0     # the speed of that radial expansion at the rms offset
 
     @property
     def mechanical_change_j(self) -> float:
@@ -305,17 +307,63 @@ def _scale_motion(O, ids, factor: float) -> None:
         set_angular_velocity(s, vec(s.angVel) * factor)
 
 
+#: what the fragments get of the contact energy the parent held (``params["breakage"]["fragment_release"]``):
+#: "parent" nothing (the default: it is fracture work, item 3 of the module doc); "contact_energy" their
+#: mass share of it, as a radial expansion about their mass centre (:func:`release_energy`)
+FRAGMENT_RELEASES = ("parent", "contact_energy")
+
+
+def expansion_speed_m_per_s(masses_kg, velocities, offsets_m, energy_j: float) -> float:
+    """The speed u of the expansion dv_k = u d_k / L (d_k: fragment k's offset from the fragments' mass
+    centre, L their mass-weighted rms offset) that adds ``energy_j`` of kinetic energy to fragments
+    moving at ``velocities``: 1/2 M u^2 + u sum m_k v_k.d_k / L = energy_j, the positive root. The
+    expansion changes neither momentum (sum m_k d_k = 0) nor angular momentum about the mass centre
+    (d_k x d_k = 0). 0 if there is nothing to give or no offset (one fragment).
+
+    >>> round(expansion_speed_m_per_s([1.0, 1.0], [[0, 0, 0], [0, 0, 0]], [[-1, 0, 0], [1, 0, 0]], 4.0), 12)
+    2.0
+    """
+    m = np.asarray(masses_kg, dtype=float)
+    d = np.asarray(offsets_m, dtype=float).reshape(-1, 3)
+    M = float(m.sum())
+    L2 = float((m * (d * d).sum(axis=1)).sum()) / M if M > 0 else 0.0
+    if not (energy_j > 0.0 and L2 > 0.0):
+        return 0.0
+    b = float((m * (np.asarray(velocities, dtype=float).reshape(-1, 3) * d).sum(axis=1)).sum()) / math.sqrt(L2)
+    return (-b + math.sqrt(b * b + 2.0 * M * energy_j)) / M
+
+
+def release_energy(O, ids, energy_j: float) -> float:
+    """Give bodies ``ids`` ``energy_j`` of kinetic energy as a radial expansion about their mass centre
+    (:func:`expansion_speed_m_per_s`); returns the speed u applied (m/s)."""
+    if len(ids) < 2 or not energy_j > 0.0:
+        return 0.0
+    st = [O.bodies[i].state for i in ids]
+    m = np.array([s.mass for s in st], dtype=float)
+    c = np.array([vec(s.pos) for s in st], dtype=float)
+    v = np.array([vec(s.vel) for s in st], dtype=float)
+    d = c - (m[:, None] * c).sum(axis=0) / m.sum()
+    u = expansion_speed_m_per_s(m, v, d, energy_j)
+    if u > 0.0:
+        L = math.sqrt(float((m * (d * d).sum(axis=1)).sum()) / m.sum())
+        for s, dk in zip(st, d):
+            s.vel = s.vel + Vector3(*map(float, u * dk / L))
+    return u
+
+
 def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_cell_index,
                  representation: str = "polyhedron", gap_rel: float = 1e-6, crush_fraction: float = 0.5,
                  min_size_m: float = 0.0, sphere_below_m: float = 0.0, sphere_mat=None,
                  before_newton: bool = False, cell_volumes_m3=None, small_representation: str = "sphere",
-                 clump_max_spheres: int = 5) -> Replacement:
+                 clump_max_spheres: int = 5, release_j: float = 0.0) -> Replacement:
     """Erase body ``parent_id`` and append its fragments (see the module docstring).
 
     ``cells``: list of (k, 3) world vertex arrays tiling the parent; ``fines_cell_index``:
     index of the fines lump in ``cells`` (or None); ``cell_volumes_m3``: their volumes, if
     known (else from their hulls). Cells whose equivalent diameter is below ``min_size_m``
-    go to the fines too. Returns a :class:`Replacement`.
+    go to the fines too. ``release_j``: energy (J) the parent's contacts held that the fragments get
+    as kinetic energy, their mass share of it (:data:`FRAGMENT_RELEASES`; 0: none). Returns a
+    :class:`Replacement`.
     """
     if representation not in REPRESENTATIONS:
         raise ValueError(f"representation must be one of {REPRESENTATIONS}, got {representation!r}")
@@ -449,7 +497,13 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         res.fragments_kinetic_j += body_kinetic_energy_j(b)
         res.fragments_potential_j += m_k * g * float(b.state.pos[2])
     res.fines_mass_kg = M - math.fsum(res.fragment_masses_kg)
-    excess = res.mechanical_change_j
+    if release_j > 0.0 and res.fragment_ids:
+        res.released_j = release_j * math.fsum(res.fragment_masses_kg) / M     # the fragments' mass share
+        res.release_speed_m_per_s = release_energy(O, res.fragment_ids, res.released_j)
+        if res.release_speed_m_per_s == 0.0:
+            res.released_j = 0.0
+        res.fragments_kinetic_j = math.fsum(body_kinetic_energy_j(O.bodies[i]) for i in res.fragment_ids)
+    excess = res.mechanical_change_j - res.released_j     # what the placement added beyond the release
     if excess > 0.0 and res.fragments_kinetic_j > 0.0:    # item 6 of the module doc: never add energy
         take = min(excess, res.fragments_kinetic_j)
         res.velocity_scale = math.sqrt(max(res.fragments_kinetic_j - take, 0.0) / res.fragments_kinetic_j)

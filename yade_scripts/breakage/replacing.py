@@ -89,7 +89,9 @@ class ReplacingMixin:
                                min_size_m=self.min_size_m, sphere_below_m=self.sphere_below_m,
                                sphere_mat=self._sphere_mat, before_newton=not self._velocity_leads,
                                cell_volumes_m3=vols, small_representation=self.small_representation,
-                               clump_max_spheres=self.clump_max_spheres)
+                               clump_max_spheres=self.clump_max_spheres,
+                               release_j=row["parent_elastic_j"] if self.fragment_release == "contact_energy" else 0.0)
+            self.released_j += rep.released_j
             if self._sphere_mat is None:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
                                          if self.registry[i].representation == "sphere"), None)
