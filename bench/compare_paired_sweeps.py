@@ -8,7 +8,8 @@ Runs are matched by (lithology, D, h, seed) from their params.json. With ``draws
 knob's own effect. Per pair: YADE CPU seconds and steps of each run; E1, the largest specific
 stressing energy of the intact block (J/kg, events.csv: the energy breakage is decided on),
 relative error; whether the block broke in each; Br (the analysis's default Fu), fines fraction
-and largest fragment's mass fraction, absolute differences. Printed: the medians and the
+and largest fragment's mass fraction, absolute differences; the median and farthest piece's travel
+from the first contact point, in D (workflows/analysis/fate.py; broken blocks only), differences. Printed: the medians and the
 5-95 % range of the errors, per lithology and in all, the agreement on which blocks broke,
 and the total CPU of each sweep. ``--csv`` writes the per-pair table.
 """
@@ -27,6 +28,7 @@ sys.path.insert(0, str(REPO))
 
 from workflows.analysis.analyze import AnalysisOptions, analyze_run  # noqa: E402
 from workflows.run.rundir import read_run_json  # noqa: E402
+from workflows.analysis.fate import fate_row  # noqa: E402
 from workflows.analysis.run_measures import first_block_event_energy  # noqa: E402
 
 KEY = ("lithology", "block_size_m", "height_m", "seed")
@@ -50,10 +52,12 @@ def run_row(rd: Path) -> dict:
     row, _ = analyze_run(rd, AnalysisOptions(figures=False))
     brk = json.loads((rd / "breakage.json").read_text()) if (rd / "breakage.json").is_file() else {}
     e1, _ = first_block_event_energy(rd)
+    fate = fate_row(rd, float(json.loads((rd / "params.json").read_text())["block_size_m"]))
     return {"cpu_s": float(info.get("cpu_s", np.nan)), "steps": info.get("steps"),
             "end": (info.get("summary") or {}).get("end_reason"), "E1_j_per_kg": e1,
             "broke": int(brk.get("n_breakages", 0) > 0), "Br": float(row["Br"]),
-            "fines": float(row["fines_fraction"]), "largest": float(row["largest_fragment_fraction"])}
+            "fines": float(row["fines_fraction"]), "largest": float(row["largest_fragment_fraction"]),
+            "travel": float(fate["median_travel_D"]), "farthest": float(fate["farthest_travel_D"])}
 
 
 def pair_table(ref_dir: Path, new_dir: Path) -> pd.DataFrame:
@@ -66,7 +70,7 @@ def pair_table(ref_dir: Path, new_dir: Path) -> pd.DataFrame:
     t = pd.DataFrame(rows)
     if len(t):
         t["E1_rel_err"] = t["E1_j_per_kg_new"] / t["E1_j_per_kg_ref"] - 1
-        for k in ("Br", "fines", "largest"):
+        for k in ("Br", "fines", "largest", "travel", "farthest"):
             t[f"d_{k}"] = t[f"{k}_new"] - t[f"{k}_ref"]
     return t
 
@@ -83,14 +87,15 @@ def _spread(x: pd.Series, pct: bool = False) -> str:
 def summary(t: pd.DataFrame) -> str:
     lines = [f"{'group':14s} {'pairs':>5s} {'CPU ref s':>10s} {'CPU new s':>10s} {'ratio':>6s} "
              f"{'E1 rel err median [5, 95 %]':>30s} {'broke ref/new/both':>18s} "
-             f"{'dBr median [5, 95 %]':>24s} {'d fines':>24s} {'d largest':>24s}"]
+             f"{'dBr median [5, 95 %]':>24s} {'d fines':>24s} {'d largest':>24s} {'d median travel (D)':>24s}"]
     groups = [(lith, g) for lith, g in t.groupby("lithology")] + [("all", t)]
     for name, g in groups:
         both = int(((g["broke_ref"] == 1) & (g["broke_new"] == 1)).sum())
         lines.append(f"{name:14s} {len(g):5d} {g['cpu_s_ref'].sum():10.0f} {g['cpu_s_new'].sum():10.0f} "
                      f"{g['cpu_s_ref'].sum() / g['cpu_s_new'].sum():6.2f} {_spread(g['E1_rel_err'], True):>30s} "
                      f"{int(g['broke_ref'].sum()):>6d}/{int(g['broke_new'].sum())}/{both:<6d} "
-                     f"{_spread(g['d_Br']):>24s} {_spread(g['d_fines']):>24s} {_spread(g['d_largest']):>24s}")
+                     f"{_spread(g['d_Br']):>24s} {_spread(g['d_fines']):>24s} {_spread(g['d_largest']):>24s} "
+                     f"{_spread(g['d_travel']):>24s}")
     flips = t[t["broke_ref"] != t["broke_new"]]
     lines.append(f"blocks that broke in one run of a pair only: {len(flips)} of {len(t)}")
     for _, r in flips.iterrows():
