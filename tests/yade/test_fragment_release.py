@@ -13,11 +13,13 @@ pytestmark = pytest.mark.yade
 SCRIPT = r'''
 import json, sys
 sys.path.insert(0, {repo!r})
+sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
+from breakage_testscene import cube_rock
 import numpy as np
-from yade import O, Vector3, polyhedra_utils
+from yade import O, Vector3
 from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
-                          NewtonIntegrator, PolyhedraMat)
-from yade_scripts.registry import RockInfo, RockRegistry
+                          NewtonIntegrator)
+from yade_scripts.registry import RockRegistry
 from yade_scripts.breakage.replace import replace_body, set_angular_velocity
 from yade_scripts.outputs import kinetic_energy_j
 from breakage_plugin.fragmentation import fragment_polyhedron
@@ -31,10 +33,7 @@ for case, release_j in (("none", 0.0), ("release", 50.0)):
                  InteractionLoop([], [], []), NewtonIntegrator(gravity=(0, 0, 0))]
     O.dt = 1e-7
     reg = RockRegistry()
-    m = PolyhedraMat(density=2710.0, young=2e10); O.materials.append(m)
-    cube = np.array([[x, y, z] for x in (-0.2, 0.2) for y in (-0.2, 0.2) for z in (-0.2, 0.2)]) + [0, 0, 5]
-    pid = O.bodies.append(polyhedra_utils.polyhedra(m, v=[Vector3(*p) for p in cube]))
-    reg.add(RockInfo(body_id=pid, lithology="limestone", volume_m3=0.064, density_kg_per_m3=2710.0))
+    pid, cube = cube_rock(O, reg, centre=(0, 0, 5))
     O.bodies[pid].state.vel = Vector3(3.0, -2.0, 1.0)
     set_angular_velocity(O.bodies[pid].state, Vector3(0.5, 1.0, -2.0))
     frag = fragment_polyhedron(cube, np.full(8, 0.008), np.array([0, 0, 5.0]), np.random.default_rng(2))
