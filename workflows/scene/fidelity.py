@@ -28,7 +28,7 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   simulated piece again, the fines below the cut-off never); a halving costs 2 to 53 times the CPU
   (D/4 ground, docs/convergence.md);
 * where the pieces come to rest is not converged: pieces smaller than the base's pores sink into it
-  after the impact, as they do not on a bed of the ground's grains all the way down (two pairs,
+  after the impact, as they do not on a bed of the ground's grains all the way down (three pairs,
   docs/convergence.md, "Where the pieces go");
 * rest at 0.1 sqrt(g D): within 0.3 % of 0.05 in the unbroken block's run-out at h 6 m and within
   1 % in the one piece's travel at 200 m (D/4 ground); not yet measured where broken pieces settle
