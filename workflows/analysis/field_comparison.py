@@ -112,6 +112,21 @@ def _cat(blocks, attr) -> np.ndarray:
     return np.concatenate(arrs) if arrs else np.empty(0)
 
 
+#: relative rounding of a body's volume read back from its run (mass / density, summed cells)
+VOLUME_ROUNDING = 1e-9
+
+
+def _no_larger_than_its_block(ratio: float) -> float:
+    """A piece's volume over its in-situ block's, with the read-back rounding of an unbroken block
+    (0.0006000000000000004 m^3 for 0.0006) taken off: 1 + 1e-9 and below count as 1; a larger
+    ratio is kept, so that a run that made volume fails the band.
+
+    >>> _no_larger_than_its_block(1.0000000000000007), _no_larger_than_its_block(1.01)
+    (1.0, 1.01)
+    """
+    return 1.0 if 1.0 < ratio <= 1.0 + VOLUME_ROUNDING else ratio
+
+
 def member_quantities(event: FieldEvent, blocks: list) -> dict:
     """(a)-(d) of one simulated event from its per-block results (``BlockResult``; failed runs left out).
 
@@ -130,7 +145,7 @@ def member_quantities(event: FieldEvent, blocks: list) -> dict:
         n_large += fines_pieces_at_least(b.fines_class_upper_m, b.fines_class_volume_m3, LARGE_PIECE_FRACTION * v0)
         top = largest_piece_m3(bodies, b.fines_class_upper_m, b.fines_class_volume_m3)
         if np.isfinite(top) and top > best:
-            best, best_ratio = top, top / v0
+            best, best_ratio = top, _no_larger_than_its_block(top / v0)
     bodies = _cat(ok, "fragment_volumes_m3")
     ups, vols = _cat(ok, "fines_class_upper_m"), _cat(ok, "fines_class_volume_m3")
     b_hat, n_tail = rbsd_exponent(bodies, ups, vols, v_min)

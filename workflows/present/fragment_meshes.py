@@ -89,8 +89,25 @@ def _closed_outward(points: np.ndarray, tris: np.ndarray, body: int, where) -> p
         raise ValueError(f"{where}: fragment {body}: open surface ({edges.n_cells} edge(s) not shared by exactly "
                          "two triangles)")
     out = surf.compute_normals(cell_normals=True, point_normals=False, consistent_normals=True,
-                               auto_orient_normals=True, non_manifold_traversal=False)
-    return pv.PolyData.from_regular_faces(np.asarray(out.points, dtype=float), out.regular_faces)
+                               auto_orient_normals=False, non_manifold_traversal=False)
+    pts, faces = np.asarray(out.points, dtype=float), np.asarray(out.regular_faces)
+    # outward = positive enclosed volume (divergence theorem); VTK's auto-orientation, which starts
+    # from one extreme point's normal, turned a clump cell with near-coplanar faces inside out
+    if _signed_volume_m3(pts, faces) < 0.0:
+        faces = faces[:, ::-1]
+    return pv.PolyData.from_regular_faces(pts, faces)
+
+
+def _signed_volume_m3(points: np.ndarray, tris: np.ndarray) -> float:
+    """Volume enclosed by consistently oriented triangles, positive when they face outward:
+    sum of p0 . (p1 x p2) / 6 (the divergence theorem).
+
+    >>> cube = pv.Cube().triangulate()
+    >>> round(_signed_volume_m3(np.asarray(cube.points), np.asarray(cube.regular_faces)), 12)
+    1.0
+    """
+    v = points[tris]
+    return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
 
 
 def _values(data, k: int, where) -> dict:
