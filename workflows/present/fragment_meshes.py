@@ -91,8 +91,8 @@ def _closed_outward(points: np.ndarray, tris: np.ndarray, body: int, where) -> p
     out = surf.compute_normals(cell_normals=True, point_normals=False, consistent_normals=True,
                                auto_orient_normals=False, non_manifold_traversal=False)
     pts, faces = np.asarray(out.points, dtype=float), np.asarray(out.regular_faces)
-    # outward = positive enclosed volume (divergence theorem); VTK's auto-orientation, which starts
-    # from one extreme point's normal, turned a clump cell with near-coplanar faces inside out
+    # outward = positive enclosed volume (divergence theorem); VTK's auto-orientation, a heuristic
+    # from one extreme point's normal, turned one clump cell of a test run inside out
     if _signed_volume_m3(pts, faces) < 0.0:
         faces = faces[:, ::-1]
     return pv.PolyData.from_regular_faces(pts, faces)
