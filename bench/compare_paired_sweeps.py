@@ -9,8 +9,8 @@ knob's own effect. Per pair: YADE CPU seconds and steps of each run; E1, the lar
 stressing energy of the intact block (J/kg, events.csv: the energy breakage is decided on),
 relative error; whether the block broke in each; Br (the analysis's default Fu), fines fraction
 and largest fragment's mass fraction, absolute differences; the median and farthest piece's travel
-from the first contact point, in D (workflows/analysis/fate.py; broken blocks only), differences. Printed: the medians and the
-5-95 % range of the errors, per lithology and in all, the agreement on which blocks broke,
+from the first contact point, in D (workflows/analysis/fate.py; broken blocks only), differences.
+Printed: the medians and the 5-95 % range of the errors, per lithology and in all, the agreement on which blocks broke,
 and the total CPU of each sweep. ``--csv`` writes the per-pair table.
 """
 from __future__ import annotations

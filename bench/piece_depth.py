@@ -7,34 +7,22 @@ mass; how many lie deeper than 1 D below the bed's top (the default bed's base o
 begins there, docs/convergence.md) and their share of the pieces' mass; the median, 90th
 percentile and deepest piece's depth (D); the median and 90th percentile of the horizontal
 distance from the drop axis (D); how many are outside the bed's footprint (handed on to the
-run-out); how many are faster than the rest speed. A piece's position is the mean of its cell's
-points. Used to compare the default bed with a bed of the ground's grains all the way down
+run-out); how many are faster than the rest speed. A piece's position is its cell's centroid
+(workflows/analysis/reading.read_vtk_bodies). Used to compare the default bed with a bed of the ground's grains all the way down
 (docs/convergence.md, "Where the pieces go").
 """
 from __future__ import annotations
 
 import json
-import re
 import sys
 from pathlib import Path
 
 import numpy as np
-import pyvista as pv
 
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
 
-def frames(run_dir: Path) -> list[tuple[float, str]]:
-    """(time s, file name) of every rock frame of ``run_dir``'s vtk/rocks.pvd."""
-    text = (run_dir / "vtk" / "rocks.pvd").read_text()
-    return [(float(t), f) for t, f in re.findall(r'timestep="([^"]*)"[^>]*file="(scene-polyhedra[^"]*)"', text)]
-
-
-def piece_table(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(positions (n, 3), masses, speeds) of the pieces of one rock frame."""
-    ids = mesh["id"]
-    uniq = np.unique(ids)
-    pos = np.array([mesh.extract_cells(np.where(ids == i)[0]).points.mean(axis=0) for i in uniq])
-    first = np.array([np.where(ids == i)[0][0] for i in uniq])
-    return pos, mesh["mass_kg"][first], mesh["speed_m_per_s"][first]
+from workflows.analysis.reading import read_pvd, read_vtk_bodies  # noqa: E402
 
 
 def describe(run_dir: Path, t_s: float | None) -> str:
@@ -43,9 +31,11 @@ def describe(run_dir: Path, t_s: float | None) -> str:
     half_m = 0.5 * float(params["bed"]["extent_m"])
     xyzr = np.load(run_dir / "bed.npz")["xyzr"]
     top_m = float((xyzr[:, 2] + xyzr[:, 3]).max())
-    fr = frames(run_dir)
-    t, name = fr[-1] if t_s is None else min(fr, key=lambda x: abs(x[0] - t_s))
-    pos, mass, speed = piece_table(pv.read(run_dir / "vtk" / name))
+    series = read_pvd(run_dir / "vtk" / "rocks.pvd")
+    row = series.iloc[-1] if t_s is None else series.iloc[int((series["time_s"] - t_s).abs().argmin())]
+    t, bodies = float(row["time_s"]), read_vtk_bodies(row["file"])
+    pos = bodies[["x_m", "y_m", "z_m"]].to_numpy(dtype=float)
+    mass, speed = bodies["mass_kg"].to_numpy(dtype=float), bodies["speed_m_per_s"].to_numpy(dtype=float)
     depth = (top_m - pos[:, 2]) / d_m
     radial = np.hypot(pos[:, 0], pos[:, 1]) / d_m
     deep = depth > 1.0
