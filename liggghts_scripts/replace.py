@@ -100,8 +100,8 @@ def batch_obstacles(verts, made) -> list:
     two pieces of a family refined at one step can have interpenetrating cells (the YADE scenes'
     ``replace.bodies_in_box``, docs/breakage-callback.md section 4)."""
     lo, hi = verts.min(axis=0), verts.max(axis=0)
-    return [Obstacle("polytope", vertices=np.asarray(b.vertices_m, dtype=float)) for b in made
-            if np.all(np.asarray(b.vertices_m).min(axis=0) <= hi) and np.all(np.asarray(b.vertices_m).max(axis=0) >= lo)]
+    cells = (np.asarray(b.vertices_m, dtype=float) for b in made)
+    return [Obstacle("polytope", vertices=v) for v in cells if np.all(v.min(axis=0) <= hi) and np.all(v.max(axis=0) >= lo)]
 
 
 def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, density_kg_per_m3: float,

@@ -326,11 +326,17 @@ def expansion_speed_m_per_s(masses_kg, velocities, offsets_m, energy_j: float) -
     m = np.asarray(masses_kg, dtype=float)
     d = np.asarray(offsets_m, dtype=float).reshape(-1, 3)
     M = float(m.sum())
-    L2 = float((m * (d * d).sum(axis=1)).sum()) / M if M > 0 else 0.0
-    if not (energy_j > 0.0 and L2 > 0.0):
+    L = _rms_offset_m(m, d)
+    if not (energy_j > 0.0 and L > 0.0):
         return 0.0
-    b = float((m * (np.asarray(velocities, dtype=float).reshape(-1, 3) * d).sum(axis=1)).sum()) / math.sqrt(L2)
+    b = float((m * (np.asarray(velocities, dtype=float).reshape(-1, 3) * d).sum(axis=1)).sum()) / L
     return (-b + math.sqrt(b * b + 2.0 * M * energy_j)) / M
+
+
+def _rms_offset_m(masses_kg: np.ndarray, offsets_m: np.ndarray) -> float:
+    """L, the mass-weighted rms of the offsets (m) from the mass centre (0 without mass)."""
+    M = float(masses_kg.sum())
+    return math.sqrt(float((masses_kg * (offsets_m * offsets_m).sum(axis=1)).sum()) / M) if M > 0 else 0.0
 
 
 def release_energy(O, ids, energy_j: float) -> float:
@@ -345,7 +351,7 @@ def release_energy(O, ids, energy_j: float) -> float:
     d = c - (m[:, None] * c).sum(axis=0) / m.sum()
     u = expansion_speed_m_per_s(m, v, d, energy_j)
     if u > 0.0:
-        L = math.sqrt(float((m * (d * d).sum(axis=1)).sum()) / m.sum())
+        L = _rms_offset_m(m, d)
         for s, dk in zip(st, d):
             s.vel = s.vel + Vector3(*map(float, u * dk / L))
     return u
