@@ -15,12 +15,14 @@ pytestmark = pytest.mark.yade
 BATCH = r'''
 import json, sys
 sys.path.insert(0, {repo!r})
+sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
+from breakage_testscene import cube_rock
 import numpy as np
-from yade import O, Vector3, Quaternion, polyhedra_utils
+from yade import O, Vector3, Quaternion
 from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
                           Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
-                          NewtonIntegrator, PolyhedraMat)
-from yade_scripts.registry import RockInfo, RockRegistry
+                          NewtonIntegrator)
+from yade_scripts.registry import RockRegistry
 from yade_scripts.breakage.replace import replace_body
 from yade_scripts.breakage.replacing import ReplacingMixin
 from breakage_plugin.fragmentation import fragment_polyhedron
@@ -34,10 +36,7 @@ for seed in range(6):
     O.dt = 1e-7
     rng = np.random.default_rng(seed)
     reg = RockRegistry()
-    m = PolyhedraMat(density=2710.0, young=2e10); O.materials.append(m)
-    cube = np.array([[x, y, z] for x in (-0.2, 0.2) for y in (-0.2, 0.2) for z in (-0.2, 0.2)])
-    pid = O.bodies.append(polyhedra_utils.polyhedra(m, v=[Vector3(*p) for p in cube]))
-    reg.add(RockInfo(body_id=pid, lithology="limestone", volume_m3=0.064, density_kg_per_m3=2710.0))
+    pid, cube = cube_rock(O, reg)
     frag = fragment_polyhedron(cube, np.full(8, 0.008), np.zeros(3), rng)
     ids = replace_body(O, reg, params, pid, list(frag.cells), None, representation="clump").fragment_ids
     O.run(1, True)
