@@ -16,12 +16,9 @@ BATCH = r'''
 import json, sys
 sys.path.insert(0, {repo!r})
 sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
-from breakage_testscene import cube_rock
+from breakage_testscene import cube_rock, sphere_contact_engines
 import numpy as np
 from yade import O, Vector3, Quaternion
-from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
-                          Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
-                          NewtonIntegrator)
 from yade_scripts.registry import RockRegistry
 from yade_scripts.breakage.replace import replace_body
 from yade_scripts.breakage.replacing import ReplacingMixin
@@ -30,9 +27,7 @@ params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3":
 out = []
 for seed in range(6):
     O.reset()
-    O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Polyhedra_Aabb()]),
-             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()], [Law2_ScGeom_FrictPhys_CundallStrack()]),
-             NewtonIntegrator(gravity=(0, 0, 0))]
+    O.engines = sphere_contact_engines()
     O.dt = 1e-7
     rng = np.random.default_rng(seed)
     reg = RockRegistry()

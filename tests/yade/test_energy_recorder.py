@@ -12,12 +12,9 @@ SCRIPT = r'''
 import json, sys
 sys.path.insert(0, {repo!r})
 sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
-from breakage_testscene import cube_rock
+from breakage_testscene import cube_rock, sphere_contact_engines
 import numpy as np
 from yade import O, Vector3, utils
-from yade.wrapper import (ForceResetter, InsertionSortCollider, Bo1_Sphere_Aabb, Bo1_Polyhedra_Aabb, InteractionLoop,
-                          Ig2_Sphere_Sphere_ScGeom, Ip2_FrictMat_FrictMat_FrictPhys, Law2_ScGeom_FrictPhys_CundallStrack,
-                          NewtonIntegrator)
 from yade_scripts.registry import RockRegistry
 from yade_scripts.breakage.replace import replace_body, set_angular_velocity
 from yade_scripts.outputs import EnergyRecorder, kinetic_energy_j
@@ -25,10 +22,7 @@ from breakage_plugin.fragmentation import fragment_polyhedron
 
 params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}},
           "gravity_m_per_s2": 9.81}}
-O.engines = [ForceResetter(), InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Polyhedra_Aabb()]),
-             InteractionLoop([Ig2_Sphere_Sphere_ScGeom()], [Ip2_FrictMat_FrictMat_FrictPhys()],
-                             [Law2_ScGeom_FrictPhys_CundallStrack()]),
-             NewtonIntegrator(gravity=(0, 0, -9.81))]
+O.engines = sphere_contact_engines(gravity=(0, 0, -9.81))
 O.dt = 1e-6
 rng = np.random.default_rng(2)
 bed = [O.bodies.append(utils.sphere((x, 3.0, 0.1), 0.05)) for x in np.linspace(-1, 1, 9)]
