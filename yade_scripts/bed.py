@@ -6,9 +6,9 @@ material (ViscElMat: E, rho, friction, restitution), on a fixed bottom wall.
 
 On a coarser base (``base_d_m``, ``base_depth_m``): the base's cloud settles and is trimmed at
 ``base_depth_m``, then the bed's cloud settles on it and the top is trimmed at ``base_depth_m +
-depth_m``; the base's grains are at least
-twice the bed's (the throat of a dense packing passes a sphere of 0.15 of its grains' radius; the
-soft settling still lets a few in: on the D/10 ground 5 % of the bed's grains sit in the base's top half).
+depth_m``; the base's grains are at least the bed's (``base_d_m`` >= ``d_m``; the soft settling lets a
+few of the bed's grains into a coarser base: on the D/10 ground 5 % of them sit in the top half of a
+base of grains twice their size).
 
 Settling (:func:`settle`, run once per set of bed parameters by ``bed_settle.py``, then
 cached by the host): a random loose cloud (``SpherePack.makeCloud``, seeded) twice the

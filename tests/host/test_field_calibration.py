@@ -201,15 +201,16 @@ def test_record_fidelity_is_what_the_record_runs_were_made_at(tmp_path):
     """The provenance's fidelity is read from the record runs' specs, each bed relative to its IBSD's
     largest block: runs at the one fidelity give no departure; a run made at another time step does. A
     fidelity written from a few settings (the record's bed alone) would leave the others 'not recorded'."""
-    from workflows.scene.fidelity import departures
+    from workflows.scene.fidelity import base_grain_factor, departures
     from workflows.studies.field_calibration import record_fidelity
     from workflows.studies.validation import VALIDATION_FIDELITY
     D, d = 0.8, 0.4          # the IBSD's largest block and a smaller one on the same bed (made for D)
-    bed = {"bed_size_ratio": VALIDATION_FIDELITY["bed_size_ratio"] * d / D,
+    base = base_grain_factor(1.0 / VALIDATION_FIDELITY["bed_size_ratio"])   # the rule at D's ground, as event_points sets it
+    bed = {"bed_size_ratio": VALIDATION_FIDELITY["bed_size_ratio"] * d / D, "bed_base_grain_factor": base,
            "bed_extent_factor": 3.0 * D / d, "bed_depth_factor": 1.0 * D / d, "bed_base_depth_factor": 2.0 * D / d}
 
     def records(**extra):
-        blocks = [BlockHistory("vallirana", 1, 0, math.pi / 6 * D ** 3, D, run_dir=_record_run(tmp_path, f"a{len(extra)}", D,
+        blocks = [BlockHistory("vallirana", 1, 0, math.pi / 6 * D ** 3, D, run_dir=_record_run(tmp_path, f"a{len(extra)}", D, bed_base_grain_factor=base,
                                                                                          bed_size_ratio=VALIDATION_FIDELITY["bed_size_ratio"])),
                   BlockHistory("vallirana", 1, 1, math.pi / 6 * d ** 3, d,
                                run_dir=_record_run(tmp_path, f"b{len(extra)}", d, **bed, **extra))]

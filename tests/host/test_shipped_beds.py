@@ -6,13 +6,11 @@ import numpy as np
 import pytest
 
 from breakage_plugin import known_materials, load_material
-from workflows.run.bedcache import SHIPPED, bed_key, ensure_bed, reference_bed, shipped_dir
-from workflows.scene.specs import RockfallSpec
+from workflows.run.bedcache import SHIPPED, bed_key, ensure_bed, reference_bed, shipped_dir, shipped_spec
 
 
-def _ref(lith, ratio, extent, depth, *base):
-    p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent,
-                     bed_depth_factor=depth, bed_base_depth_factor=base[0] if base else 0.0).to_params()
+def _ref(lith, *ratios):
+    p = shipped_spec(lith, ratios).to_params()
     return reference_bed(p["bed"]), load_material(lith).to_dict()
 
 

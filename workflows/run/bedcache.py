@@ -139,10 +139,22 @@ def shipped_dir(repo_root: Path | None = None) -> Path:
 #: the reference beds shipped in data/beds: (bed_size_ratio, bed_extent_factor, bed_depth_factor)
 #: of the rockfall scene's defaults (the grid's D/10 ground), of data/sweeps/quick.toml (the same
 #: bed on its D/4 ground) and the tests' small bed (D/4, 4 D x 0.5 D), bed_seed 0, every lithology
-#: (bed_size_ratio, extent, depth, base depth): the default bed (D/10, 3 D x 1 D on a 2 D base of D/5), the
-#: quick study's on its D/4 ground, and the same three beds on a rigid floor (base 0: the former defaults)
+#: (bed_size_ratio, extent, depth, base depth[, base grain factor]): the default bed (D/10, 3 D x 1 D on a 2 D
+#: base of D/5), the quick study's on its D/4 ground (the fidelity's rule makes its base of the ground's
+#: grains: one layer 3 D deep), the same beds on a rigid floor (base 0: the former defaults), and the
+#: tests' and the engine check's small bed (4 D x 0.5 D, on a rigid floor and on a base of D/2 grains)
 SHIPPED = ((10.0, 3.0, 1.0, 2.0), (4.0, 3.0, 1.0, 2.0), (10.0, 3.0, 1.0, 0.0), (4.0, 3.0, 1.0, 0.0),
-           (4.0, 4.0, 0.5, 0.0), (4.0, 4.0, 0.5, 2.0))
+           (4.0, 4.0, 0.5, 0.0), (4.0, 4.0, 0.5, 2.0, 2.0))
+
+
+def shipped_spec(lithology: str, ratios: tuple):
+    """The RockfallSpec (D = 1 m) of one :data:`SHIPPED` entry."""
+    from ..scene.kinds.rockfall import RockfallSpec
+
+    ratio, extent, depth, *base = ratios
+    return RockfallSpec(lithology, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent, bed_depth_factor=depth,
+                        bed_base_depth_factor=base[0] if base else 0.0,
+                        bed_base_grain_factor=base[1] if len(base) > 1 else None)
 
 
 def _install_shipped(key: str, work: Path, repo_root: Path | None) -> bool:
@@ -165,15 +177,13 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
     settling the beds that are not cached yet. Returns the files written."""
     from breakage_plugin import load_material
 
-    from ..scene.kinds.rockfall import RockfallSpec
-
     out = shipped_dir(repo_root)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for lith in lithologies:
-        for ratio, extent, depth, *base in ratios:
-            p = RockfallSpec(lith, 1.0, 1.0, bed_size_ratio=ratio, bed_extent_factor=extent, bed_depth_factor=depth,
-                             bed_base_depth_factor=base[0] if base else 0.0).to_params(repo_root)
+        for ratios_k in ratios:
+            ratio, extent, depth, *base = ratios_k
+            p = shipped_spec(lith, ratios_k).to_params(repo_root)
             ref = reference_bed(p["bed"])
             mat = load_material(lith).to_dict()
             path = ensure_bed(ref, mat, cache_dir, progress=progress, repo_root=repo_root, use_shipped=False)

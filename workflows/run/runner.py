@@ -24,7 +24,7 @@ from ..core.atomic_io import write_json_atomic, write_text_atomic
 from ..core.outpaths import usable_dir
 from ..core.paths import REPO_ROOT
 from ..scene import kind as kinds
-from ..scene.identity import LATER_FIELDS
+from ..scene.identity import LATER_FIELDS, spec_identity
 from ..scene.specs import scene_from_dict
 from . import engines
 from .bedcache import default_cache_dir, install_bed
@@ -166,13 +166,14 @@ def _engine(info: dict):
 
 def _same_spec(old: dict | None, spec) -> bool:
     """Whether a run.json's ``spec`` is ``spec``. A field it lacks, added since, had the value of
-    ``identity.LATER_FIELDS`` (no coarser base, one tile, YADE), whatever its default is now."""
+    ``identity.LATER_FIELDS`` (no coarser base, one tile, YADE), whatever its default is now; a default that
+    resolves to a value (the base's grain) is that value."""
     if not isinstance(old, dict):
         return False
     fields = {f.name for f in dataclasses.fields(spec)}
     old = {**{k: v for k, v in LATER_FIELDS.items() if k in fields}, **old}
     try:
-        return scene_from_dict(old) == spec
+        return spec_identity(scene_from_dict(old)) == spec_identity(spec)
     except (ValueError, TypeError):
         return False
 

@@ -27,9 +27,13 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   not converged anywhere pieces break again (+0.09 per halving at 200 m: the cascade breaks every
   simulated piece again, the fines below the cut-off never); a halving costs 2 to 53 times the CPU
   (D/4 ground, docs/convergence.md);
-* where the pieces come to rest is not converged: pieces smaller than the base's pores sink into it
-  after the impact, as they do not on a bed of the ground's grains all the way down (three pairs,
-  docs/convergence.md, "Where the pieces go");
+* the base's grain at most 2.5 times the smallest simulated fragment (``bed_base_grain_max_over_min_fragment``,
+  :func:`base_grain_factor`): in a base of grains 5 and 4 times the smallest fragment (the D/4 ground's
+  base of D/2 and of 0.4 D grains) the pieces go on sinking after the impact, in the ground's own
+  grains (2.5 times) their depths are set by 0.3 s (three pairs each, docs/convergence.md, "Where the
+  pieces go"). On the grid's D/10 ground the base stays 0.2 D (2 times, not measured for sinking); on
+  the quick study's D/4 ground the base is of the ground's grains, one layer 3 D deep; on a field
+  event's D_max/5 ground 0.25 D_max;
 * rest at 0.1 sqrt(g D): within 0.3 % of 0.05 in the unbroken block's run-out at h 6 m and within
   1 % in the one piece's travel at 200 m (D/4 ground); not yet measured where broken pieces settle
   for long.
@@ -48,7 +52,8 @@ class Fidelity:
     bed_extent_D: float            # bed side / D
     bed_depth_D: float             # bed depth / D (of the ground's grains)
     bed_base_depth_D: float        # depth of the coarser base under it / D (0: a rigid floor under the bed)
-    bed_base_grain_factor: float   # the base's grain / the bed's
+    bed_base_grain_factor: float   # the base's grain / the bed's, at most
+    bed_base_grain_max_over_min_fragment: float   # and at most this x the smallest simulated fragment
     bed_far_field: str             # what bounds the bed (yade_scripts/far_field.py)
     timestep_safety: float         # fraction of the P-wave step
     breakage_period_steps: int     # breakage callback period
@@ -62,9 +67,33 @@ class Fidelity:
 
 #: the fidelity of every rockfall job (module docstring)
 DEFAULT_FIDELITY = Fidelity(bed_extent_D=3.0, bed_depth_D=1.0, bed_base_depth_D=2.0, bed_base_grain_factor=2.0,
+                            bed_base_grain_max_over_min_fragment=2.5,
                             bed_far_field="omitted", timestep_safety=0.3,
                             breakage_period_steps=1, min_fragment_D=0.1, end_criterion="rest",
                             end_rest_speed_fraction=0.1)
+
+
+def base_grain_factor(bed_grain_over_D: float, min_fragment_D: float | None = None,
+                      fidelity: Fidelity = DEFAULT_FIDELITY) -> float:
+    """The base's grain / the bed's on a ground of grains ``bed_grain_over_D`` (x the block the bed is made
+    for): ``bed_base_grain_factor``, but the base's grain no coarser than
+    ``bed_base_grain_max_over_min_fragment`` x the smallest simulated fragment (``min_fragment_D``; default
+    the fidelity's), and never finer than the bed's (1: the base is more of the ground's grains).
+
+    The pieces must not sink into the base's pores (docs/convergence.md, "Where the pieces go"): in
+    base grains 4 and 5 times the smallest fragment they do, in grains 2.5 times it they do not.
+
+    >>> base_grain_factor(0.1)     # the grid's D/10 ground: a base of 0.2 D grains
+    2.0
+    >>> base_grain_factor(0.25)    # the quick study's D/4 ground: the ground's grains all the way down
+    1.0
+    >>> base_grain_factor(0.2)     # a field event's D_max/5 ground: 0.25 D_max
+    1.25
+    """
+    f = fidelity
+    frag = f.min_fragment_D if min_fragment_D is None else float(min_fragment_D)
+    cap = f.bed_base_grain_max_over_min_fragment * frag / float(bed_grain_over_D)
+    return float(max(1.0, min(f.bed_base_grain_factor, round(cap, 9))))
 
 
 def departures(fitted_at: dict | None, fidelity: Fidelity = DEFAULT_FIDELITY) -> dict:

@@ -43,6 +43,7 @@ LATER_FIELDS = {"engine": DEFAULT_ENGINE, "bed_tiles": 1, "bed_base_depth_factor
 def spec_identity(spec) -> dict:
     """Every input parameter of a spec (defaults included, but :data:`LATER_FIELDS` at theirs), the basis of its hash."""
     params = dataclasses.asdict(spec)
+    params.update(getattr(spec, "identity_overrides", dict)())   # a None default stands for what it resolves to
     for name, default in LATER_FIELDS.items():
         if params.get(name) == default:
             del params[name]

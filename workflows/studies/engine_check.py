@@ -97,7 +97,8 @@ def run_check(out_dir, lithology: str = "limestone", cases=CASES, speed_m_per_s:
     """Run the drops of ``cases`` in both engines into ``out_dir``; write and return the tables."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    spec = RockfallSpec(lithology, 0.4, 1.0, bed_size_ratio=4.0, bed_extent_factor=4.0, bed_depth_factor=0.5)
+    spec = RockfallSpec(lithology, 0.4, 1.0, bed_size_ratio=4.0, bed_extent_factor=4.0, bed_depth_factor=0.5,
+                        bed_base_grain_factor=2.0)   # its shipped bed (data/beds): the small bed on a base of D/2 grains
     params = spec.to_params()
     install_bed(params["bed"], params["material"], out)
     np.savez(out / "column.npz", xyzr=np.array([[0.0, 0.0, 0.05, 0.05], [0.0, 0.0, 0.15, 0.05]]))

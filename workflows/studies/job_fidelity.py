@@ -22,7 +22,7 @@ import pandas as pd
 from ..analysis import field_validation as fv
 from ..core.paths import REPO_ROOT
 from ..run.rundir import read_run_json
-from ..scene.fidelity import DEFAULT_FIDELITY
+from ..scene.fidelity import DEFAULT_FIDELITY, base_grain_factor
 from ..scene.kinds import rockfall
 from ..sweep.sweepfile import load_sweep
 from .validation import DEFAULT_MIN_FRAGMENT_FRACTION, event_points
@@ -33,7 +33,8 @@ NUMERICAL = {
     "bed_extent_D": lambda s, D, ref: round(s.bed_extent_factor * s.bed_tiles * D / ref, 6),
     "bed_depth_D": lambda s, D, ref: round(s.bed_depth_factor * D / ref, 6),
     "bed_base_depth_D": lambda s, D, ref: round(s.bed_base_depth_factor * D / ref, 6),
-    "bed_base_grain_factor": lambda s, D, ref: s.bed_base_grain_factor,
+    "bed_base_grain_factor": lambda s, D, ref: _base_rule(s, D, ref, "bed_base_grain_factor"),
+    "bed_base_grain_max_over_min_fragment": lambda s, D, ref: _base_rule(s, D, ref, "bed_base_grain_max_over_min_fragment"),
     "bed_far_field": lambda s, D, ref: s.bed_far_field,
     "timestep_safety": lambda s, D, ref: s.timestep_safety,
     "breakage_period_steps": lambda s, D, ref: s.breakage_period_steps,
@@ -41,8 +42,22 @@ NUMERICAL = {
     "end_criterion": lambda s, D, ref: s.end_criterion,
     "end_rest_speed_fraction": lambda s, D, ref: s.end_rest_speed_fraction,
 }
-#: the ground, reported beside the fidelity (not part of it): grain / the size the bed is made for
-GROUND = {"bed_grain_over_D": lambda s, D, ref: round(D / s.bed_size_ratio / ref, 6)}
+#: the ground, reported beside the fidelity (not part of it): grain / the size the bed is made for; and the
+#: base's grain the rule gives on it (0: no base)
+GROUND = {"bed_grain_over_D": lambda s, D, ref: round(D / s.bed_size_ratio / ref, 6),
+          "bed_base_grain_over_D": lambda s, D, ref: round(
+              s.bed_params().get("base_d_m", D / s.bed_size_ratio if s.bed_base_depth_factor > 0 else 0.0) / ref, 6)}
+
+
+def _base_rule(s, D: float, ref: float, name: str):
+    """The base's grain is a rule of the ground (fidelity.base_grain_factor), so a job keeps the one fidelity's
+    two settings of it (``name``'s value) where its base's grain is what the rule gives on its ground for a
+    bed made for ``ref``, and shows its own base grain / bed grain otherwise."""
+    own = s.resolved_base_grain_factor()
+    want = base_grain_factor(D / s.bed_size_ratio / ref, DEFAULT_FIDELITY.min_fragment_D)
+    if s.bed_base_depth_factor <= 0 or abs(own - want) <= 1e-9 * want:
+        return getattr(DEFAULT_FIDELITY, name)
+    return round(own, 6)
 
 
 def fidelity_row(job: str, spec, ref_D: float | None = None) -> dict:

@@ -53,7 +53,7 @@ from ..core.physics import d_eq_from_volume
 from ..present.inset_figure import plot_inset
 from ..present.validation_figure import plot_validation
 from ..run.rundir import read_run_json
-from ..scene.fidelity import DEFAULT_FIDELITY
+from ..scene.fidelity import DEFAULT_FIDELITY, base_grain_factor
 from ..scene.kinds import rockfall
 from ..sweep import state as st
 from ..sweep.driver import run_sweep
@@ -72,7 +72,7 @@ VALIDATION_FIDELITY = {
     "bed_extent_factor": DEFAULT_FIDELITY.bed_extent_D,  # bed side / D_max
     "bed_depth_factor": DEFAULT_FIDELITY.bed_depth_D,    # bed depth / D_max
     "bed_base_depth_factor": DEFAULT_FIDELITY.bed_base_depth_D,   # its coarser base's depth / D_max
-    "bed_base_grain_factor": DEFAULT_FIDELITY.bed_base_grain_factor,
+    # "bed_base_grain_factor": the one fidelity's rule on the event's ground, made for D_max (event_points)
 }
 #: default smallest simulated fragment, fraction of its block's D: the one fidelity's
 DEFAULT_MIN_FRAGMENT_FRACTION = DEFAULT_FIDELITY.min_fragment_D
@@ -153,6 +153,8 @@ def event_points(event: fv.FieldEvent, ibsd: fv.IBSD, seed: int = 1, bed: str = 
     d_max = float(sizes.max())
     # shared bed particle: D_max / bed_size_ratio, but at most half the smallest block (the scene needs D/d >= 2)
     d_bed = min(d_max / fid["bed_size_ratio"], float(sizes.min()) / 2.0)
+    # the base's grain: the one fidelity's rule on this ground for the bed's block, D_max (every block the same)
+    fid.setdefault("bed_base_grain_factor", base_grain_factor(d_bed / d_max))
     h = float(event.total_impact_height_m)
     blocks = []   # (size, fidelity) of every block, the same for all its replicates
     for d in sizes:

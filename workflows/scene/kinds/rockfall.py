@@ -17,6 +17,7 @@ from breakage_plugin import load_material
 from .. import bounds
 from ..kind import Option, SceneKind, ScriptParts, format_length, register
 from ..fidelity import DEFAULT_FIDELITY as _F
+from ..fidelity import base_grain_factor
 from ..spec_base import COMMON_FIDELITY, END_CRITERIA, RUN_OUTS, SceneSpec, check_choice, check_number
 
 NAME = "rockfall"
@@ -57,9 +58,11 @@ class RockfallSpec(SceneSpec):
     bed_extent_factor: float = _F.bed_extent_D   # bed side / D
     bed_depth_factor: float = _F.bed_depth_D     # bed depth / D
     # a coarser base under the bed (grains bed_base_grain_factor x the bed's, depth bed_base_depth_factor D;
-    # 0: none, a rigid floor under the bed): the compliance of a deeper bed at a fraction of its spheres
+    # 0: none, a rigid floor under the bed): the compliance of a deeper bed at a fraction of its spheres.
+    # None: the one fidelity's rule for this ground and fragment cut-off (fidelity.base_grain_factor);
+    # 1: the base is more of the ground's grains (one layer, bed_depth_factor + bed_base_depth_factor deep)
     bed_base_depth_factor: float = _F.bed_base_depth_D
-    bed_base_grain_factor: float = _F.bed_base_grain_factor
+    bed_base_grain_factor: float | None = None
     bed_far_field: str = _F.bed_far_field        # FAR_FIELDS: rigid walls at the extent, absorbing walls, or fixed spheres
     bed_free_zone_factor: float = 2.0      # side / D of the mobile zone when far field "fixed"
     bed_tiles: int = 1                     # the bed is bed_tiles x bed_tiles copies of the settled bed side by side
@@ -107,8 +110,8 @@ class RockfallSpec(SceneSpec):
         bounds.check("bed_depth_factor", self.bed_depth_factor)
         bounds.check_count("bed_tiles", self.bed_tiles)
         bounds.check("bed_base_depth_factor", self.bed_base_depth_factor)
-        if self.bed_base_depth_factor > 0:   # too coarse for the bed's grains to fall through
-            check_number("bed_base_grain_factor", self.bed_base_grain_factor, lo=2.0, hi=10.0)
+        if self.bed_base_depth_factor > 0 and self.bed_base_grain_factor is not None:
+            check_number("bed_base_grain_factor", self.bed_base_grain_factor, lo=1.0, hi=10.0)
         n_bed = self.bed_sphere_count()
         if n_bed > bounds.MAX_BED_SPHERES:
             raise ValueError(f"bed_size_ratio, bed_extent_factor, bed_depth_factor and bed_base_depth_factor "
@@ -139,24 +142,46 @@ class RockfallSpec(SceneSpec):
     def impact_velocity_m_per_s(self) -> float:
         return math.sqrt(2.0 * self.gravity_m_per_s2 * self.height_m)
 
+    def resolved_base_grain_factor(self) -> float:
+        """The base's grain / the bed's: ``bed_base_grain_factor``, or where None the one fidelity's rule for
+        this ground and this run's smallest fragment (workflows/scene/fidelity.base_grain_factor)."""
+        if self.bed_base_grain_factor is not None:
+            return float(self.bed_base_grain_factor)
+        frag_D = (self.DEFAULT_MIN_FRAGMENT_FRACTION if self.min_fragment_size_m is None
+                  else float(self.min_fragment_size_m) / float(self.block_size_m))
+        return base_grain_factor(1.0 / float(self.bed_size_ratio), frag_D)
+
+    def _layers(self) -> tuple[float, float]:
+        """(depth of the ground's grains / D, depth of the coarser base / D): a base of the ground's own
+        grains (factor 1) is one layer with the bed."""
+        if self.bed_base_depth_factor > 0 and self.resolved_base_grain_factor() <= 1.0:
+            return self.bed_depth_factor + self.bed_base_depth_factor, 0.0
+        return self.bed_depth_factor, self.bed_base_depth_factor
+
+    def identity_overrides(self) -> dict:
+        """Resolved values that stand for defaults in the run's identity (workflows/scene/identity.py)."""
+        return {"bed_base_grain_factor": self.resolved_base_grain_factor()}
+
     def bed_sphere_count(self) -> float:
         """About how many spheres the bed holds, its coarser base included."""
-        n = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles, self.bed_depth_factor)
-        if self.bed_base_depth_factor > 0:
-            n += bounds.bed_sphere_count(self.bed_size_ratio / self.bed_base_grain_factor,
-                                         self.bed_extent_factor * self.bed_tiles, self.bed_base_depth_factor)
+        depth_D, base_D = self._layers()
+        n = bounds.bed_sphere_count(self.bed_size_ratio, self.bed_extent_factor * self.bed_tiles, depth_D)
+        if base_D > 0:
+            n += bounds.bed_sphere_count(self.bed_size_ratio / self.resolved_base_grain_factor(),
+                                         self.bed_extent_factor * self.bed_tiles, base_D)
         return n
 
     def bed_params(self) -> dict:
         """The bed's own parameters (what its cache key hashes, with the material); ``base_d_m`` and
         ``base_depth_m`` only for a bed on a coarser base (yade_scripts/bed.py)."""
         D = float(self.block_size_m)
+        depth_D, base_D = self._layers()
         bed = {"d_m": D / self.bed_size_ratio, "extent_m": D * self.bed_extent_factor,
-               "depth_m": D * self.bed_depth_factor, "polydispersity": float(self.bed_polydispersity),
+               "depth_m": D * depth_D, "polydispersity": float(self.bed_polydispersity),
                "seed": int(self.bed_seed), "gravity_m_per_s2": float(self.gravity_m_per_s2)}
-        if self.bed_base_depth_factor > 0:
-            bed.update({"base_d_m": bed["d_m"] * self.bed_base_grain_factor,
-                        "base_depth_m": D * self.bed_base_depth_factor})
+        if base_D > 0:
+            bed.update({"base_d_m": bed["d_m"] * self.resolved_base_grain_factor(),
+                        "base_depth_m": D * base_D})
         return bed
 
     def impact_time_s(self) -> float:
@@ -205,7 +230,7 @@ class RockfallSpec(SceneSpec):
                          "bed_extent_factor": float(self.bed_extent_factor),
                          "bed_depth_factor": float(self.bed_depth_factor),
                          **({"bed_base_depth_factor": float(self.bed_base_depth_factor),
-                             "bed_base_grain_factor": float(self.bed_base_grain_factor)}
+                             "bed_base_grain_factor": self.resolved_base_grain_factor()}
                             if self.bed_base_depth_factor > 0 else {}),
                          "bed_far_field": self.bed_far_field,
                          "bed_free_zone_factor": float(self.bed_free_zone_factor),
