@@ -53,6 +53,22 @@ min_fragment_size_m = 0.1
     assert not agree(pd.DataFrame(jf._field_rows("v")))
 
 
+def test_a_base_coarser_than_the_filter_rule_is_caught(tmp_path):
+    """The quick study's D/4 ground on the former default's base of D/2 grains (5 x the smallest fragment,
+    where pieces sank: docs/convergence.md) departs from the one fidelity; on the D/10 ground the same
+    factor is the rule's."""
+    quick = tmp_path / "quick.toml"
+    quick.write_text('[sweep]\nname = "q"\nscene = "rockfall"\nlithologies = ["limestone"]\n[grid]\n'
+                     'block_size_m = [0.5]\nheight_m = [6.0]\n[fidelity]\nbed_size_ratio = 4.0\n'
+                     'bed_base_grain_factor = 2.0\n')
+    df = pd.DataFrame(jf._sweep_rows("q", quick))
+    assert not agree(df)
+    assert (df.bed_base_grain_factor.iloc[0], df.bed_base_grain_max_over_min_fragment.iloc[0]) == (2.0, 5.0)
+    grid = pd.DataFrame([jf.fidelity_row("r", jf.rockfall.RockfallSpec(lithology="limestone", block_size_m=1.0,
+                                                                       height_m=10.0, bed_base_grain_factor=2.0))])
+    assert agree(grid) and grid.bed_base_grain_over_D.iloc[0] == 0.2
+
+
 @pytest.mark.parametrize("key, value", [("timestep_safety", 0.6), ("bed_depth_D", 2.0), ("bed_far_field", "absorbing")])
 def test_agree_compares_the_numerical_settings_only(key, value):
     row = DEFAULT_FIDELITY.as_dict()

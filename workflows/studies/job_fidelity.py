@@ -52,12 +52,16 @@ GROUND = {"bed_grain_over_D": lambda s, D, ref: round(D / s.bed_size_ratio / ref
 def _base_rule(s, D: float, ref: float, name: str):
     """The base's grain is a rule of the ground (fidelity.base_grain_factor), so a job keeps the one fidelity's
     two settings of it (``name``'s value) where its base's grain is what the rule gives on its ground for a
-    bed made for ``ref``, and shows its own base grain / bed grain otherwise."""
+    bed made for ``ref``, and shows its own otherwise: base grain / bed grain, base grain / the fidelity's
+    smallest fragment (0.1 x ``ref``)."""
     own = s.resolved_base_grain_factor()
-    want = base_grain_factor(D / s.bed_size_ratio / ref, DEFAULT_FIDELITY.min_fragment_D)
+    ground_over_ref = D / s.bed_size_ratio / ref
+    want = base_grain_factor(ground_over_ref, DEFAULT_FIDELITY.min_fragment_D)
     if s.bed_base_depth_factor <= 0 or abs(own - want) <= 1e-9 * want:
         return getattr(DEFAULT_FIDELITY, name)
-    return round(own, 6)
+    if name == "bed_base_grain_factor":
+        return round(own, 6)
+    return round(own * ground_over_ref / DEFAULT_FIDELITY.min_fragment_D, 6)
 
 
 def fidelity_row(job: str, spec, ref_D: float | None = None) -> dict:
