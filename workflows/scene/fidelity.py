@@ -13,11 +13,11 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
 * bed 1 D deep on a 2 D base of grains twice as coarse (``bed_base_depth_D``, ``bed_base_grain_factor``):
   a 1 D bed on the rigid floor is not converged (E1 against 2 D: +14.2 / +15.7 % on the D/10 ground
   at h 50 / 200 m, three seeds; against 3 D on the D/4 ground: +18.6 / +14.1 % at h 16.5 / 60 m,
-  16 pairs of bed and block seeds), and 2 D of fine grains costs 2 to 6 times the CPU. On the D/4
-  ground the bed on its 2 D base is within 10 % of 3 D of fine grains (medians +6.6 / +5.2 %) at
-  1.5 to 1.8 times the 1 D bed's CPU; a 1 D base is not enough there (+4.6 / +11.9 %). On the D/10
-  ground the 2 D base is within 10 % of 2 D in each of six runs (medians of three seeds -3.8 % at
-  h 50 m, +6.7 % at 200 m);
+  16 pairs of bed and block seeds), and 2 D of fine grains costs 2 to 6 times the CPU. On the D/10
+  ground the 2 D base (of D/5 grains) is within 10 % of 2 D in each of six runs (medians of three
+  seeds -3.8 % at h 50 m, +6.7 % at 200 m). On the D/4 ground a base of D/2 grains was within 10 % of
+  3 D of fine grains in E1 (+6.6 / +5.2 %) but swallowed the pieces (next item), so there the base is
+  of the ground's own grains: the bed is the 3 D reference itself (2 D of it: +2.5 / +0.6 %);
 * rigid walls (``"omitted"``): absorbing walls move E1 by -3.7 %;
 * time step 0.3 of the P-wave step: +5.1 % against 0.15;
 * breakage callback every step: 5 steps move E1 by +2.2 %;

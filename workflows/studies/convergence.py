@@ -111,8 +111,9 @@ def full_study() -> ConvergenceStudy:
 
 
 def quick_study() -> ConvergenceStudy:
-    """A small bed (D/4, 2 D x 0.5 D) at one point, two seeds, the impact tier: the tests' study."""
-    base = {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5}
+    """A small bed (D/4, 2 D x 0.5 D on a 2 D base of D/2 grains: off the base's filter rule, for cost) at
+    one point, two seeds, the impact tier: the tests' study."""
+    base = {"bed_size_ratio": 4.0, "bed_extent_factor": 2.0, "bed_depth_factor": 0.5, "bed_base_grain_factor": 2.0}
     ladders = (Ladder("bed_extent", (1, 3), "impact", "bed_tiles"),
                Ladder("bed_far_field", ("omitted", "absorbing"), "impact", "bed_far_field"),
                Ladder("timestep_safety", (0.6, 0.3), "impact", "timestep_safety"))
