@@ -29,9 +29,9 @@ Why each value (seed 1, limestone D = 0.5 m; docs/convergence.md has the table):
   (D/4 ground, docs/convergence.md);
 * the base's grain at most 2.5 times the smallest simulated fragment (``bed_base_grain_max_over_min_fragment``,
   :func:`base_grain_factor`): in a base of grains 5 and 4 times the smallest fragment (the D/4 ground's
-  base of D/2 and of 0.4 D grains) the pieces go on sinking after the impact, in the ground's own
-  grains (2.5 times) their depths are set by 0.3 s (three pairs each, docs/convergence.md, "Where the
-  pieces go"). On the grid's D/10 ground the base stays 0.2 D (2 times, not measured for sinking); on
+  base of D/2 and of 0.4 D grains) the pieces go on sinking after the impact (the deepest by 0.13 to
+  0.67 D from 0.3 to 0.6 s), in the ground's own grains (2.5 times) all but the odd piece keep their
+  depths from 0.3 s (0 to 0.14 D; three pairs each, docs/convergence.md, "Where the pieces go"). On the grid's D/10 ground the base stays 0.2 D (2 times, not measured for sinking); on
   the quick study's D/4 ground the base is of the ground's grains, one layer 3 D deep; on a field
   event's D_max/5 ground 0.25 D_max;
 * rest at 0.1 sqrt(g D): within 0.3 % of 0.05 in the unbroken block's run-out at h 6 m and within
@@ -81,7 +81,8 @@ def base_grain_factor(bed_grain_over_D: float, min_fragment_D: float | None = No
     the fidelity's), and never finer than the bed's (1: the base is more of the ground's grains).
 
     The pieces must not sink into the base's pores (docs/convergence.md, "Where the pieces go"): in
-    base grains 4 and 5 times the smallest fragment they do, in grains 2.5 times it they do not.
+    base grains 4 and 5 times the smallest fragment they do, in grains 2.5 times it all but the odd one
+    keep their depths.
 
     >>> base_grain_factor(0.1)     # the grid's D/10 ground: a base of 0.2 D grains
     2.0
