@@ -127,3 +127,12 @@ def test_drop_weight_in_liggghts_breaks_the_particle_and_the_ball_rebounds(tmp_p
     assert rows and float(rows[0]["specific_energy_j_per_kg"]) > float(rows[0]["e_min_j_per_kg"])
     for r in rows:
         assert int(r["energy_ok"]) == 1, r       # ledger.energy_check: kinetic + potential + elastic, fines in
+
+
+def test_version_probe_writes_nothing_where_it_is_called(tmp_path, monkeypatch):
+    """``liggghts -h`` alone writes log.liggghts into the caller's directory (it landed at the
+    repository's top level twice); the probe passes ``-log none``."""
+    from workflows.run import liggghts_engine
+    monkeypatch.chdir(tmp_path)
+    assert liggghts_engine.version().startswith("LIGGGHTS-PUBLIC")
+    assert list(tmp_path.iterdir()) == []

@@ -77,12 +77,13 @@ def env(threads: int = 1) -> dict:
 
 
 def version(program: str = "liggghts") -> str | None:
-    """LIGGGHTS' version line (``LIGGGHTS-PUBLIC 3.8.0``), None when the program cannot be run."""
+    """LIGGGHTS' version line (``LIGGGHTS-PUBLIC 3.8.0``), None when the program cannot be run.
+    ``-log none``: without it the program writes ``log.liggghts`` into the caller's directory."""
     exe = shutil.which(program)
     if not exe:
         return None
     try:
-        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL).stdout
+        out = subprocess.run([exe, "-log", "none", "-h"], capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL).stdout
     except (OSError, subprocess.SubprocessError):
         return None
     m = re.search(r"LIGGGHTS-PUBLIC [0-9.]+", out)
