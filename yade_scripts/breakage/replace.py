@@ -28,6 +28,15 @@ Placement rules (docs/breakage-callback.md):
    the fragments' energy can exceed the parent's share: the excess is taken from the
    fragments' kinetic energy (their velocities scaled by one factor), so a replacement never
    adds mechanical energy (``energy_fix_j``).
+7. Where that cannot be done, because the placement would lift more energy than the parent's kinetic
+   energy can pay (a body at rest, or nearly, whose cells are clipped: a clump's cell reaches
+   beyond its spheres, so grains that sit in its corners clip its progeny's cells deeply; measured:
+   a refinement of pieces at rest in a quick-study crater lifted 0.14 to 27.6 J against 0.003 to
+   0.3 J of kinetic energy, clipped cells at 1.3 to 2.0 times the rock's density), the cells are
+   placed again with the part clipped away given to the fines at that part's own centroid
+   (``crushed_mass_kg``): the fragment keeps the mass of what it keeps, and the potential energy
+   of each cell is kept exactly (up to the gap). Only replacements that would lift take this
+   second pass, so every other replacement is as in items 3-6.
 
 Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (the
 largest ball inside the clipped cell, its Chebyshev ball, so spheres never
@@ -86,6 +95,7 @@ class Replacement:
     energy_fix_j: float = 0.0          # kinetic energy taken from the fragments so that none is added
     velocity_scale: float = 1.0        # the factor their velocities were scaled by
     released_j: float = 0.0            # the parent's contact energy given to the fragments (release_j's share)
+    clipped_to_fines: bool = False     # item 7 of the module doc: the parts clipped away went to the fines
     release_speed_m_per_s: float = 0.0     # the speed of that radial expansion at the rms offset
 
     @property
@@ -291,10 +301,11 @@ def cancel_contact_forces(O, parent_id: int, registry=None) -> None:
             O.forces.addT(other, -(i.geom.contactPoint - ob.state.pos).cross(f_on_other))
 
 
-def _fines_energy(m_kg, cell, c_p, v_p, w_p, g):
-    """(kinetic, potential) energy (J) of a fines cell of mass ``m_kg`` at its centroid, moving with
-    the parent's rigid field (centroid c_p, velocity v_p, spin w_p); its own spin left out."""
-    c = clip.centroid(np.asarray(cell, dtype=float))
+def _fines_energy(m_kg, cell, c_p, v_p, w_p, g, at=None):
+    """(kinetic, potential) energy (J) of a fines cell of mass ``m_kg`` at its centroid (or at the
+    point ``at``), moving with the parent's rigid field (centroid c_p, velocity v_p, spin w_p); its
+    own spin left out."""
+    c = clip.centroid(np.asarray(cell, dtype=float)) if at is None else np.asarray(at, dtype=float)
     v = v_p + np.cross(w_p, c - c_p)
     return 0.5 * m_kg * float(v @ v), m_kg * g * float(c[2])
 
@@ -396,83 +407,99 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
     obstacles = [ob for ob in (_Obstacle(O, other, n, c_p) for other, n in touching) if ob.kind is not None]
     from .energy import body_kinetic_energy_j
     g = float(params.get("gravity_m_per_s2", 9.81))
-    res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb), parent_potential_j=M * g * c_p[2])
     member_mat = None
 
-    def to_fines(m_k, cell):
+    def to_fines(m_k, cell=None, at=None):
         fines.append(m_k)
-        ke, pe = _fines_energy(m_k, cell, c_p, v_p, w_p, g)
+        ke, pe = _fines_energy(m_k, cell, c_p, v_p, w_p, g, at=at)
         res.fines_kinetic_j += ke
         res.fines_potential_j += pe
 
-    new_bodies = []    # (body or _PendingClump, mass, representation, shape volume, clipped cell)
-    fines = []
-    for k, cell in enumerate(cells):
-        m_k = M * cell_vols[k] / v_parent
-        if k == fines_cell_index:
-            res.fines_lump_mass_kg += m_k
-            to_fines(m_k, cells[k])
-            continue
-        if _d_eq(cell_vols[k]) < min_size_m:
-            to_fines(m_k, cells[k])
-            continue
-        cell = np.asarray(cell, dtype=float)
-        mid = cell.mean(axis=0)                       # inside the convex cell: scaling about it keeps inside
-        verts = mid + (1.0 - gap_rel) * (cell - mid)
-        reach = float(np.sqrt(((verts - mid) ** 2).sum(axis=1)).max())
-        hull = ConvexHull(verts)
-        clipped = False
-        for ob in obstacles:
-            if ob.far_from(mid, reach):
+    for clipped_to_fines in (False, True):    # item 7 of the module doc: the second pass only if the first lifts
+        res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb),
+                          parent_potential_j=M * g * c_p[2], clipped_to_fines=clipped_to_fines)
+        new_bodies = []    # (body or _PendingClump, mass, representation, shape volume, clipped cell)
+        fines = []
+        placed_potential_j = []
+        for k, cell in enumerate(cells):
+            m_k = M * cell_vols[k] / v_parent
+            if k == fines_cell_index:
+                res.fines_lump_mass_kg += m_k
+                to_fines(m_k, cells[k])
                 continue
-            verts, was = ob.clip(verts, hull)
-            if verts is None:
-                break
-            if was:
-                clipped = True
-                hull = ConvexHull(verts)
-        vol_kept = float(hull.volume) if verts is not None else 0.0
-        if verts is None or vol_kept < crush_fraction * cell_vols[k]:
-            res.crushed_mass_kg += m_k
-            to_fines(m_k, cells[k])
-            continue
-        res.n_clipped += int(clipped)
-        rep = representation
-        if rep == "polyhedron_above":
-            rep = "polyhedron" if _d_eq(cell_vols[k]) >= sphere_below_m else small_representation
-        if rep == "polyhedron":
-            body = _make_polyhedron(O, verts, params, pb.material, vol_kept)
-            vol_shape = float(body.shape.GetVolume())
-            body.state.inertia = body.shape.GetInertia() * (m_k / vol_shape)
-        elif rep == "sphere":
-            cen, r = clip.chebyshev_ball(verts)
-            r *= 1.0 - gap_rel
-            if not r > 0:
+            if _d_eq(cell_vols[k]) < min_size_m:
+                to_fines(m_k, cells[k])
+                continue
+            cell = np.asarray(cell, dtype=float)
+            mid = cell.mean(axis=0)                       # inside the convex cell: scaling about it keeps inside
+            verts = mid + (1.0 - gap_rel) * (cell - mid)
+            reach = float(np.sqrt(((verts - mid) ** 2).sum(axis=1)).max())
+            hull = ConvexHull(verts)
+            whole, whole_m3 = verts, float(hull.volume)
+            clipped = False
+            for ob in obstacles:
+                if ob.far_from(mid, reach):
+                    continue
+                verts, was = ob.clip(verts, hull)
+                if verts is None:
+                    break
+                if was:
+                    clipped = True
+                    hull = ConvexHull(verts)
+            vol_kept = float(hull.volume) if verts is not None else 0.0
+            if verts is None or vol_kept < crush_fraction * cell_vols[k]:
                 res.crushed_mass_kg += m_k
                 to_fines(m_k, cells[k])
                 continue
-            if sphere_mat is None:
-                sphere_mat = _sphere_material(O, pb.material, params)
-            body = yade.utils.sphere(Vector3(*map(float, cen)), r, material=sphere_mat, color=(0.8, 0.5, 0.3))
-            vol_shape = 4.0 / 3.0 * math.pi * r ** 3
-            i_s = 0.4 * m_k * r * r
-            body.state.inertia = Vector3(i_s, i_s, i_s)
-        else:   # clump
-            if member_mat is None:
-                member_mat = _sphere_material(O, pb.material, params, CONTACT_MASS_SHARE)
-            lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density, hull=hull)
-            point_mat = FrictMat(density=lay["point_density_kg_per_m3"], young=member_mat.young,
-                                 poisson=member_mat.poisson, frictionAngle=member_mat.frictionAngle)
-            O.materials.append(point_mat)
-            body = _PendingClump(lay, member_mat, point_mat, local_vertices=verts)
-            vol_shape = vol_kept
-            new_bodies.append((body, m_k, rep, vol_shape, verts))
+            res.n_clipped += int(clipped)
+            if clipped_to_fines and clipped and vol_kept < whole_m3:   # item 7: the part clipped away is fines
+                m_gone = m_k * (1.0 - vol_kept / whole_m3)
+                at = (whole_m3 * clip.centroid(whole) - vol_kept * clip.centroid(verts)) / (whole_m3 - vol_kept)
+                res.crushed_mass_kg += m_gone
+                to_fines(m_gone, at=at)
+                m_k -= m_gone
+            rep = representation
+            if rep == "polyhedron_above":
+                rep = "polyhedron" if _d_eq(cell_vols[k]) >= sphere_below_m else small_representation
+            if rep == "polyhedron":
+                body = _make_polyhedron(O, verts, params, pb.material, vol_kept)
+                vol_shape = float(body.shape.GetVolume())
+                body.state.inertia = body.shape.GetInertia() * (m_k / vol_shape)
+            elif rep == "sphere":
+                cen, r = clip.chebyshev_ball(verts)
+                r *= 1.0 - gap_rel
+                if not r > 0:
+                    res.crushed_mass_kg += m_k
+                    to_fines(m_k, cells[k])
+                    continue
+                if sphere_mat is None:
+                    sphere_mat = _sphere_material(O, pb.material, params)
+                body = yade.utils.sphere(Vector3(*map(float, cen)), r, material=sphere_mat, color=(0.8, 0.5, 0.3))
+                vol_shape = 4.0 / 3.0 * math.pi * r ** 3
+                i_s = 0.4 * m_k * r * r
+                body.state.inertia = Vector3(i_s, i_s, i_s)
+            else:   # clump
+                if member_mat is None:
+                    member_mat = _sphere_material(O, pb.material, params, CONTACT_MASS_SHARE)
+                lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density, hull=hull)
+                point_mat = FrictMat(density=lay["point_density_kg_per_m3"], young=member_mat.young,
+                                     poisson=member_mat.poisson, frictionAngle=member_mat.frictionAngle)
+                O.materials.append(point_mat)
+                body = _PendingClump(lay, member_mat, point_mat, local_vertices=verts)
+                vol_shape = vol_kept
+                new_bodies.append((body, m_k, rep, vol_shape, verts))
+                placed_potential_j.append(m_k * g * float(lay["centroid"][2]))
+                res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
+                continue
+            body.state.mass = m_k
             res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
-            continue
-        body.state.mass = m_k
-        res.max_density_factor = max(res.max_density_factor, m_k / (rho * vol_shape))
-        body.mask = mask
-        new_bodies.append((body, m_k, rep, vol_shape, verts))
+            body.mask = mask
+            new_bodies.append((body, m_k, rep, vol_shape, verts))
+            placed_potential_j.append(m_k * g * float(body.state.pos[2]))
+        lift_j = (math.fsum(placed_potential_j) + res.fines_potential_j - res.parent_potential_j
+                  + res.fines_kinetic_j - res.parent_kinetic_j)
+        if clipped_to_fines or not lift_j > 0.0:
+            break
 
     if before_newton:
         cancel_contact_forces(O, parent_id, registry)

@@ -1,0 +1,71 @@
+"""A body at rest whose fragments' cells are clipped must not lift its mass: the energy no kinetic
+energy can pay for. Real YADE; ``replace_body`` as the breakage callback calls it.
+
+A clump's cell reaches beyond its spheres, so grains can sit in its corners; when it breaks, its
+progeny's cells are clipped against them and each piece keeps its whole cell's mass at the clipped
+shape's centroid, higher up. A moving parent pays that from its kinetic energy (replace.py, item 6);
+one at rest cannot (a quick-study refinement of pieces resting in their crater lifted 0.14 to
+27.6 J against 0.003 to 0.3 J of kinetic energy and failed its run). Then the part clipped away goes
+to the fines at its own centroid (item 7). Without item 7 this test fails: the pieces at rest gain
+potential energy (mechanical change > 0)."""
+
+import pytest
+
+from yade_snippet import run_yade_snippet
+
+pytestmark = pytest.mark.yade
+
+AT_REST = r'''
+import json, sys
+sys.path.insert(0, {repo!r})
+sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
+from breakage_testscene import cube_rock, sphere_contact_engines
+import numpy as np
+from yade import O, Vector3, utils
+from yade.wrapper import FrictMat
+from yade_scripts.registry import RockRegistry
+from yade_scripts.breakage.replace import replace_body
+from yade_scripts.breakage.replacing import ReplacingMixin
+from breakage_plugin.fragmentation import fragment_polyhedron
+params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}}, "gravity_m_per_s2": 9.81}}
+out = []
+for speed in (0.0, 5.0):
+    O.reset()
+    O.engines = sphere_contact_engines()
+    O.dt = 1e-7
+    reg = RockRegistry()
+    pid, cube = cube_rock(O, reg)           # 0.4 m, about the origin
+    cid = replace_body(O, reg, params, pid, [cube], None, representation="clump").fragment_ids[0]
+    O.run(1, True)
+    st = O.bodies[cid].state
+    st.vel = Vector3(0, 0, -speed)
+    mat = FrictMat(density=2650.0, young=1e8)
+    O.materials.append(mat)
+    for sx in (-1, 1):                      # four grains in the cube's lower corners, where its spheres are not
+        for sy in (-1, 1):
+            O.bodies.append(utils.sphere(Vector3(0.17 * sx, 0.17 * sy, -0.2), 0.09, material=mat, fixed=True))
+    mix = ReplacingMixin(); mix.O, mix.registry = O, reg
+    cell = mix._parent_vertices(cid)
+    M = float(st.mass)
+    cells = fragment_polyhedron(cell, np.full(8, 0.008), np.zeros(3), np.random.default_rng(1)).cells
+    res = replace_body(O, reg, params, cid, list(cells), None, representation="clump")
+    out.append({{"speed": speed, "change_j": res.mechanical_change_j, "parent_kinetic_j": res.parent_kinetic_j,
+                 "scale_j": M * 9.81 * 0.4, "n_clipped": res.n_clipped, "density": res.max_density_factor,
+                 "to_fines": bool(getattr(res, "clipped_to_fines", False)),
+                 "mass_rel": (sum(res.fragment_masses_kg) + res.fines_mass_kg - M) / M,
+                 "crushed_kg": res.crushed_mass_kg}})
+json.dump(out, open("at_rest.json", "w"))
+'''
+
+
+def test_a_clipped_body_at_rest_lifts_no_mass(tmp_path):
+    """A 0.4 m cube as one clump, at rest (then at 5 m/s), four grains in its lower corners, broken
+    into 8 Laguerre cells: at rest the placement adds no mechanical energy and keeps the mass
+    exactly; moving, the kinetic energy pays the lift as before (whole cells' mass, denser pieces)."""
+    rest, moving = run_yade_snippet(tmp_path, "at_rest.py", AT_REST, "at_rest.json")
+    assert rest["n_clipped"] >= 4 and moving["n_clipped"] >= 4, (rest, moving)
+    assert rest["change_j"] <= 1e-9 * rest["scale_j"], rest
+    assert rest["to_fines"] and rest["crushed_kg"] > 0.0 and rest["density"] < 1.0 + 1e-4, rest
+    assert abs(rest["mass_rel"]) <= 1e-12 and abs(moving["mass_rel"]) <= 1e-12, (rest, moving)
+    assert not moving["to_fines"] and moving["density"] > 1.01, moving
+    assert moving["change_j"] <= 1e-9 * moving["scale_j"], moving
