@@ -12,7 +12,10 @@ stressing. Why and how the fineness then follows the whole stressing: ``breakage
   (share x force x approach, where it loads) is added to the family's external work.
 * A family's stressing is over once, for :data:`QUIET_CALLS` calls in a row, no member was loaded
   from outside and its members' centre of mass no longer moves into the ground (its velocity
-  along the parent's at breakage is below the tracker's ``speed_fraction`` of that speed). Then
+  along the parent's at breakage is below the tracker's ``speed_fraction`` of that speed), or once
+  every member is slower than the run's rest speed (:meth:`_at_rest`: pieces resting in their
+  crater are loaded by the grains under them at every call, so they are never quiet; measured: a
+  family of 5 pieces at rest from 0.1 s was refined only by the run's end at 0.80 s). Then
   its members at least d/10 across are broken once more with one common t10' (ledger
   ``cause`` = "refinement"), so that the family's expected mass finer than d/10 is
   A Pb(Ecum of the whole stressing).
@@ -105,13 +108,23 @@ class RefiningMixin:
             self._family_quiet[fam.root_id] = q
             keeper = getattr(self, "keeper", None)
             members = [i for i in fam.members if i in self.registry and not (keeper is not None and keeper.is_parked(i))]
-            if members and (q < QUIET_CALLS or self._moving_in(fam, members)):
+            if members and (q < QUIET_CALLS or self._moving_in(fam, members)) and not self._at_rest(members):
                 continue
             self.families.remove(fam)
             for i in members:
                 self._family_of.pop(i, None)
             rows += self._refinement_rows(fam, members)
         return rows
+
+    def _at_rest(self, members) -> bool:
+        """Every member slower than the run's rest speed (``params["end"]["rest_speed_m_per_s"]``; False
+        without one): a family lying in its crater is still loaded by the grains it rests on, so it is
+        never quiet, and its stressing would otherwise close only with the run (module doc)."""
+        rest = ((getattr(self, "params", None) or {}).get("end") or {}).get("rest_speed_m_per_s")
+        if rest is None:
+            return False
+        _, v, _ = self._rock_states(members)
+        return bool((np.linalg.norm(v, axis=1) < float(rest)).all())
 
     def _moving_in(self, fam: Family, members) -> bool:
         v0 = np.asarray(self._family_dir[fam.root_id], dtype=float)
