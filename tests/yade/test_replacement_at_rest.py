@@ -5,9 +5,10 @@ A clump's cell reaches beyond its spheres, so grains can sit in its corners; whe
 progeny's cells are clipped against them and each piece keeps its whole cell's mass at the clipped
 shape's centroid, higher up. A moving parent pays that from its kinetic energy (replace.py, item 6);
 one at rest cannot (a quick-study refinement of pieces resting in their crater lifted 0.14 to
-27.6 J against 0.003 to 0.3 J of kinetic energy and failed its run). Then the part clipped away goes
-to the fines at its own centroid (item 7). Without item 7 this test fails: the pieces at rest gain
-potential energy (mechanical change > 0)."""
+27.6 J against 0.003 to 0.3 J of kinetic energy and failed its run). Then (item 7) a clump piece
+takes its whole cell's centroid and inertia with its spheres in the clipped cell, and a polyhedron
+gives the part clipped away to the fines at that part's centroid. Without item 7 this test fails:
+the pieces at rest gain potential energy (mechanical change > 0)."""
 
 import pytest
 
@@ -29,7 +30,7 @@ from yade_scripts.breakage.replacing import ReplacingMixin
 from breakage_plugin.fragmentation import fragment_polyhedron
 params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}}, "gravity_m_per_s2": 9.81}}
 out = []
-for speed in (0.0, 5.0):
+for speed, representation in ((0.0, "clump"), (5.0, "clump"), (0.0, "polyhedron")):
     O.reset()
     O.engines = sphere_contact_engines()
     O.dt = 1e-7
@@ -48,10 +49,10 @@ for speed in (0.0, 5.0):
     cell = mix._parent_vertices(cid)
     M = float(st.mass)
     cells = fragment_polyhedron(cell, np.full(8, 0.008), np.zeros(3), np.random.default_rng(1)).cells
-    res = replace_body(O, reg, params, cid, list(cells), None, representation="clump")
-    out.append({{"speed": speed, "change_j": res.mechanical_change_j, "parent_kinetic_j": res.parent_kinetic_j,
+    res = replace_body(O, reg, params, cid, list(cells), None, representation=representation)
+    out.append({{"speed": speed, "representation": representation, "change_j": res.mechanical_change_j, "parent_kinetic_j": res.parent_kinetic_j,
                  "scale_j": M * 9.81 * 0.4, "n_clipped": res.n_clipped, "density": res.max_density_factor,
-                 "to_fines": bool(getattr(res, "clipped_to_fines", False)),
+                 "second_pass": bool(getattr(res, "potential_kept", False)),
                  "mass_rel": (sum(res.fragment_masses_kg) + res.fines_mass_kg - M) / M,
                  "crushed_kg": res.crushed_mass_kg}})
 json.dump(out, open("at_rest.json", "w"))
@@ -61,11 +62,12 @@ json.dump(out, open("at_rest.json", "w"))
 def test_a_clipped_body_at_rest_lifts_no_mass(tmp_path):
     """A 0.4 m cube as one clump, at rest (then at 5 m/s), four grains in its lower corners, broken
     into 8 Laguerre cells: at rest the placement adds no mechanical energy and keeps the mass
-    exactly; moving, the kinetic energy pays the lift as before (whole cells' mass, denser pieces)."""
-    rest, moving = run_yade_snippet(tmp_path, "at_rest.py", AT_REST, "at_rest.json")
-    assert rest["n_clipped"] >= 4 and moving["n_clipped"] >= 4, (rest, moving)
-    assert rest["change_j"] <= 1e-9 * rest["scale_j"], rest
-    assert rest["to_fines"] and rest["crushed_kg"] > 0.0 and rest["density"] < 1.0 + 1e-4, rest
-    assert abs(rest["mass_rel"]) <= 1e-12 and abs(moving["mass_rel"]) <= 1e-12, (rest, moving)
-    assert not moving["to_fines"] and moving["density"] > 1.01, moving
-    assert moving["change_j"] <= 1e-9 * moving["scale_j"], moving
+    exactly (clump pieces: all of it in the pieces; polyhedra: the part clipped away in the
+    fines); moving, the kinetic energy pays the lift as before (whole cells' mass, denser pieces)."""
+    rest, moving, polyhedra = run_yade_snippet(tmp_path, "at_rest.py", AT_REST, "at_rest.json")
+    for r in (rest, moving, polyhedra):
+        assert r["n_clipped"] >= 4 and abs(r["mass_rel"]) <= 1e-12, r
+        assert r["change_j"] <= 1e-9 * r["scale_j"], r
+    assert rest["second_pass"] and rest["crushed_kg"] == 0.0 and rest["density"] > 1.01, rest
+    assert polyhedra["second_pass"] and polyhedra["crushed_kg"] > 0.0, polyhedra
+    assert not moving["second_pass"] and moving["density"] > 1.01, moving

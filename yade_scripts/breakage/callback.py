@@ -475,7 +475,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
             replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
             n_refinements=sum(1 for r in self.ledger.ledger if r.get("cause") == "refinement"),
             n_families=len(self.ledger.families),
-            n_clipped_to_fines=getattr(self, "n_clipped_to_fines", 0),   # replace.py, item 7
+            n_potential_kept=getattr(self, "n_potential_kept", 0),   # replace.py, item 7
             fragment_release=self.fragment_release, released_j=self.released_j,
         )
 

@@ -150,7 +150,7 @@ def mass_points(mass_kg: float, centroid, g_cell_kg_m2, member_centres, member_m
 
 
 def clump_layout(verts, mass_kg: float, max_spheres: int = 5, member_density_kg_per_m3: float | None = None,
-                 hull=None):
+                 hull=None, mass_verts=None):
     """Everything needed to build a clump fragment of the convex cell ``verts`` with mass ``mass_kg``.
 
     Returns a dict: ``centres``/``radii`` of the contact spheres, ``member_density_kg_per_m3``
@@ -160,12 +160,17 @@ def clump_layout(verts, mass_kg: float, max_spheres: int = 5, member_density_kg_
     exactly the cell's mass, centroid and inertia tensor (to rounding).
     ``member_density_kg_per_m3``: the contact spheres' density (default: they carry
     :data:`CONTACT_MASS_SHARE` of the mass); ``hull``: the cell's ConvexHull, if at hand.
+    ``mass_verts``: another convex cell whose centroid and inertia the clump takes (its contact
+    spheres still inside ``verts``): a clipped cell that keeps its whole cell's mass where it was
+    (replace.py, item 7). Raises ValueError where the mass points cannot reach them.
     """
     v = np.asarray(verts, dtype=float)
     hull = hull if hull is not None else ConvexHull(v)
     V, c, G_unit = mass_properties(v, hull)
-    g_cell = G_unit * (mass_kg / V)
     centres, radii = contact_spheres(v, c, G_unit, hull, max_spheres)
+    if mass_verts is not None:
+        V, c, G_unit = mass_properties(np.asarray(mass_verts, dtype=float))
+    g_cell = G_unit * (mass_kg / V)
     vol_m = 4.0 / 3.0 * math.pi * radii ** 3
     rho_m = (CONTACT_MASS_SHARE * mass_kg / float(vol_m.sum()) if member_density_kg_per_m3 is None
              else float(member_density_kg_per_m3))

@@ -33,10 +33,12 @@ Placement rules (docs/breakage-callback.md):
    beyond its spheres, so grains that sit in its corners clip its progeny's cells deeply; measured:
    a refinement of pieces at rest in a quick-study crater lifted 0.14 to 27.6 J against 0.003 to
    0.3 J of kinetic energy, clipped cells at 1.3 to 2.0 times the rock's density), the cells are
-   placed again with the part clipped away given to the fines at that part's own centroid
-   (``crushed_mass_kg``): the fragment keeps the mass of what it keeps, and the potential energy
-   of each cell is kept exactly (up to the gap). Only replacements that would lift take this
-   second pass, so every other replacement is as in items 3-6.
+   placed again keeping each clipped cell's potential energy exactly (up to the gap): a clump
+   fragment takes its whole cell's mass, centroid and inertia with its contact spheres inside the
+   clipped cell (as its parent did: a clump's mass is its cell's, its spheres fill less); where
+   its mass points cannot reach that centroid, and for the other representations, the part
+   clipped away goes to the fines at its own centroid (``crushed_mass_kg``). Only replacements that
+   would lift take this second pass, so every other replacement is as in items 3-6.
 
 Representations: ``"polyhedron"`` (the clipped cell) or ``"sphere"`` (the
 largest ball inside the clipped cell, its Chebyshev ball, so spheres never
@@ -95,7 +97,7 @@ class Replacement:
     energy_fix_j: float = 0.0          # kinetic energy taken from the fragments so that none is added
     velocity_scale: float = 1.0        # the factor their velocities were scaled by
     released_j: float = 0.0            # the parent's contact energy given to the fragments (release_j's share)
-    clipped_to_fines: bool = False     # item 7 of the module doc: the parts clipped away went to the fines
+    potential_kept: bool = False       # item 7 of the module doc: placed again keeping each cell's potential energy
     release_speed_m_per_s: float = 0.0     # the speed of that radial expansion at the rms offset
 
     @property
@@ -415,9 +417,9 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
         res.fines_kinetic_j += ke
         res.fines_potential_j += pe
 
-    for clipped_to_fines in (False, True):    # item 7 of the module doc: the second pass only if the first lifts
+    for potential_kept in (False, True):    # item 7 of the module doc: the second pass only if the first lifts
         res = Replacement(parent_id=parent_id, parent_kinetic_j=body_kinetic_energy_j(pb),
-                          parent_potential_j=M * g * c_p[2], clipped_to_fines=clipped_to_fines)
+                          parent_potential_j=M * g * c_p[2], potential_kept=potential_kept)
         new_bodies = []    # (body or _PendingClump, mass, representation, shape volume, clipped cell)
         fines = []
         placed_potential_j = []
@@ -452,15 +454,25 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
                 to_fines(m_k, cells[k])
                 continue
             res.n_clipped += int(clipped)
-            if clipped_to_fines and clipped and vol_kept < whole_m3:   # item 7: the part clipped away is fines
-                m_gone = m_k * (1.0 - vol_kept / whole_m3)
-                at = (whole_m3 * clip.centroid(whole) - vol_kept * clip.centroid(verts)) / (whole_m3 - vol_kept)
-                res.crushed_mass_kg += m_gone
-                to_fines(m_gone, at=at)
-                m_k -= m_gone
             rep = representation
             if rep == "polyhedron_above":
                 rep = "polyhedron" if _d_eq(cell_vols[k]) >= sphere_below_m else small_representation
+            lay = None
+            if potential_kept and clipped and vol_kept < whole_m3:   # item 7
+                if rep == "clump":
+                    if member_mat is None:
+                        member_mat = _sphere_material(O, pb.material, params, CONTACT_MASS_SHARE)
+                    try:
+                        lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density,
+                                           hull=hull, mass_verts=whole)
+                    except ValueError:      # its mass points cannot reach the whole cell's centroid
+                        lay = None
+                if lay is None:
+                    m_gone = m_k * (1.0 - vol_kept / whole_m3)
+                    at = (whole_m3 * clip.centroid(whole) - vol_kept * clip.centroid(verts)) / (whole_m3 - vol_kept)
+                    res.crushed_mass_kg += m_gone
+                    to_fines(m_gone, at=at)
+                    m_k -= m_gone
             if rep == "polyhedron":
                 body = _make_polyhedron(O, verts, params, pb.material, vol_kept)
                 vol_shape = float(body.shape.GetVolume())
@@ -481,7 +493,9 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             else:   # clump
                 if member_mat is None:
                     member_mat = _sphere_material(O, pb.material, params, CONTACT_MASS_SHARE)
-                lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density, hull=hull)
+                if lay is None:
+                    lay = clump_layout(verts, m_k, clump_max_spheres, member_density_kg_per_m3=member_mat.density,
+                                       hull=hull)
                 point_mat = FrictMat(density=lay["point_density_kg_per_m3"], young=member_mat.young,
                                      poisson=member_mat.poisson, frictionAngle=member_mat.frictionAngle)
                 O.materials.append(point_mat)
@@ -498,7 +512,7 @@ def replace_body(O, registry, params: dict, parent_id: int, cells: list, fines_c
             placed_potential_j.append(m_k * g * float(body.state.pos[2]))
         lift_j = (math.fsum(placed_potential_j) + res.fines_potential_j - res.parent_potential_j
                   + res.fines_kinetic_j - res.parent_kinetic_j)
-        if clipped_to_fines or not lift_j > 0.0:
+        if potential_kept or not lift_j > 0.0:
             break
 
     if before_newton:

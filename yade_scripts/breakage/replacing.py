@@ -92,7 +92,7 @@ class ReplacingMixin:
                                clump_max_spheres=self.clump_max_spheres,
                                release_j=row["parent_elastic_j"] if self.fragment_release == "contact_energy" else 0.0)
             self.released_j += rep.released_j
-            self.n_clipped_to_fines = getattr(self, "n_clipped_to_fines", 0) + int(rep.clipped_to_fines)
+            self.n_potential_kept = getattr(self, "n_potential_kept", 0) + int(rep.potential_kept)
             if self._sphere_mat is None:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
                                          if self.registry[i].representation == "sphere"), None)
