@@ -8,22 +8,12 @@ into each other, and in a quick-study run 36 replacements of one refinement gain
 
 import pytest
 
-from yade_snippet import run_yade_snippet
+from yade_snippet import REPLACE_SNIPPET_HEAD, run_yade_snippet
 
 pytestmark = pytest.mark.yade
 
-BATCH = r'''
-import json, sys
-sys.path.insert(0, {repo!r})
-sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
-from breakage_testscene import cube_rock, sphere_contact_engines
-import numpy as np
+BATCH = REPLACE_SNIPPET_HEAD + r'''
 from yade import O, Vector3, Quaternion
-from yade_scripts.registry import RockRegistry
-from yade_scripts.breakage.replace import replace_body
-from yade_scripts.breakage.replacing import ReplacingMixin
-from breakage_plugin.fragmentation import fragment_polyhedron
-params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}}, "gravity_m_per_s2": 9.81}}
 out = []
 for seed in range(6):
     O.reset()

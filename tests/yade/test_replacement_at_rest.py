@@ -12,23 +12,13 @@ the pieces at rest gain potential energy (mechanical change > 0)."""
 
 import pytest
 
-from yade_snippet import run_yade_snippet
+from yade_snippet import REPLACE_SNIPPET_HEAD, run_yade_snippet
 
 pytestmark = pytest.mark.yade
 
-AT_REST = r'''
-import json, sys
-sys.path.insert(0, {repo!r})
-sys.path.insert(0, {repo!r} + "/tests/yade/fixtures")
-from breakage_testscene import cube_rock, sphere_contact_engines
-import numpy as np
+AT_REST = REPLACE_SNIPPET_HEAD + r'''
 from yade import O, Vector3, utils
 from yade.wrapper import FrictMat
-from yade_scripts.registry import RockRegistry
-from yade_scripts.breakage.replace import replace_body
-from yade_scripts.breakage.replacing import ReplacingMixin
-from breakage_plugin.fragmentation import fragment_polyhedron
-params = {{"material": {{"young_pa": 2e10, "poisson": 0.25, "density_kg_per_m3": 2710.0, "friction_static": 0.39}}, "gravity_m_per_s2": 9.81}}
 out = []
 for speed, representation in ((0.0, "clump"), (5.0, "clump"), (0.0, "polyhedron")):
     O.reset()
