@@ -45,6 +45,25 @@ def travel_stats(travel_m, mass_kg, xy_m, D_m: float) -> dict:
             "farthest_travel_m": float(t.max()), "farthest_travel_D": float(t.max()) / D_m, "cloud_spread_m": spread}
 
 
+def _travel_from_first_breakage(frag: pd.DataFrame, led: pd.DataFrame, summary: dict) -> pd.DataFrame:
+    """fragments.csv's travel from the contact point of the first breakage, for a run whose block broke
+    before the monitor's first check saw its contacts (``first_contact_xyz_m`` null, ``travel_m``
+    empty: yade_scripts/rockfall.py); pieces still in the bed only (the horizontal distance, as the
+    engine writes it). Unchanged where the run has a first contact point or no breakage.
+
+    >>> f = pd.DataFrame({"x_m": [3.0], "y_m": [4.0], "state": ["rest"], "travel_m": [math.nan]})
+    >>> _travel_from_first_breakage(f, pd.DataFrame({"contact_x_m": [0.0], "contact_y_m": [0.0]}), {})["travel_m"].tolist()
+    [5.0]
+    """
+    if summary.get("first_contact_xyz_m") is not None or not len(led) or not {"contact_x_m", "contact_y_m"} <= set(led):
+        return frag
+    x0, y0 = float(led["contact_x_m"].iloc[0]), float(led["contact_y_m"].iloc[0])
+    frag = frag.copy()
+    inside = frag["state"].isin(["rest", "moving"])
+    frag.loc[inside, "travel_m"] = np.hypot(frag["x_m"] - x0, frag["y_m"] - y0)[inside]
+    return frag
+
+
 def fate_row(run_dir, D_m: float, status: str | None = None) -> dict:
     """The :data:`FATE_COLUMNS` of one run (NaN where the run has no such record, e.g. a drop-weight)."""
     run_dir = Path(run_dir)
@@ -67,6 +86,8 @@ def fate_row(run_dir, D_m: float, status: str | None = None) -> dict:
         row["max_energy_change_rel"] = float(led["energy_change_rel"].max())
     elif not len(led):
         row["n_energy_check_failed"] = 0
+    if "travel_m" in frag and len(frag) and not frag["travel_m"].notna().any():
+        frag = _travel_from_first_breakage(frag, led, summary)
     if "travel_m" in frag and frag["travel_m"].notna().any():
         pieces = frag if int(len(led)) else frag.iloc[0:0]      # a block that never broke has no pieces
         row.update(travel_stats(pieces["travel_m"], pieces["mass_kg"], pieces[["x_m", "y_m"]].to_numpy(), D_m))
