@@ -44,7 +44,9 @@ class RockfallMonitor:
     is recorded as failed): a rock body's centroid below the bed's bottom (no functor there: it
     would pass through). Summary: initial and final rock kinetic energy, the block's first
     contact point (``first_contact_xyz_m``, the mean of its contact points at the first check
-    that finds any), the descent of its centroid, end_reason, the counts of the last check.
+    that finds any; where the block broke before a check saw its contacts, the contact point and
+    time of its first breakage, ledger.csv's first row), the descent of its centroid, end_reason,
+    the counts of the last check.
     """
 
     def __init__(self, params: dict, registry, rock_id: int, xyzr: np.ndarray, O=None, breakage=None, keeper=None):
@@ -53,6 +55,7 @@ class RockfallMonitor:
         self.registry = registry
         self.rock_id = rock_id
         self.keeper = keeper
+        self.breakage = breakage
         self.z0 = self.O.bodies[rock_id].state.pos[2]
         self.ke0 = self._ke()
         self.touched = False
@@ -81,6 +84,15 @@ class RockfallMonitor:
             return None
         return [float(sum(p[k] for p in pts) / len(pts)) for k in range(3)]
 
+    def _first_breakage(self):
+        """(time, contact point) of the first breakage, for a block that broke between two checks;
+        (now, None) without a ledger row that has one."""
+        rows = self.breakage.ledger.ledger if self.breakage is not None else []
+        if rows and rows[0].get("contact_x_m") is not None:
+            r = rows[0]
+            return float(r["time_s"]), [float(r["contact_x_m"]), float(r["contact_y_m"]), float(r["contact_z_m"])]
+        return self.O.time, None
+
     def update(self) -> bool:
         O = self.O
         if self.keeper is not None:
@@ -97,7 +109,7 @@ class RockfallMonitor:
                 self.summary["first_contact_xyz_m"] = xyz
         elif not self.touched:     # the block broke before a check saw its contacts
             self.touched = True
-            self.summary["first_contact_time_s"] = O.time
+            self.summary["first_contact_time_s"], self.summary["first_contact_xyz_m"] = self._first_breakage()
         ke = self._ke()
         self.summary["ke_rock_final_j"] = ke
         self.summary["block_descent_m"] = self.z0 - O.bodies[self.rock_id].state.pos[2] if self.rock_id in self.registry else None

@@ -47,8 +47,9 @@ def travel_stats(travel_m, mass_kg, xy_m, D_m: float) -> dict:
 
 def _travel_from_first_breakage(frag: pd.DataFrame, led: pd.DataFrame, summary: dict) -> pd.DataFrame:
     """fragments.csv's travel from the contact point of the first breakage, for a run whose block broke
-    before the monitor's first check saw its contacts (``first_contact_xyz_m`` null, ``travel_m``
-    empty: yade_scripts/rockfall.py); pieces still in the bed only (the horizontal distance, as the
+    before the monitor's first check saw its contacts and whose monitor did not yet take that point
+    as the first contact (``first_contact_xyz_m`` null, ``travel_m`` empty: run directories made
+    before yade_scripts/rockfall.py's ``_first_breakage``); pieces still in the bed only (the horizontal distance, as the
     engine writes it). Unchanged where the run has a first contact point or no breakage.
 
     >>> f = pd.DataFrame({"x_m": [3.0], "y_m": [4.0], "state": ["rest"], "travel_m": [math.nan]})
