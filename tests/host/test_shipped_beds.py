@@ -24,6 +24,8 @@ def test_default_and_quick_beds_are_shipped_for_the_current_code(lith, ratios):
                          "(data/beds/README.md)")
     meta = json.loads(f.with_suffix(".json").read_text())
     assert meta["bed"] == bed and meta["lithology"] == lith
+    if ratios[3:4] and ratios[3]:     # a base asked for: the json says which grain it resolved to (1: one layer)
+        assert meta["ratios"]["bed_base_grain_factor"] == bed.get("base_d_m", bed["d_m"]) / bed["d_m"], meta["ratios"]
     with np.load(f) as z:
         xyzr = z["xyzr"]
     assert xyzr.shape == (meta["n_spheres"], 4)

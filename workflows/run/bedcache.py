@@ -193,7 +193,9 @@ def ship_beds(lithologies, ratios=SHIPPED, cache_dir: Path | None = None, repo_r
             meta = json.loads(Path(str(path) + ".json").read_text())
             meta.update({"lithology": lith, "material": {k: mat[k] for k in MATERIAL_KEYS},
                          "ratios": {"bed_size_ratio": ratio, "bed_extent_factor": extent, "bed_depth_factor": depth,
-                                    **({"bed_base_depth_factor": base[0]} if base and base[0] else {})},
+                                    **({"bed_base_depth_factor": base[0],   # grain factor as resolved: 1 = one layer
+                                        "bed_base_grain_factor": ref.get("base_d_m", ref["d_m"]) / ref["d_m"]}
+                                       if base and base[0] else {})},
                          "units": "xyzr: x, y, z, radius in m (reference bed of 0.1 m spheres)"})
             (out / f"{key}.json").write_text(json.dumps(meta, indent=2, sort_keys=True) + "\n")
             written += [out / f"{key}.npz", out / f"{key}.json"]
