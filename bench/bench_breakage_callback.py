@@ -16,7 +16,9 @@
    replace_wall_s, written to breakage.json), and of the whole callback work it causes (that,
    plus the ledger's before/after energies and the time-step update: the
    replacing call and the next, less two ordinary calls), in units of the DEM
-   step of the same scene just before the breakage, and the cost per step after it.
+   step of the same scene just before the breakage, and the cost per step after it; and the
+   cost of one open family's rest check over those fragments (``_at_rest``, refining.py), in
+   steps after the breakage.
 
 3. The replacements of a generated rockfall scene (0.5 m hs_sandstone block from 200 m,
    the scene's defaults, 2 ms of simulated time) in steps of that scene.
@@ -111,6 +113,14 @@ for rep in REPS:
     row = cb.ledger.ledger[0]
     step_before = statistics.median(chunks[-8:-1])     # chunks in contact just before the breaking one
     t0 = time.time(); steps(50); step_after = (time.time() - t0) / 50
+    members = [i for i in reg.ids()]            # the fragments: one open family's rest check (refining.py)
+    cb.params.setdefault("end", {{"rest_speed_m_per_s": 0.05}})   # the test scene's params have no run end
+    checks, reads = [], []
+    for _ in range(200):       # side by side: the check, and reading every member's state (what it did before)
+        t0 = time.time(); cb._at_rest(members, -1); checks.append(time.time() - t0)
+        t0 = time.time(); _, v, _ = cb._rock_states(members); bool((np.linalg.norm(v, axis=1) < 0.05).all())
+        reads.append(time.time() - t0)
+    rest_check, read_all = statistics.median(checks), statistics.median(reads)
     k = next(i for i, c in enumerate(calls) if c[1] > 0)
     plain = statistics.median([c[2] for c in calls[max(0, k - 40):k]])
     whole = calls[k][2] + calls[k + 1][2] - 2 * plain   # the replacing call and the next (its energies), less two plain calls
@@ -118,6 +128,9 @@ for rep in REPS:
                           "step_before_s": step_before, "replace_in_steps": cb.replace_wall_s / step_before,
                           "whole_replacement_s": whole, "whole_in_steps": whole / step_before,
                           "step_after_s": step_after, "step_after_over_before": step_after / step_before,
+                          "rest_check_s": rest_check, "rest_check_in_steps": rest_check / step_after,
+                          "rest_check_members": len(members), "read_all_s": read_all,
+                          "read_all_in_steps": read_all / step_after,
                           "fines_mass_fraction": row["fines_mass_kg"] / row["parent_mass_kg"],
                           "max_density_factor": row["max_density_factor"]}}
 with open(OUT, "w") as fh:
@@ -158,6 +171,10 @@ def main(argv=None):
               f"step: {r['whole_replacement_s']:.2f} s = {r['whole_in_steps']:.0f} steps; after it a step costs "
               f"{r['step_after_over_before']:.2f} x as much; fines {r['fines_mass_fraction']:.0%} of the mass; "
               f"largest density factor {r['max_density_factor']:.2f}")
+        print(f"  a family's rest check over its {r['rest_check_members']} pieces (refining.py _at_rest, once per "
+              f"callback call while the family is open): {r['rest_check_s'] * 1e6:.0f} us = "
+              f"{r['rest_check_in_steps']:.4f} of a step after the breakage (median of 200); reading every "
+              f"piece's state instead: {r['read_all_s'] * 1e6:.0f} us = {r['read_all_in_steps']:.4f} of a step")
     if a.rockfall:
         rockfall_replacement(a)
     return 0

@@ -55,3 +55,28 @@ def test_a_loaded_family_that_moves_is_not():
 def test_without_a_rest_speed_the_loaded_family_stays_open():
     """A scene without the rest criterion (the drop-weight test): only quiet closes a family."""
     assert Host(speed_m_per_s=0.01, rest_speed_m_per_s=None).calls_until_refined() is None
+
+
+class Mixed(Host):
+    """Two pieces, one resting and one still moving: the rest check asks the moving one first
+    once it has found it, and its answer is the all-members one."""
+
+    def __init__(self, moving_id: int | None):
+        super().__init__(speed_m_per_s=0.0, rest_speed_m_per_s=0.22)
+        self.moving_id, self.asked = moving_id, []
+
+    def _rock_states(self, ids):
+        self.asked += list(ids)
+        v = np.array([[1.0 if i == self.moving_id else 0.01, 0.0, 0.0] for i in ids])
+        return np.full(len(ids), 75.0), v, np.zeros((len(ids), 3))
+
+
+def test_the_rest_check_answers_for_all_members_and_asks_the_moving_one_first():
+    h = Mixed(moving_id=2)
+    assert not h._at_rest([1, 2], key=0) and h.asked == [1, 2]
+    h.asked.clear()
+    assert not h._at_rest([1, 2], key=0) and h.asked == [2]          # the moving one first, then stop
+    h.moving_id = None                                                # now both rest
+    h.asked.clear()
+    assert h._at_rest([1, 2], key=0) and sorted(h.asked) == [1, 2]
+    assert not Mixed(moving_id=1)._at_rest([1, 2], key=0)

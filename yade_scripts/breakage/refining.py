@@ -43,6 +43,7 @@ class RefiningMixin:
         self._family_of: dict[int, Family] = {}
         self._family_quiet: dict[int, int] = {}     # root id -> calls without external loading
         self._family_dir: dict[int, tuple] = {}     # root id -> the parent's velocity at breakage
+        self._rest_probe: dict[int, int] = {}       # root id -> the member _at_rest found moving last
 
     def _family_add(self, row: dict, fragment_ids: list, fines_mass_kg: float) -> None:
         """Book a replacement: a new family, or the member's place handed to its fragments (only
@@ -108,7 +109,7 @@ class RefiningMixin:
             self._family_quiet[fam.root_id] = q
             keeper = getattr(self, "keeper", None)
             members = [i for i in fam.members if i in self.registry and not (keeper is not None and keeper.is_parked(i))]
-            if members and (q < QUIET_CALLS or self._moving_in(fam, members)) and not self._at_rest(members):
+            if members and (q < QUIET_CALLS or self._moving_in(fam, members)) and not self._at_rest(members, fam.root_id):
                 continue
             self.families.remove(fam)
             for i in members:
@@ -116,15 +117,32 @@ class RefiningMixin:
             rows += self._refinement_rows(fam, members)
         return rows
 
-    def _at_rest(self, members) -> bool:
+    def _at_rest(self, members, key=None) -> bool:
         """Every member slower than the run's rest speed (``params["end"]["rest_speed_m_per_s"]``; False
         without one): a family lying in its crater is still loaded by the grains it rests on, so it is
-        never quiet, and its stressing would otherwise close only with the run (module doc)."""
+        never quiet, and its stressing would otherwise close only with the run (module doc).
+
+        Asked at every call while a family is open, so it stops at the first member still moving and
+        asks that one first next time (``key``: the family); reading all members' states each call cost
+        0.43 of a DEM step for 55 clump pieces (bench/bench_breakage_callback.py)."""
         rest = ((getattr(self, "params", None) or {}).get("end") or {}).get("rest_speed_m_per_s")
         if rest is None:
             return False
-        _, v, _ = self._rock_states(members)
-        return bool((np.linalg.norm(v, axis=1) < float(rest)).all())
+        rest = float(rest)
+        probe = self._rest_probe
+
+        def moving(i) -> bool:
+            _, v, _ = self._rock_states([i])
+            return not bool(np.linalg.norm(v, axis=1)[0] < rest)
+
+        last = probe.get(key)
+        if last is not None and last in members and moving(last):
+            return False
+        for i in members:
+            if i != last and moving(i):
+                probe[key] = i
+                return False
+        return True
 
     def _moving_in(self, fam: Family, members) -> bool:
         v0 = np.asarray(self._family_dir[fam.root_id], dtype=float)
