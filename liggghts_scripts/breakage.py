@@ -31,7 +31,7 @@ from yade_scripts.breakage.refining import RefiningMixin
 
 from .mpi import world
 from .runtime import SceneFailure
-from .replace import batch_obstacles, fragments_of, never_add_energy, obstacles_near
+from .replace import batch_obstacles, fragments_of, instant_energy_j, never_add_energy, obstacles_near
 
 #: the rule "impact" with a body broken within its open impact (as the YADE callback's)
 WITHIN_IMPACT_RULE = "impact_within"
@@ -90,6 +90,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
         self._emin_cache: dict = {}
         self._pending = None
         self.replace_wall_s = 0.0
+        self.n_potential_kept = 0     # replacements placed again keeping the potential energy (replace.py item 7)
         self.replace_wall_s_each: list = []
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
         self._init_families()
@@ -261,11 +262,17 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
                 self._record_rule(cev, primary=False, truncated=True)
             cells, vols, fines_idx, med = self._cells(row, verts, sample)
             obstacles = obstacles_near(verts, atoms, self.bodies.ms_of[pid], self.planes) + batch_obstacles(verts, new_bodies)
-            rep = fragments_of(cells, vols, fines_idx, info.mass_kg, info.density_kg_per_m3, state["x"][r],
-                               state["v"][r], state["w"][r], obstacles, self.min_size_m, self.crush_fraction,
-                               pid, info.generation)
-            fines_kinetic_j = 0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r]))
-            fines_potential_j = rep.fines_mass_kg * g * float(state["x"][r][2])
+            for potential_kept in (False, True):   # item 7 of yade_scripts/breakage/replace.py: again only if it lifts
+                rep = fragments_of(cells, vols, fines_idx, info.mass_kg, info.density_kg_per_m3, state["x"][r],
+                                   state["v"][r], state["w"][r], obstacles, self.min_size_m, self.crush_fraction,
+                                   pid, info.generation, potential_kept=potential_kept)
+                fines_kinetic_j = 0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r]))
+                fines_potential_j = rep.fines_potential_j(g, float(state["x"][r][2]))
+                lift_j = (math.fsum(instant_energy_j(b, g)[1] for b in rep.bodies) + fines_potential_j
+                          - row["parent_potential_j"] + fines_kinetic_j - row["parent_kinetic_j"])
+                if not lift_j > 0.0:
+                    break
+            self.n_potential_kept += int(rep.potential_kept)
             energy_fix_j, velocity_scale = never_add_energy(
                 rep, row["parent_kinetic_j"] + row["parent_potential_j"], fines_kinetic_j + fines_potential_j, g)
             row.update(event=len(self.ledger.ledger) + len(per_row), n_fragments=len(rep.bodies),
@@ -353,7 +360,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             min_fragment_size_m=self.min_size_m, representation="multisphere",
             size_law=self.size_law.to_dict(), event_rule=WITHIN_IMPACT_RULE if self.within_impact else self.event_rule,
             t10_rule=self.t10_rule, record_only=self.record_only, calls=self.n_calls, time_s=float(now_s),
-            n_families=len(self.ledger.families),
+            n_families=len(self.ledger.families), n_potential_kept=self.n_potential_kept,
             steps=int(steps), replace_wall_s=self.replace_wall_s, replace_wall_s_each=list(self.replace_wall_s_each),
             engine="liggghts")
 

@@ -17,7 +17,8 @@ Clipping moves a centroid away from the obstacle and keeps the whole cell's mass
 fragments and the fines can hold more kinetic + potential energy than the parent did: the excess
 is taken from the fragments' kinetic energy, their velocities and spins scaled by one factor
 (:func:`never_add_energy`, item 6 of yade_scripts/breakage/replace.py), so a replacement never adds
-mechanical energy.
+mechanical energy. Where that kinetic energy cannot pay (a parent at rest), the cells are placed again
+keeping their potential energy (item 7 there): ``fragments_of(..., potential_kept=True)``.
 """
 from __future__ import annotations
 
@@ -80,6 +81,13 @@ class Replacement:
     fines_lump_mass_kg: float = 0.0
     n_clipped: int = 0
     max_density_factor: float = 1.0
+    potential_kept: bool = False          # placed again keeping each clipped cell's potential energy
+    fines_own_mass_kg: float = 0.0        # fines placed at their own centroid (the parts clipped away)
+    fines_own_moment_kg_m: float = 0.0    # their sum of m z
+
+    def fines_potential_j(self, g: float, parent_z_m: float) -> float:
+        """m g z of the fines: the parts clipped away at their own centroids, the rest at the parent's."""
+        return g * ((self.fines_mass_kg - self.fines_own_mass_kg) * parent_z_m + self.fines_own_moment_kg_m)
 
 
 def obstacles_near(verts, atoms, exclude_body: int, planes) -> list:
@@ -106,13 +114,16 @@ def batch_obstacles(verts, made) -> list:
 
 def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, density_kg_per_m3: float,
                  parent_centroid, velocity, omega, obstacles, min_size_m: float, crush_fraction: float,
-                 parent_id: int, generation: int, gap_rel: float = 1e-6) -> Replacement:
-    """The NewBody list of a parent's cells (module doc)."""
+                 parent_id: int, generation: int, gap_rel: float = 1e-6, potential_kept: bool = False) -> Replacement:
+    """The NewBody list of a parent's cells (module doc). ``potential_kept`` (item 7 of
+    yade_scripts/breakage/replace.py, for a replacement whose lift the parent's kinetic energy cannot
+    pay): a clipped fragment keeps only its clipped cell's share of the mass, and the part clipped
+    away goes to the fines at that part's own centroid, so the cell's potential energy is kept."""
     vols = [float(v) for v in cell_volumes_m3]
     v_parent = math.fsum(vols)
     c_p = np.asarray(parent_centroid, dtype=float)
     v_p, w_p = np.asarray(velocity, dtype=float), np.asarray(omega, dtype=float)
-    res = Replacement()
+    res = Replacement(potential_kept=potential_kept)
     for k, cell in enumerate(cells):
         m_k = parent_mass_kg * vols[k] / v_parent
         if k == fines_index:
@@ -124,6 +135,7 @@ def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, den
         mid = cell.mean(axis=0)
         verts = mid + (1.0 - gap_rel) * (cell - mid)
         reach = float(np.sqrt(((verts - mid) ** 2).sum(axis=1)).max())
+        whole = verts
         clipped = False
         for ob in obstacles:
             if ob.kind == "sphere" and float(np.linalg.norm(ob.centre - mid)) >= ob.radius + reach:
@@ -138,6 +150,15 @@ def fragments_of(cells, cell_volumes_m3, fines_index, parent_mass_kg: float, den
             continue
         res.n_clipped += int(clipped)
         _, c_k, _ = mass_properties(verts)
+        if potential_kept and clipped:
+            whole_m3, c_whole, _ = mass_properties(whole)
+            if kept < whole_m3:
+                m_gone = m_k * (1.0 - kept / whole_m3)
+                z_gone = (whole_m3 * c_whole[2] - kept * c_k[2]) / (whole_m3 - kept)
+                res.crushed_mass_kg += m_gone
+                res.fines_own_mass_kg += m_gone
+                res.fines_own_moment_kg_m += m_gone * float(z_gone)
+                m_k -= m_gone
         res.max_density_factor = max(res.max_density_factor, m_k / (density_kg_per_m3 * kept))
         res.bodies.append(NewBody(vertices_m=verts, mass_kg=m_k, velocity=tuple(v_p + np.cross(w_p, c_k - c_p)),
                                   omega=tuple(w_p), parent_id=parent_id, generation=generation + 1,

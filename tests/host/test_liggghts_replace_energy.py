@@ -71,3 +71,29 @@ def test_a_later_parent_of_a_batch_is_clipped_against_the_fragments_made_before_
 
     assert _overlap_m3(first[0].vertices_m, second([])) > 0.1
     assert _overlap_m3(first[0].vertices_m, second(batch_obstacles(b_cell, first))) == 0.0
+
+
+def test_a_clipped_parent_at_rest_keeps_its_potential_energy():
+    """The same split at rest (item 7 of yade_scripts/breakage/replace.py): no kinetic energy can pay
+    the lift of the clipped half's mass, so the placement keeping the potential energy gives the part
+    clipped away to the fines at its own centroid; mass stays exact, and fragments + fines hold the
+    parent's potential energy. The first placement lifts (about 1 kJ here): that is what it replaces."""
+    rho, g = 2700.0, 9.81
+    cells = [_box((0, 0, 0), (0.5, 1, 1)), _box((0.5, 0, 0), (1, 1, 1))]
+    mass, c, still = rho * 1.0, np.full(3, 0.5), np.zeros(3)
+    ob = Obstacle("sphere", centre=np.array([0.9, 0.5, -0.3]), radius=0.5)
+    parent_pe = mass * g * c[2]
+
+    def placed(potential_kept):
+        rep = fragments_of(cells, [0.5, 0.5], None, mass, rho, c, still, still, [ob], 0.0, 0.3, 1, 0,
+                           potential_kept=potential_kept)
+        pe = math.fsum(instant_energy_j(b, g)[1] for b in rep.bodies) + rep.fines_potential_j(g, c[2])
+        return rep, pe
+
+    lifted, pe_first = placed(False)
+    assert pe_first > parent_pe + 500.0 and lifted.fines_mass_kg == 0.0
+    kept, pe_kept = placed(True)
+    assert kept.potential_kept and kept.n_clipped == 1 and 0.0 < kept.fines_own_mass_kg == kept.crushed_mass_kg
+    assert math.isclose(math.fsum(kept.fragment_masses_kg) + kept.fines_mass_kg, mass, rel_tol=1e-12)
+    assert abs(pe_kept - parent_pe) <= 1e-6 * parent_pe       # the gap's rounding only
+    assert kept.max_density_factor <= 1.0 + 1e-5               # each piece at the rock's density (but the gap)
