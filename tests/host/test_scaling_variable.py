@@ -34,3 +34,22 @@ def test_the_report_states_the_verdict():
     text = "\n".join(scaling_variable_lines({"scaling_variable": {"limestone": r, "granite": {"ok": False,
                                                                                                 "reason": "x"}}}))
     assert "follows h alone" in text and "not determined: x" in text
+
+
+def test_the_size_law_predicts_the_exponent_of_runs_that_follow_it():
+    """Runs whose Br follows h g(D) (a tavares size law, d0 = 1 m, at the grid's sizes) give a free
+    kappa whose interval holds the size law's; far from d0 the law predicts 0 (d0 << D) and phi
+    (d0 >> D)."""
+    from breakage_plugin.size_law import SizeLaw
+    from workflows.analysis.scaling_variable import size_law_kappa
+
+    law = SizeLaw("tavares", d0_m=1.0, phi=1.0)
+    g = law.size_factor(D, 0.01)
+    r = fit_scaling_exponent(H, D, _noisy(0.5 * -np.expm1(-0.0004 * H * g)), n_boot=200)
+    lo, hi = r["kappa"]["ci95"]
+    k = size_law_kappa(D, g)
+    assert 0.3 < k < 0.7 and lo <= k <= hi, (k, r["kappa"])
+    assert not lo <= -1.0 <= hi                     # and it is not the paper's l
+    assert abs(size_law_kappa(D, SizeLaw("tavares", d0_m=1e-4, phi=1.0).size_factor(D, 0.01))) < 1e-3
+    assert abs(size_law_kappa(D, SizeLaw("tavares", d0_m=1e3, phi=1.0).size_factor(D, 0.01)) - 1.0) < 1e-2
+    assert np.isnan(size_law_kappa([1.0, 1.0], [2.0, 2.0]))

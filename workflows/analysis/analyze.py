@@ -30,6 +30,8 @@ import numpy as np
 import pandas as pd
 
 from breakage_plugin import load_material
+from breakage_plugin.criterion import rock_material
+from breakage_plugin.size_law import as_size_law
 
 from ..core.atomic_io import write_text_atomic
 from ..core.nodes import check_length, kind_of
@@ -43,7 +45,7 @@ from .distributions import (DEFAULT_D_MIN_RATIO, DEFAULT_FRACTAL_DIMENSION, DEFA
                             ULTIMATES, RunDistributions, run_distributions)
 from .fate import FATE_COLUMNS, fate_row, fate_summary
 from .reading import Inconsistent, density_from_params, read_fines, read_fragments
-from .scaling_variable import fit_scaling_exponent
+from .scaling_variable import fit_scaling_exponent, size_law_kappa
 
 __all__ = ["AnalysisOptions", "AnalysisResult", "NothingAnalysed", "find_run_dirs", "analyze_run", "compute_fits", "tabulate",
            "BREAKAGE_COLUMNS"]
@@ -53,7 +55,8 @@ RESOLVED_D_MIN_D = DEFAULT_FIDELITY.min_fragment_D
 
 BREAKAGE_COLUMNS = ["lithology", "D_m", "h_m", "l", "Br", "Br_resolved", "Bp", "eta", "n_fragments", "largest_fragment_fraction",
                     "fines_fraction", "seed", "run_dir", "scene", "energy_j_per_kg", "d0_m", "d0_source",
-                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "ultimate"] + FATE_COLUMNS
+                    "d_min_m", "fractal_dimension", "mass_balance_rel", "e_min_ref_j_per_kg", "size_factor",
+                    "ultimate"] + FATE_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -222,6 +225,19 @@ def _e_min_ref(params) -> float:
         return float("nan")
 
 
+def _size_factor(params, D_m: float) -> float:
+    """g(D) of the run's size law at the block's size (breakage_plugin/size_law.py; 1 at the
+    lithology's dref): the factor on the specific energy in Pb, so that the law predicts the
+    exponent of D in Br's scaling variable (scaling_variable.py). NaN without a size law."""
+    b, mat = params.get("breakage"), params.get("material")
+    if not isinstance(b, dict) or not isinstance(mat, dict) or b.get("size_law") is None or mat.get("d_ref_m") is None:
+        return float("nan")
+    try:
+        return float(as_size_law(b["size_law"], rock_material(mat)).size_factor(D_m, float(mat["d_ref_m"])))
+    except (TypeError, ValueError, KeyError):
+        return float("nan")
+
+
 # --------------------------------------------------------------------------- one run
 def _display_path(run_dir, out_dir) -> str:
     """``run_dir`` relative to ``out_dir`` when it lies below it (so a study's breakage.csv does not
@@ -328,7 +344,7 @@ def analyze_run(run_dir, options: AnalysisOptions = AnalysisOptions(), out_dir=N
                energy_j_per_kg=specific_impact_energy_j_per_kg(h), d0_m=d0, d0_source=v0_source,
                d_min_m=dist.d_min_m, fractal_dimension=dist.fractal_dimension,
                mass_balance_rel=rel,
-               e_min_ref_j_per_kg=_e_min_ref(params), ultimate=dist.ultimate)
+               e_min_ref_j_per_kg=_e_min_ref(params), size_factor=_size_factor(params, D), ultimate=dist.ultimate)
     row.update(fate_row(run_dir, D, run_status(run_dir)))
     return row, dist
 
@@ -354,6 +370,8 @@ def compute_fits(breakage: pd.DataFrame, options: AnalysisOptions = AnalysisOpti
             out["scaling_variable"][lith] = fit_scaling_exponent(sub["h_m"], sub["D_m"], sub["Br"], n_boot=nb, seed=seed)
         except ValueError as exc:
             out["scaling_variable"][lith] = {"ok": False, "reason": str(exc)}
+        if "size_factor" in sub:
+            out["scaling_variable"][lith]["kappa_size_law"] = size_law_kappa(sub["D_m"], sub["size_factor"])
         out["weibull_linearised"][lith] = F.try_fit(F.fit_weibull_linearised, sub["Br"], n_boot=nb, seed=seed)
         out["weibull_mle"][lith] = F.try_fit(F.fit_weibull_mle, sub["Br"], n_boot=nb, seed=seed)
         wl = out["weibull_linearised"][lith]

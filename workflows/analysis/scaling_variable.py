@@ -12,6 +12,13 @@ is the percentile bootstrap over runs (the resample's fit, as every fit of fits.
 verdict says which of -1 and 0 the interval holds. Beside it, the same law with kappa fixed at
 -1 and at 0 and their R^2, so the reader sees how much better one scaling explains the runs.
 
+What the model itself predicts (:func:`size_law_kappa`): Pb depends on the specific energy only
+through g(d) E (breakage_plugin/size_law.py: S g(d) (E - Emin,ref / g(d)) for ``tavares``), and a
+block's loading work per unit mass at a given h does not depend on D on a bed scaled with D
+(geometric similarity; measured on the quick study's unbroken pairs). Then Br follows h g(D), and
+kappa is the log-slope of g over the study's block sizes: about 0 where the law's d0 is far below
+D, up to phi where it is far above.
+
 >>> import numpy as np
 >>> h = np.repeat([2.0, 6.0, 20.0, 60.0, 200.0], 4); D = np.tile([0.5, 1.0, 2.0, 4.0], 5)
 >>> r = fit_scaling_exponent(h, D, 0.5 * (1 - np.exp(-0.05 * h / D)), n_boot=50)
@@ -28,7 +35,7 @@ from scipy.optimize import curve_fit
 
 from .fits import _bootstrap, _percentile_ci, _r2
 
-__all__ = ["fit_scaling_exponent", "saturation_hd", "KAPPA_BOUNDS"]
+__all__ = ["fit_scaling_exponent", "saturation_hd", "size_law_kappa", "KAPPA_BOUNDS"]
 
 #: range kappa is searched in (a larger |kappa| makes D dominate h by decades)
 KAPPA_BOUNDS = (-4.0, 4.0)
@@ -98,3 +105,17 @@ def fit_scaling_exponent(h_m, D_m, br, n_boot: int = 500, seed: int = 0) -> dict
             "r2": _r2(y, saturation_hd((h, D), *best)), "fixed": fixed, "interval_holds": holds,
             "verdict": verdict,
             "interval_method": f"bootstrap over runs: {n_boot} resamples, percentile; {n_ok} refits succeeded"}
+
+
+def size_law_kappa(D_m, size_factor) -> float:
+    """The kappa the size law predicts: the least-squares slope of ln g(D) against ln D over the runs'
+    block sizes (module docstring); NaN with fewer than two sizes or no finite g.
+
+    >>> round(size_law_kappa([0.5, 1.0], [1 / (1 + 0.475 / 0.5), 1 / (1 + 0.475 / 1.0)]), 3)   # tavares, d0 0.475 m
+    0.403
+    """
+    D, g = (np.asarray(v, dtype=float).ravel() for v in (D_m, size_factor))
+    ok = np.isfinite(D) & np.isfinite(g) & (D > 0) & (g > 0)
+    if np.unique(D[ok]).size < 2:
+        return math.nan
+    return float(np.polyfit(np.log(D[ok]), np.log(g[ok]), 1)[0])

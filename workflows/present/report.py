@@ -235,14 +235,21 @@ def scaling_variable_lines(fits: dict) -> list[str]:
         return []
     lines = ["### Does Br follow l = h/D or h?", "",
              "Br = a (1 − exp(−b h D^κ)) with κ free: κ = −1 is l = h/D, κ = 0 is h alone (95 % bootstrap "
-             "interval over runs); R² of the free fit and of κ held at −1 and 0.", "",
-             "| lithology | n | κ [95 %] | R² free / l / h | Br ... |", "|---|---|---|---|---|"]
+             "interval over runs); R² of the free fit and of κ held at −1 and 0. κ of the size law: what the "
+             "model predicts, the log-slope of the size law's g(D) over the runs' block sizes (Pb depends on g(D) E, "
+             "and E at a given h does not depend on D on a bed scaled with D; workflows/analysis/scaling_variable.py).", "",
+             "| lithology | n | κ [95 %] | κ of the size law | R² free / l / h | Br ... |", "|---|---|---|---|---|---|"]
     for lith, r in rows.items():
+        ks = r.get("kappa_size_law")
+        ks = math.nan if ks is None else float(ks)     # fits.json writes NaN as null
+        ks_txt = "–" if not math.isfinite(ks) else f"{ks:.2f}"
         if not r.get("ok"):
-            lines.append(f"| {lith} | – | not determined: {r.get('reason')} | | |")
+            lines.append(f"| {lith} | – | not determined: {r.get('reason')} | {ks_txt} | | |")
             continue
         k, (lo, hi) = r["kappa"]["value"], r["kappa"]["ci95"]
-        lines.append(f"| {lith} | {r['n']} | {k:.2f} [{lo:.2f}, {hi:.2f}] | {r['r2']:.3f} / "
+        if math.isfinite(ks):
+            ks_txt += " (inside)" if lo <= ks <= hi else " (outside)"
+        lines.append(f"| {lith} | {r['n']} | {k:.2f} [{lo:.2f}, {hi:.2f}] | {ks_txt} | {r['r2']:.3f} / "
                      f"{r['fixed']['l']['r2']:.3f} / {r['fixed']['h']['r2']:.3f} | {_VERDICT[r['verdict']]} |")
     return lines + [""]
 
