@@ -1,7 +1,6 @@
 """Output writers of a LIGGGHTS run: the same files and columns as the YADE scenes (docs/engines.md).
 
-* ``fragments.csv``: one row per rock body, columns :data:`FRAGMENT_COLUMNS` (those of
-  yade_scripts/outputs.py).
+* ``fragments.csv``: one row per rock body, the columns of yade_scripts/fragment_table.py.
 * ``energy.csv``: one row per record, the columns of yade_scripts/outputs.py's EnergyRecorder;
   ``dashpot_dissipated_j`` and ``poly_friction_dissipated_j`` are YADE's own accumulators and are
   written as nan here (LIGGGHTS' Hertz dashpot is not tracked).
@@ -26,9 +25,8 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from yade_scripts import vtk_xml
+from yade_scripts.fragment_table import FRAGMENT_COLUMNS, fragment_row
 
-FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m",
-                    "x_m", "y_m", "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s")
 ENERGY_COLUMNS = ("step", "time_s", "ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j",
                   "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "poly_friction_dissipated_j",
                   "n_rock", "v_rock_max_m_per_s")
@@ -57,16 +55,27 @@ def _fmt(x):
     return x if isinstance(x, int) else repr(float(x))
 
 
-def write_fragments_csv(path: str, registry, state) -> int:
-    """fragments.csv of the rock bodies (sorted by id), position and velocity of their centroids."""
+def write_fragments_csv(path: str, registry, state, origin_xy=None, rest_speed_m_per_s=None, touching=(),
+                        half_extent_m=None) -> int:
+    """fragments.csv of the rock bodies (sorted by id; yade_scripts/fragment_table.py's columns). ``state``:
+    "left_domain" beyond the bed's half extent ``half_extent_m`` (the LIGGGHTS rockfall has no ground
+    beyond its bed), else "rest" when touching something (``touching``: body ids) and slower than
+    ``rest_speed_m_per_s`` (fastest material point, |v| + |w| d_eq / 2, as in YADE), else "moving";
+    ``travel_m`` from the block's first contact point ``origin_xy``."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(FRAGMENT_COLUMNS)
+    touching = set(touching)
     for info in registry.infos():
         r = state.row(info.body_id)
-        x, v = state["x"][r], state["v"][r]
-        w.writerow([info.body_id, info.parent_id, info.generation, repr(info.volume_m3), repr(info.mass_kg),
-                    repr(info.d_eq_m)] + [repr(float(c)) for c in x] + [repr(float(c)) for c in v])
+        x, v, om = state["x"][r], state["v"][r], state["w"][r]
+        if half_extent_m is not None and (abs(float(x[0])) > half_extent_m or abs(float(x[1])) > half_extent_m):
+            where = "left_domain"
+        else:
+            fast = float(np.linalg.norm(v)) + float(np.linalg.norm(om)) * 0.5 * info.d_eq_m
+            slow = fast < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast == 0.0
+            where = "rest" if slow and info.body_id in touching else "moving"
+        w.writerow(fragment_row(info, [float(c) for c in x], [float(c) for c in v], where, origin_xy))
     write_text_atomic(path, buf.getvalue())
     return len(registry)
 

@@ -108,7 +108,7 @@ class Rockfall:
         self.ke0 = sc.rock_energy()[0]
         self.half = params["bed"]["extent_m"] / 2.0
         self.summary = {"ke_rock_initial_j": self.ke0, "ke_rock_final_j": None, "block_descent_m": 0.0,
-                        "first_contact_time_s": None, "end_reason": None, "end_criterion": self.end.criterion,
+                        "first_contact_time_s": None, "first_contact_xyz_m": None, "end_reason": None, "end_criterion": self.end.criterion,
                         "end_time_s": None}
 
     def _after_replacement(self):
@@ -164,6 +164,7 @@ class Rockfall:
         ke = sum(b[3] for b in bodies)
         self.summary["ke_rock_final_j"] = ke
         self.summary["first_contact_time_s"] = sc.first_contact_time_s
+        self.summary["first_contact_xyz_m"] = sc.first_contact_xyz_m
         if self.rock_id in sc.registry:
             self.summary["block_descent_m"] = self.z0 - float(sc.state["x"][sc.state.row(self.rock_id)][2])
         else:
@@ -207,7 +208,10 @@ class Rockfall:
             sc.read()      # a breakage made at the end inserted its fragments
         self.write_frame()
         if self.rank0:
-            write_fragments_csv("fragments.csv", sc.registry, sc.state)
+            write_fragments_csv("fragments.csv", sc.registry, sc.state, origin_xy=sc.first_contact_xyz_m,
+                                rest_speed_m_per_s=(self.params.get("end") or {}).get("rest_speed_m_per_s"),
+                                touching=(int(b) for b in (sc.contacts.body if sc.contacts is not None else ())),
+                                half_extent_m=self.half)
             self.recorder.write("energy.csv")
         reason = self.summary["end_reason"]
         cut = self.end.cut(reason)

@@ -106,6 +106,7 @@ class Scene:
         self.contacts = None
         self.touched = False
         self.first_contact_time_s = None
+        self.first_contact_xyz_m = None     # the mean of the contact points at the first sample that finds any
         self._last_sample_time = 0.0
 
     # ------------------------------------------------------------------ time step
@@ -211,6 +212,7 @@ class Scene:
         if len(self.contacts.key) and not self.touched:
             self.touched = True
             self.first_contact_time_s = self.time_s
+            self.first_contact_xyz_m = [float(c) for c in np.asarray(self.contacts.point, dtype=float).mean(axis=0)]
         if self.breakage is not None:
             interval = self.time_s - self._last_sample_time
             self._last_sample_time = self.time_s

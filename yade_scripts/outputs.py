@@ -24,15 +24,7 @@ from yade.wrapper import Polyhedra, Sphere
 
 from . import vtk_xml
 from .bulk import Coordinates
-
-FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_eq_m",
-                    "x_m", "y_m", "z_m", "vx_m_per_s", "vy_m_per_s", "vz_m_per_s", "speed_m_per_s",
-                    "state", "travel_m", "exit_time_s", "exit_x_m", "exit_y_m", "exit_z_m", "exit_speed_m_per_s")
-#: a body's ``state`` at the end: "rest" (touching something, slower than the run's rest speed),
-#: "moving" (a cut run), "run_out" (it left the bed and ran out as a lumped mass: x, y, z where it
-#: came to rest, velocity zero, exit_* where and how fast it left the bed, yade_scripts/ground.py),
-#: or "left_domain" (run_out "dem": parked where it left the domain, with the velocity it had)
-FRAGMENT_STATES = ("rest", "moving", "run_out", "left_domain")
+from .fragment_table import FRAGMENT_COLUMNS, FRAGMENT_STATES, fragment_row  # noqa: F401 (the table's columns, states)
 
 
 def write_text_atomic(path: str, text: str) -> None:
@@ -96,10 +88,7 @@ def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None
             fast = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
             slow = fast < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast == 0.0
             state, t_exit = ("rest" if slow and _touching(O, registry, info.body_id) else "moving"), ""
-        travel = repr(math.hypot(pos[0] - origin_xy[0], pos[1] - origin_xy[1])) if origin_xy is not None else ""
-        w.writerow([info.body_id, info.parent_id, info.generation, repr(info.volume_m3), repr(info.mass_kg),
-                    repr(info.d_eq_m)] + [repr(float(x)) for x in pos] + [repr(float(x)) for x in vel]
-                   + [repr(math.sqrt(sum(x * x for x in vel))), state, travel, t_exit] + exit_cols)
+        w.writerow(fragment_row(info, pos, vel, state, origin_xy, t_exit, exit_cols))
     write_text_atomic(path, buf.getvalue())
     return len(registry)
 

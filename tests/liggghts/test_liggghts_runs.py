@@ -48,6 +48,12 @@ def test_breaking_run_keeps_mass_and_never_adds_energy(tmp_path):
     vtk = read_fragments(res.run_dir / "vtk" / "rocks.pvd")    # the last VTK frame: the same bodies
     assert sorted(vtk["id"]) == sorted(frag["id"])
     assert np.allclose(sorted(vtk["volume_m3"]), sorted(frag["volume_m3"]), rtol=1e-12)
+    # fragments.csv as the YADE scenes write it: each piece's state and its travel from the first contact
+    from yade_scripts.fragment_table import FRAGMENT_COLUMNS, FRAGMENT_STATES
+    assert tuple(frag.columns) == FRAGMENT_COLUMNS and set(frag["state"]) <= set(FRAGMENT_STATES)
+    x0, y0, _ = done["summary"]["first_contact_xyz_m"]
+    assert np.allclose(frag["travel_m"], np.hypot(frag["x_m"] - x0, frag["y_m"] - y0), rtol=1e-12)
+    assert (frag.loc[frag["state"] != "left_domain", ["x_m", "y_m"]].abs() <= 1.0).all().all()   # inside the 2 m bed
 
 
 def test_families_are_refined_once_their_stressing_is_over_as_in_yade(tmp_path):
