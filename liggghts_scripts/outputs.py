@@ -25,7 +25,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from yade_scripts import vtk_xml
-from yade_scripts.fragment_table import FRAGMENT_COLUMNS, fragment_row
+from yade_scripts.fragment_table import FRAGMENT_COLUMNS, fragment_row, rest_or_moving
 
 ENERGY_COLUMNS = ("step", "time_s", "ke_rock_j", "ke_impactor_j", "ke_bed_j", "pe_rock_j", "pe_impactor_j",
                   "pe_bed_j", "elastic_rock_contacts_j", "dashpot_dissipated_j", "poly_friction_dissipated_j",
@@ -73,8 +73,7 @@ def write_fragments_csv(path: str, registry, state, origin_xy=None, rest_speed_m
             where = "left_domain"
         else:
             fast = float(np.linalg.norm(v)) + float(np.linalg.norm(om)) * 0.5 * info.d_eq_m
-            slow = fast < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast == 0.0
-            where = "rest" if slow and info.body_id in touching else "moving"
+            where = rest_or_moving(fast, info.body_id in touching, rest_speed_m_per_s)
         w.writerow(fragment_row(info, [float(c) for c in x], [float(c) for c in v], where, origin_xy))
     write_text_atomic(path, buf.getvalue())
     return len(registry)

@@ -24,7 +24,7 @@ from yade.wrapper import Polyhedra, Sphere
 
 from . import vtk_xml
 from .bulk import Coordinates
-from .fragment_table import FRAGMENT_COLUMNS, FRAGMENT_STATES, fragment_row  # noqa: F401 (the table's columns, states)
+from .fragment_table import FRAGMENT_COLUMNS, FRAGMENT_STATES, fragment_row, rest_or_moving  # noqa: F401 (the table's columns, states)
 
 
 def write_text_atomic(path: str, text: str) -> None:
@@ -86,8 +86,8 @@ def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None
             pos = tuple(float(s.pos[k]) for k in range(3))
             vel = tuple(float(s.vel[k]) for k in range(3))
             fast = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
-            slow = fast < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast == 0.0
-            state, t_exit = ("rest" if slow and _touching(O, registry, info.body_id) else "moving"), ""
+            state = rest_or_moving(fast, _touching(O, registry, info.body_id), rest_speed_m_per_s)
+            t_exit = ""
         w.writerow(fragment_row(info, pos, vel, state, origin_xy, t_exit, exit_cols))
     write_text_atomic(path, buf.getvalue())
     return len(registry)
