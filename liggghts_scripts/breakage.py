@@ -268,13 +268,15 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
                                    pid, info.generation, potential_kept=potential_kept)
                 fines_kinetic_j = 0.5 * rep.fines_mass_kg * float(np.dot(state["v"][r], state["v"][r]))
                 fines_potential_j = rep.fines_potential_j(g, float(state["x"][r][2]))
-                lift_j = (math.fsum(instant_energy_j(b, g)[1] for b in rep.bodies) + fines_potential_j
+                energies = [instant_energy_j(b, g) for b in rep.bodies]
+                lift_j = (math.fsum(e[1] for e in energies) + fines_potential_j
                           - row["parent_potential_j"] + fines_kinetic_j - row["parent_kinetic_j"])
                 if not lift_j > 0.0:
                     break
             self.n_potential_kept += int(rep.potential_kept)
             energy_fix_j, velocity_scale = never_add_energy(
-                rep, row["parent_kinetic_j"] + row["parent_potential_j"], fines_kinetic_j + fines_potential_j, g)
+                rep, row["parent_kinetic_j"] + row["parent_potential_j"], fines_kinetic_j + fines_potential_j, g,
+                energies=energies)
             row.update(event=len(self.ledger.ledger) + len(per_row), n_fragments=len(rep.bodies),
                        fragments_mass_kg=math.fsum(rep.fragment_masses_kg), fines_mass_kg=rep.fines_mass_kg,
                        fines_lump_mass_kg=rep.fines_lump_mass_kg, crushed_mass_kg=rep.crushed_mass_kg,

@@ -178,10 +178,12 @@ def instant_energy_j(body: NewBody, g: float) -> tuple[float, float]:
     return 0.5 * body.mass_kg * float(v @ v) + 0.5 * float(w @ inertia @ w), body.mass_kg * g * float(c[2])
 
 
-def never_add_energy(rep: Replacement, parent_mechanical_j: float, fines_mechanical_j: float, g: float) -> tuple:
+def never_add_energy(rep: Replacement, parent_mechanical_j: float, fines_mechanical_j: float, g: float,
+                     energies=None) -> tuple:
     """Scale the fragments' velocities and spins of ``rep`` by one factor so that fragments + fines hold
     no more kinetic + potential energy than the parent (``parent_mechanical_j``) did; returns
-    (energy taken (J), the factor). Nothing changes when they hold no more.
+    (energy taken (J), the factor). Nothing changes when they hold no more. ``energies``: the
+    fragments' :func:`instant_energy_j`, where the caller has them already (the lift check).
 
     >>> cube = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
     >>> r = Replacement(bodies=[NewBody(vertices_m=cube, mass_kg=2.0, velocity=(2.0, 0.0, 0.0), omega=(0.0, 0.0, 0.0))])
@@ -189,7 +191,7 @@ def never_add_energy(rep: Replacement, parent_mechanical_j: float, fines_mechani
     >>> round(take, 12), round(factor ** 2, 12), r.bodies[0].velocity     # 4 J of kinetic energy against 3 J
     (1.0, 0.75, (1.7320508075688772, 0.0, 0.0))
     """
-    energies = [instant_energy_j(b, g) for b in rep.bodies]
+    energies = energies if energies is not None else [instant_energy_j(b, g) for b in rep.bodies]
     ke = math.fsum(e[0] for e in energies)
     excess = ke + math.fsum(e[1] for e in energies) + fines_mechanical_j - parent_mechanical_j
     if not (excess > 0.0 and ke > 0.0):
