@@ -210,7 +210,8 @@ class Rockfall:
         if self.rank0:
             write_fragments_csv("fragments.csv", sc.registry, sc.state, origin_xy=sc.first_contact_xyz_m,
                                 rest_speed_m_per_s=(self.params.get("end") or {}).get("rest_speed_m_per_s"),
-                                touching=(int(b) for b in (sc.contacts.body if sc.contacts is not None else ())),
+                                touching=[int(b) for b in (sc.contacts.body if sc.contacts is not None else ())]
+                                + sorted(self.end.rested or ()),   # rest_rule "window": judged at rest by it
                                 half_extent_m=self.half)
             self.recorder.write("energy.csv")
         reason = self.summary["end_reason"]

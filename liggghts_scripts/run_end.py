@@ -6,7 +6,8 @@
   ``checks`` consecutive checks (yade_scripts/run_end.py says how "cannot break" is judged; the same
   rule on the same callback quantities, from :mod:`liggghts_scripts.breakage`).
 * ``"rest"`` (and any other name of a physical end): every rock body at rest (touching something
-  and slower than ``rest_speed_m_per_s`` at its fastest point) or out of the domain, for ``checks``
+  and slower than ``rest_speed_m_per_s`` at its fastest point; under ``rest_rule`` "window", slower
+  than it for 2 v_rest / g, yade_scripts/run_end.py ``RestRule``) or out of the domain, for ``checks``
   consecutive checks.
 
 Under a physical criterion a run stopped by the time guard ``max_time_s`` is "cut": its
@@ -15,6 +16,8 @@ completion record says ``"cut": true`` (docs/engines.md).
 from __future__ import annotations
 
 import numpy as np
+
+from yade_scripts.run_end import RestRule   # pure Python: the same rest rule in both engines
 
 PHYSICAL_CRITERIA_DEFAULT = "rest"
 
@@ -28,6 +31,9 @@ class EndCheck:
         self.criterion = end.get("criterion", "max_time")
         self.rest_speed = float(end.get("rest_speed_m_per_s", 0.0))
         self.checks_needed = int(end.get("checks", 2))
+        self.rule = RestRule(end)
+        self.rested = None if self.rule.rule == "contact" else set()   # "window": the ids at rest at the last check
+        self.now_s = 0.0
         self.energy_factor = float(end.get("energy_factor", 3.0))
         self.peak_fraction = float(end.get("peak_fraction", 0.5))
         self.g = float(params.get("gravity_m_per_s2", 9.81))
@@ -44,7 +50,7 @@ class EndCheck:
         speed = float(np.linalg.norm(state["v"][r]) + np.linalg.norm(state["w"][r]) * 0.5 * info.d_eq_m)
         if outside:
             return "left_domain"
-        if touching and speed < self.rest_speed:
+        if self.rule.at_rest((bid, info.mass_kg), speed < self.rest_speed, lambda: touching, self.now_s):
             return "at_rest"
         if self.criterion != "impact_over":
             return "active"
@@ -70,8 +76,15 @@ class EndCheck:
                 self.streak = 0
             else:
                 counts = {"at_rest": 0, "cannot_break": 0, "separating": 0, "left_domain": 0, "active": 0}
+                self.now_s, bodies, rested = float(time_s), list(bodies), set()
                 for args in bodies:
-                    counts[self._body_done(*args)] += 1
+                    done = self._body_done(*args)
+                    counts[done] += 1
+                    if done == "at_rest":
+                        rested.add(args[0])
+                self.rule.keep_only((args[0], args[1].mass_kg) for args in bodies)
+                if self.rested is not None:
+                    self.rested = rested
                 self.last = counts
                 self.streak = self.streak + 1 if counts["active"] == 0 else 0
                 if self.streak >= self.checks_needed:

@@ -56,14 +56,16 @@ def _touching(O, registry, bid) -> bool:
     return any(i.isReal for cid in registry.contact_ids(bid) for i in O.bodies[cid].intrs())
 
 
-def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None, rest_speed_m_per_s=None) -> int:
+def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None, rest_speed_m_per_s=None,
+                        rested=None) -> int:
     """Write fragments.csv (one row per rock body, sorted by id); returns the number of rows.
 
     ``parked``: body id -> its exit record (yade_scripts/ground.py) for the bodies that left the
     domain: their row gives the exit position and velocity. ``origin_xy``: the block's first
     contact point; ``travel_m`` is the horizontal distance from it (empty without it).
     ``rest_speed_m_per_s``: the run's rest speed (without it, every body in the domain is "moving"
-    unless its speed is 0)."""
+    unless its speed is 0). ``rested``: the ids the run's rest rule judged at rest at its last check
+    (rest_rule "window", yade_scripts/run_end.py): "rest" whether or not they touch anything now."""
     O = O or yade.O
     parked = parked or {}
     buf = io.StringIO()
@@ -86,7 +88,8 @@ def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None
             pos = tuple(float(s.pos[k]) for k in range(3))
             vel = tuple(float(s.vel[k]) for k in range(3))
             fast = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
-            state = rest_or_moving(fast, _touching(O, registry, info.body_id), rest_speed_m_per_s)
+            state = ("rest" if rested is not None and info.body_id in rested
+                     else rest_or_moving(fast, _touching(O, registry, info.body_id), rest_speed_m_per_s))
             t_exit = ""
         w.writerow(fragment_row(info, pos, vel, state, origin_xy, t_exit, exit_cols))
     write_text_atomic(path, buf.getvalue())

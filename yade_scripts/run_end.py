@@ -8,6 +8,10 @@ yade_scripts/ground.py). A run still going at ``max_time_s`` is stopped there an
 **cut** (completed.json ``cut: true``; the host's run.json status ``"cut"``): its outputs are
 complete, but it did not end by physics, and no published result rests on it.
 
+How one body is judged at rest, ``params["end"]["rest_rule"]`` (:class:`RestRule`): ``"contact"`` (the
+default; touching something at the check, as above) or ``"window"`` (slower than the rest speed at every
+check for 2 v_rest / g, the longest a body in free flight can stay that slow; contact not asked).
+
 ``"max_time"``: the run goes on to ``max_time_s`` (or rest of all rock kinetic energy), which
 then is its intended end (not cut).
 
@@ -59,6 +63,70 @@ from __future__ import annotations
 
 CRITERIA = ("rest", "impact_over", "max_time", "first_impact")
 DEFAULT_CRITERION = "rest"
+#: how "at rest" is judged for one body (``params["end"]["rest_rule"]``, :class:`RestRule`)
+REST_RULES = ("contact", "window")
+DEFAULT_REST_RULE = "contact"
+
+
+def rest_window_s(rest_speed_m_per_s: float, g_m_per_s2: float) -> float:
+    """2 v_rest / g: the longest time a body in free flight stays slower than v_rest (its velocity
+    changes by g t; from -v_rest to +v_rest along the vertical takes 2 v_rest / g).
+
+    >>> round(rest_window_s(0.1 * (9.81 * 0.5) ** 0.5, 9.81), 4)   # the quick study's D 0.5 m
+    0.0452
+    """
+    return 2.0 * float(rest_speed_m_per_s) / max(float(g_m_per_s2), 1e-3)
+
+
+class RestRule:
+    """Whether one rock body is at rest at a check (pure Python, both engines).
+
+    ``"contact"``: slower than v_rest at its fastest point and touching something *at this check*.
+    ``"window"``: slower than v_rest at every check for at least ``rest_window_s`` (2 v_rest / g,
+    :func:`rest_window_s`), in contact or not. A body in free flight cannot do that (its speed
+    leaves the band within the window), so it has been supported; a body that rattles at a few
+    mm/s on a pile of pieces, in and out of contact from one check to the next, is at rest by it,
+    where "contact" needs every such body touching at the same checks (measured in a quick-study
+    run, ls_sandstone D 0.5 m h 60 m seed 2 at 0.61-0.64 s: 15 to 31 of its 81 pieces slower than
+    v_rest but touching nothing at a check, docs/scenes.md "Run end").
+
+    A body thrown up at 0.2 m/s (v_rest 0.2 m/s), checked every 5 ms through its flight, is never at
+    rest by the window (it is slow at every check from its launch to the apex and after); a body on
+    a pile that touches nothing from 20 ms on but stays slow is at rest once the window has passed,
+    where "contact" loses it:
+
+    >>> end = {"rest_rule": "window", "rest_window_s": rest_window_s(0.2, 9.81)}
+    >>> r, times = RestRule(end), [0.005 * k for k in range(1, 12)]
+    >>> any(r.at_rest("flight", abs(0.2 - 9.81 * t) < 0.2, lambda: False, t) for t in times)
+    False
+    >>> [r.at_rest("pile", True, lambda: t < 0.02, t) for t in times][-4:]
+    [False, False, True, True]
+    >>> c = RestRule({})
+    >>> [c.at_rest("pile", True, lambda: t < 0.02, t) for t in times][-4:]
+    [False, False, False, False]
+    """
+
+    def __init__(self, end: dict):
+        self.rule = end.get("rest_rule", DEFAULT_REST_RULE)
+        if self.rule not in REST_RULES:
+            raise ValueError(f"rest_rule must be one of {REST_RULES}, got {self.rule!r}")
+        self.window_s = float(end.get("rest_window_s", 0.0))
+        self._since = {}
+
+    def at_rest(self, key, slow: bool, touching, now_s: float) -> bool:
+        """``key``: the body (an id with anything that tells a new body under a reused id apart);
+        ``touching``: a callable, asked only by the "contact" rule (it is the costly part)."""
+        if self.rule == "contact":
+            return bool(slow) and bool(touching())
+        if not slow:
+            self._since.pop(key, None)
+            return False
+        return now_s - self._since.setdefault(key, now_s) >= self.window_s
+
+    def keep_only(self, keys) -> None:
+        """Forget the bodies that are gone (replaced, or handed on)."""
+        keys = set(keys)
+        self._since = {k: t for k, t in self._since.items() if k in keys}
 
 
 def fastest_point_speed_m_per_s(state, d_eq_m: float) -> float:
@@ -78,6 +146,8 @@ class AllAtRest:
         self.keeper = keeper
         self.rest_speed_m_per_s = float(end["rest_speed_m_per_s"])
         self.checks_needed = int(end.get("checks", 2))
+        self.rule = RestRule(end)
+        self.rested = None if self.rule.rule == "contact" else set()   # "window": the ids at rest at the last check
         self.streak = 0
         self.last = {}
 
@@ -89,13 +159,22 @@ class AllAtRest:
             self.streak = 0
             return False
         counts = {"at_rest": 0, "left_domain": 0, "moving": 0}
+        now_s, keys, rested = self.O.time, [], set()
         for bid in self.registry.ids():
             if self.keeper is not None and self.keeper.is_parked(bid):
                 counts["left_domain"] += 1
                 continue
             s = self.O.bodies[bid].state
             slow = fastest_point_speed_m_per_s(s, self.registry[bid].d_eq_m) < self.rest_speed_m_per_s
-            counts["at_rest" if slow and self._touching(bid) else "moving"] += 1
+            key = (bid, s.mass)
+            keys.append(key)
+            rest = self.rule.at_rest(key, slow, lambda: self._touching(bid), now_s)
+            counts["at_rest" if rest else "moving"] += 1
+            if rest and self.rested is not None:
+                rested.add(bid)
+        self.rule.keep_only(keys)
+        if self.rested is not None:
+            self.rested = rested
         self.last = counts
         self.streak = self.streak + 1 if counts["moving"] == 0 else 0
         return self.streak >= self.checks_needed

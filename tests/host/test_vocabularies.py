@@ -25,6 +25,7 @@ TIES = {
     "FRAGMENT_RELEASES": ("yade_scripts/breakage/replace.py", "FRAGMENT_RELEASES"),
     "DRAW_MODES": ("yade_scripts/draws.py", "DRAW_MODES"),
     "END_CRITERIA": ("yade_scripts/run_end.py", "CRITERIA"),
+    "REST_RULES": ("yade_scripts/run_end.py", "REST_RULES"),
     "OVERLAP_SPEEDS": ("yade_scripts/timestep.py", "OVERLAP_SPEEDS"),
 }
 

@@ -18,7 +18,7 @@ from .. import bounds
 from ..kind import Option, SceneKind, ScriptParts, format_length, register
 from ..fidelity import DEFAULT_FIDELITY as _F
 from ..fidelity import base_grain_factor
-from ..spec_base import COMMON_FIDELITY, END_CRITERIA, RUN_OUTS, SceneSpec, check_choice, check_number
+from ..spec_base import COMMON_FIDELITY, END_CRITERIA, REST_RULES, RUN_OUTS, SceneSpec, check_choice, check_number
 
 NAME = "rockfall"
 
@@ -80,6 +80,7 @@ class RockfallSpec(SceneSpec):
     end_criterion: str = _F.end_criterion
     end_rest_speed_fraction: float = _F.end_rest_speed_fraction   # at rest: in contact and slower than this x sqrt(g D) (run_end.py)
     end_checks: int = 5                    # consecutive monitor checks (record periods) that must agree
+    end_rest_rule: str = "contact"         # one body at rest: "contact" (touching at the check) or "window" (slow for 2 v_rest / g; run_end.py)
     end_energy_factor: float = 3.0         # margin on the run's largest event-energy / (v^2/2) ratio
     end_peak_fraction: float = 0.5         # a body's loading has peaked once its last event is <= this x its largest
     # -- the rockfall's own defaults of shared fidelity knobs, measured against the polyhedral
@@ -132,6 +133,7 @@ class RockfallSpec(SceneSpec):
         check_choice("end_criterion", self.end_criterion, END_CRITERIA)
         check_number("end_rest_speed_fraction", self.end_rest_speed_fraction, lo=0, hi=1.0, lo_open=True)
         bounds.check_count("end_checks", self.end_checks)
+        check_choice("end_rest_rule", self.end_rest_rule, REST_RULES)
         check_number("end_energy_factor", self.end_energy_factor, lo=1.0, hi=1e6)
         check_number("end_peak_fraction", self.end_peak_fraction, lo=0, hi=1.0, lo_open=True)
         return self
@@ -199,6 +201,11 @@ class RockfallSpec(SceneSpec):
         (at 0.1, sliding with friction 0.4 stops within about 1 % of D)."""
         return float(self.end_rest_speed_fraction) * math.sqrt(max(self.gravity_m_per_s2, 1e-3) * self.block_size_m)
 
+    def rest_window_s(self) -> float:
+        """Under ``end_rest_rule`` "window": 2 v_rest / g, the longest a body in free flight stays slower
+        than v_rest (yade_scripts/run_end.py ``rest_window_s``)."""
+        return 2.0 * self.rest_speed_m_per_s() / max(self.gravity_m_per_s2, 1e-3)
+
     def default_max_time_s(self) -> float:
         """The time guard under the "rest" end (a run it stops is cut): 10 sqrt(D / g), the time pieces
         take to settle in the bed, plus 2 v / g, the longest flight of a piece thrown up at the impact
@@ -225,7 +232,10 @@ class RockfallSpec(SceneSpec):
             "end": {"criterion": self.end_criterion, "rest_speed_fraction": float(self.end_rest_speed_fraction),
                     "rest_speed_m_per_s": self.rest_speed_m_per_s(),
                     "checks": int(self.end_checks), "energy_factor": float(self.end_energy_factor),
-                    "peak_fraction": float(self.end_peak_fraction)},
+                    "peak_fraction": float(self.end_peak_fraction),
+                    # only where it departs from the default, so the default runs' params (and names) stay as they were
+                    **({"rest_rule": self.end_rest_rule, "rest_window_s": self.rest_window_s()}
+                       if self.end_rest_rule != REST_RULES[0] else {})},
             "fidelity": {"bed_size_ratio": float(self.bed_size_ratio),
                          "bed_extent_factor": float(self.bed_extent_factor),
                          "bed_depth_factor": float(self.bed_depth_factor),
@@ -264,8 +274,11 @@ def script(params: dict) -> ScriptParts:
                      f"{', breakage' if brk else ''})  # the bed asleep while nothing is near it; flights at a large step\n")
     if brk:
         after_monitor += "    breakage.keeper = keeper  # a body handed on is no family member to refine\n"
+    rested = ("                                rested=getattr(monitor.test, 'rested', None),  # the bodies the rest rule judged at rest\n"
+              if params["end"].get("rest_rule", REST_RULES[0]) != REST_RULES[0] else "")
     outputs = ('    outputs.write_fragments_csv("fragments.csv", registry, parked=keeper.parked,\n'
                '                                origin_xy=monitor.summary["first_contact_xyz_m"],\n'
+               f"{rested}"
                '                                rest_speed_m_per_s=params["end"]["rest_speed_m_per_s"])\n'
                "    recorder.record()  # the final state, for the energy budget\n"
                f"    monitor.summary.update(energy_budget=outputs.energy_budget(recorder, keeper.parked, "
