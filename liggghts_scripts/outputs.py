@@ -56,12 +56,13 @@ def _fmt(x):
 
 
 def write_fragments_csv(path: str, registry, state, origin_xy=None, rest_speed_m_per_s=None, touching=(),
-                        half_extent_m=None) -> int:
+                        half_extent_m=None, rested=None) -> int:
     """fragments.csv of the rock bodies (sorted by id; yade_scripts/fragment_table.py's columns). ``state``:
     "left_domain" beyond the bed's half extent ``half_extent_m`` (the LIGGGHTS rockfall has no ground
     beyond its bed), else "rest" when touching something (``touching``: body ids) and slower than
     ``rest_speed_m_per_s`` (fastest material point, |v| + |w| d_eq / 2, as in YADE), else "moving";
-    ``travel_m`` from the block's first contact point ``origin_xy``."""
+    ``travel_m`` from the block's first contact point ``origin_xy``; ``rested``: the ids the run's rest
+    rule "window" judged at rest at its last check ("rest" if slow, touching or not; as in YADE)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(FRAGMENT_COLUMNS)
@@ -73,7 +74,8 @@ def write_fragments_csv(path: str, registry, state, origin_xy=None, rest_speed_m
             where = "left_domain"
         else:
             fast = float(np.linalg.norm(v)) + float(np.linalg.norm(om)) * 0.5 * info.d_eq_m
-            where = rest_or_moving(fast, info.body_id in touching, rest_speed_m_per_s)
+            where = rest_or_moving(fast, info.body_id in touching, rest_speed_m_per_s,
+                                   judged_at_rest=info.body_id in (rested or ()))
         w.writerow(fragment_row(info, [float(c) for c in x], [float(c) for c in v], where, origin_xy))
     write_text_atomic(path, buf.getvalue())
     return len(registry)

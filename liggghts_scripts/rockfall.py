@@ -210,9 +210,8 @@ class Rockfall:
         if self.rank0:
             write_fragments_csv("fragments.csv", sc.registry, sc.state, origin_xy=sc.first_contact_xyz_m,
                                 rest_speed_m_per_s=(self.params.get("end") or {}).get("rest_speed_m_per_s"),
-                                touching=[int(b) for b in (sc.contacts.body if sc.contacts is not None else ())]
-                                + sorted(self.end.rested or ()),   # rest_rule "window": judged at rest by it
-                                half_extent_m=self.half)
+                                touching=(int(b) for b in (sc.contacts.body if sc.contacts is not None else ())),
+                                half_extent_m=self.half, rested=self.end.rested)
             self.recorder.write("energy.csv")
         reason = self.summary["end_reason"]
         cut = self.end.cut(reason)

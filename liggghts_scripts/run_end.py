@@ -32,8 +32,6 @@ class EndCheck:
         self.rest_speed = float(end.get("rest_speed_m_per_s", 0.0))
         self.checks_needed = int(end.get("checks", 2))
         self.rule = RestRule(end)
-        self.rested = None if self.rule.rule == "contact" else set()   # "window": the ids at rest at the last check
-        self.now_s = 0.0
         self.energy_factor = float(end.get("energy_factor", 3.0))
         self.peak_fraction = float(end.get("peak_fraction", 0.5))
         self.g = float(params.get("gravity_m_per_s2", 9.81))
@@ -45,12 +43,17 @@ class EndCheck:
     def _specific_energy(self, info, ke_j: float, z_m: float) -> float:
         return ke_j / info.mass_kg + self.g * max(z_m - 0.5 * info.d_eq_m - self.z_top_m, 0.0)
 
-    def _body_done(self, bid, info, state, ke_j, touching: bool, outside: bool) -> str:
+    @property
+    def rested(self):
+        """The ids the rest rule judged at rest at the last check ("window"; None under "contact")."""
+        return self.rule.rested
+
+    def _body_done(self, now_s: float, bid, info, state, ke_j, touching: bool, outside: bool) -> str:
         r = state.row(bid)
         speed = float(np.linalg.norm(state["v"][r]) + np.linalg.norm(state["w"][r]) * 0.5 * info.d_eq_m)
         if outside:
             return "left_domain"
-        if self.rule.at_rest((bid, info.mass_kg), speed < self.rest_speed, lambda: touching, self.now_s):
+        if self.rule.at_rest((bid, info.mass_kg), speed < self.rest_speed, lambda: touching, now_s):
             return "at_rest"
         if self.criterion != "impact_over":
             return "active"
@@ -76,15 +79,10 @@ class EndCheck:
                 self.streak = 0
             else:
                 counts = {"at_rest": 0, "cannot_break": 0, "separating": 0, "left_domain": 0, "active": 0}
-                self.now_s, bodies, rested = float(time_s), list(bodies), set()
+                bodies = list(bodies)
                 for args in bodies:
-                    done = self._body_done(*args)
-                    counts[done] += 1
-                    if done == "at_rest":
-                        rested.add(args[0])
-                self.rule.keep_only((args[0], args[1].mass_kg) for args in bodies)
-                if self.rested is not None:
-                    self.rested = rested
+                    counts[self._body_done(float(time_s), *args)] += 1
+                self.rule.close_check((args[0], args[1].mass_kg) for args in bodies)
                 self.last = counts
                 self.streak = self.streak + 1 if counts["active"] == 0 else 0
                 if self.streak >= self.checks_needed:

@@ -19,15 +19,19 @@ FRAGMENT_COLUMNS = ("id", "parent_id", "generation", "volume_m3", "mass_kg", "d_
 FRAGMENT_STATES = ("rest", "moving", "run_out", "left_domain")
 
 
-def rest_or_moving(fast_m_per_s: float, touching: bool, rest_speed_m_per_s=None) -> str:
+def rest_or_moving(fast_m_per_s: float, touching: bool, rest_speed_m_per_s=None, judged_at_rest: bool = False) -> str:
     """"rest" for a body touching something whose fastest material point (|v| + |w| d_eq / 2) is slower
-    than the run's rest speed (without one: not moving at all), else "moving".
+    than the run's rest speed (without one: not moving at all), else "moving". ``judged_at_rest``: the
+    run's rest rule "window" judged it at rest at its last check (yade_scripts/run_end.py ``RestRule``),
+    which stands in for contact at this instant (a rattling piece may touch nothing just then).
 
     >>> rest_or_moving(0.05, True, 0.2), rest_or_moving(0.05, False, 0.2), rest_or_moving(0.05, True)
     ('rest', 'moving', 'moving')
+    >>> rest_or_moving(0.05, False, 0.2, judged_at_rest=True), rest_or_moving(0.5, False, 0.2, judged_at_rest=True)
+    ('rest', 'moving')
     """
     slow = fast_m_per_s < rest_speed_m_per_s if rest_speed_m_per_s is not None else fast_m_per_s == 0.0
-    return "rest" if slow and touching else "moving"
+    return "rest" if slow and (touching or judged_at_rest) else "moving"
 
 
 def fragment_row(info, pos, vel, state: str, origin_xy=None, t_exit: str = "", exit_cols=None) -> list:

@@ -65,7 +65,7 @@ def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None
     contact point; ``travel_m`` is the horizontal distance from it (empty without it).
     ``rest_speed_m_per_s``: the run's rest speed (without it, every body in the domain is "moving"
     unless its speed is 0). ``rested``: the ids the run's rest rule judged at rest at its last check
-    (rest_rule "window", yade_scripts/run_end.py): "rest" whether or not they touch anything now."""
+    (rest_rule "window", yade_scripts/run_end.py): "rest" if slow, whether or not they touch anything now."""
     O = O or yade.O
     parked = parked or {}
     buf = io.StringIO()
@@ -88,8 +88,8 @@ def write_fragments_csv(path: str, registry, O=None, parked=None, origin_xy=None
             pos = tuple(float(s.pos[k]) for k in range(3))
             vel = tuple(float(s.vel[k]) for k in range(3))
             fast = s.vel.norm() + s.angVel.norm() * 0.5 * info.d_eq_m
-            state = ("rest" if rested is not None and info.body_id in rested
-                     else rest_or_moving(fast, _touching(O, registry, info.body_id), rest_speed_m_per_s))
+            state = rest_or_moving(fast, _touching(O, registry, info.body_id), rest_speed_m_per_s,
+                                   judged_at_rest=info.body_id in (rested or ()))
             t_exit = ""
         w.writerow(fragment_row(info, pos, vel, state, origin_xy, t_exit, exit_cols))
     write_text_atomic(path, buf.getvalue())

@@ -63,27 +63,18 @@ from __future__ import annotations
 
 CRITERIA = ("rest", "impact_over", "max_time", "first_impact")
 DEFAULT_CRITERION = "rest"
-#: how "at rest" is judged for one body (``params["end"]["rest_rule"]``, :class:`RestRule`)
+#: how "at rest" is judged for one body (``params["end"]["rest_rule"]``, :class:`RestRule`; the first is the default)
 REST_RULES = ("contact", "window")
-DEFAULT_REST_RULE = "contact"
-
-
-def rest_window_s(rest_speed_m_per_s: float, g_m_per_s2: float) -> float:
-    """2 v_rest / g: the longest time a body in free flight stays slower than v_rest (its velocity
-    changes by g t; from -v_rest to +v_rest along the vertical takes 2 v_rest / g).
-
-    >>> round(rest_window_s(0.1 * (9.81 * 0.5) ** 0.5, 9.81), 4)   # the quick study's D 0.5 m
-    0.0452
-    """
-    return 2.0 * float(rest_speed_m_per_s) / max(float(g_m_per_s2), 1e-3)
+DEFAULT_REST_RULE = REST_RULES[0]
 
 
 class RestRule:
     """Whether one rock body is at rest at a check (pure Python, both engines).
 
     ``"contact"``: slower than v_rest at its fastest point and touching something *at this check*.
-    ``"window"``: slower than v_rest at every check for at least ``rest_window_s`` (2 v_rest / g,
-    :func:`rest_window_s`), in contact or not. A body in free flight cannot do that (its speed
+    ``"window"``: slower than v_rest at every check for at least ``params["end"]["rest_window_s"]``
+    (the host writes 2 v_rest / g: a velocity that changes by g t takes that long from -v_rest to
+    +v_rest), in contact or not. A body in free flight cannot do that (its speed
     leaves the band within the window), so it has been supported; a body that rattles at a few
     mm/s on a pile of pieces, in and out of contact from one check to the next, is at rest by it,
     where "contact" needs every such body touching at the same checks (measured in a quick-study
@@ -95,15 +86,17 @@ class RestRule:
     a pile that touches nothing from 20 ms on but stays slow is at rest once the window has passed,
     where "contact" loses it:
 
-    >>> end = {"rest_rule": "window", "rest_window_s": rest_window_s(0.2, 9.81)}
+    >>> end = {"rest_rule": "window", "rest_window_s": 2 * 0.2 / 9.81}
     >>> r, times = RestRule(end), [0.005 * k for k in range(1, 12)]
-    >>> any(r.at_rest("flight", abs(0.2 - 9.81 * t) < 0.2, lambda: False, t) for t in times)
+    >>> any(r.at_rest(("flight", None), abs(0.2 - 9.81 * t) < 0.2, lambda: False, t) for t in times)
     False
-    >>> [r.at_rest("pile", True, lambda: t < 0.02, t) for t in times][-4:]
+    >>> [r.at_rest(("pile", None), True, lambda: t < 0.02, t) for t in times][-4:]
     [False, False, True, True]
+    >>> r.close_check([("pile", None)]); r.rested
+    {'pile'}
     >>> c = RestRule({})
-    >>> [c.at_rest("pile", True, lambda: t < 0.02, t) for t in times][-4:]
-    [False, False, False, False]
+    >>> [c.at_rest(("pile", None), True, lambda: t < 0.02, t) for t in times][-4:], c.rested
+    ([False, False, False, False], None)
     """
 
     def __init__(self, end: dict):
@@ -112,21 +105,31 @@ class RestRule:
             raise ValueError(f"rest_rule must be one of {REST_RULES}, got {self.rule!r}")
         self.window_s = float(end.get("rest_window_s", 0.0))
         self._since = {}
+        self._rested_now = set()
+        #: "window": the ids judged at rest at the last closed check (fragments.csv's "rest" stands in
+        #: for contact with them); None under "contact", where contact at the instant decides
+        self.rested = None if self.rule == "contact" else set()
 
     def at_rest(self, key, slow: bool, touching, now_s: float) -> bool:
-        """``key``: the body (an id with anything that tells a new body under a reused id apart);
-        ``touching``: a callable, asked only by the "contact" rule (it is the costly part)."""
+        """``key``: (body id, a tag that tells a new body under a reused id apart); ``touching``: a
+        callable, asked only by the "contact" rule (it is the costly part)."""
         if self.rule == "contact":
             return bool(slow) and bool(touching())
         if not slow:
             self._since.pop(key, None)
             return False
-        return now_s - self._since.setdefault(key, now_s) >= self.window_s
+        rest = now_s - self._since.setdefault(key, now_s) >= self.window_s
+        if rest:
+            self._rested_now.add(key[0])
+        return rest
 
-    def keep_only(self, keys) -> None:
-        """Forget the bodies that are gone (replaced, or handed on)."""
+    def close_check(self, keys) -> None:
+        """The end of one check: forget the bodies not in ``keys`` (gone: replaced, or handed on) and
+        publish the ids judged at rest at it as :attr:`rested`."""
         keys = set(keys)
         self._since = {k: t for k, t in self._since.items() if k in keys}
+        if self.rested is not None:
+            self.rested, self._rested_now = self._rested_now, set()
 
 
 def fastest_point_speed_m_per_s(state, d_eq_m: float) -> float:
@@ -147,9 +150,13 @@ class AllAtRest:
         self.rest_speed_m_per_s = float(end["rest_speed_m_per_s"])
         self.checks_needed = int(end.get("checks", 2))
         self.rule = RestRule(end)
-        self.rested = None if self.rule.rule == "contact" else set()   # "window": the ids at rest at the last check
         self.streak = 0
         self.last = {}
+
+    @property
+    def rested(self):
+        """The ids the rest rule judged at rest at the last check ("window"; None under "contact")."""
+        return self.rule.rested
 
     def _touching(self, bid) -> bool:
         return any(i.isReal for cid in self.registry.contact_ids(bid) for i in self.O.bodies[cid].intrs())
@@ -159,7 +166,7 @@ class AllAtRest:
             self.streak = 0
             return False
         counts = {"at_rest": 0, "left_domain": 0, "moving": 0}
-        now_s, keys, rested = self.O.time, [], set()
+        now_s, keys = self.O.time, []
         for bid in self.registry.ids():
             if self.keeper is not None and self.keeper.is_parked(bid):
                 counts["left_domain"] += 1
@@ -168,13 +175,8 @@ class AllAtRest:
             slow = fastest_point_speed_m_per_s(s, self.registry[bid].d_eq_m) < self.rest_speed_m_per_s
             key = (bid, s.mass)
             keys.append(key)
-            rest = self.rule.at_rest(key, slow, lambda: self._touching(bid), now_s)
-            counts["at_rest" if rest else "moving"] += 1
-            if rest and self.rested is not None:
-                rested.add(bid)
-        self.rule.keep_only(keys)
-        if self.rested is not None:
-            self.rested = rested
+            counts["at_rest" if self.rule.at_rest(key, slow, lambda: self._touching(bid), now_s) else "moving"] += 1
+        self.rule.close_check(keys)
         self.last = counts
         self.streak = self.streak + 1 if counts["moving"] == 0 else 0
         return self.streak >= self.checks_needed

@@ -203,7 +203,7 @@ class RockfallSpec(SceneSpec):
 
     def rest_window_s(self) -> float:
         """Under ``end_rest_rule`` "window": 2 v_rest / g, the longest a body in free flight stays slower
-        than v_rest (yade_scripts/run_end.py ``rest_window_s``)."""
+        than v_rest (its velocity changes by g t; yade_scripts/run_end.py ``RestRule``)."""
         return 2.0 * self.rest_speed_m_per_s() / max(self.gravity_m_per_s2, 1e-3)
 
     def default_max_time_s(self) -> float:
