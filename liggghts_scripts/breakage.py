@@ -26,6 +26,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
 from breakage_plugin.events import DEFAULT_EVENT_RULE, EVENT_RULES, EventTracker
 from breakage_plugin.sampling import fines_class_masses
 from yade_scripts.breakage.end_queries import RunEndQueries
+from yade_scripts.draws import BreakageDraws, draw_key_of
 from yade_scripts.breakage.ledger import BreakageLedger, energy_check, energy_failure_message
 from yade_scripts.breakage.refining import RefiningMixin
 
@@ -50,6 +51,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
         self.registry = registry
         self.bodies = bodies
         self.rng = rng
+        self.draws = BreakageDraws(params, rng)     # which numbers each body gets (draws.py: stream or lineage)
         self.energies = energies          # callable () -> (scene kinetic energy, rock contacts' elastic energy) (J)
         self.planes = list(planes)
         self.refresh = refresh            # callable reading the scene again (after an insertion at the end)
@@ -98,17 +100,13 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
         self._interval = 0.0
         self._state = None
         self._clock_now = (0, 0.0)        # (step, time s) of the sample being processed
-        for i in registry.ids():
-            self._draw_strength(i)
+        self.draws.name_initial(registry)
         given = b.get("initial_strength")
         if given is not None:
             if not (0.0 <= float(given) < 1.0):
                 raise ValueError(f"params['breakage']['initial_strength'] must be in [0, 1), got {given!r}")
             for i in registry.ids():
                 self.registry[i].strength = float(given)
-
-    def _draw_strength(self, bid: int) -> None:
-        self.registry[bid].strength = float(self.rng.random())
 
     def _emin(self, bid, d):
         e = self._emin_cache.get(bid)
@@ -220,7 +218,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             peak_force_n=ev.peak_force_n)
 
     # ------------------------------------------------------------------ replacement
-    def _cells(self, row, verts, sample):
+    def _cells(self, row, verts, sample, rng):
         from breakage_plugin.fragmentation import fragment_polyhedron
         from yade_scripts.breakage.clip import volume_m3
         targets = [float(v) for v in sample.volumes_m3]
@@ -231,7 +229,7 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
         if len(targets) == 1:
             return [verts], [volume_m3(verts)], None, 0.0
         cp = np.array([row["contact_x_m"], row["contact_y_m"], row["contact_z_m"]])
-        frag = fragment_polyhedron(verts, np.array(targets), cp, self.rng, tol=self.volume_tol)
+        frag = fragment_polyhedron(verts, np.array(targets), cp, rng, tol=self.volume_tol)
         fines_idx = None
         if sample.fines_volume_m3 > 0:
             lump = len(targets) - 1
@@ -254,13 +252,15 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
             row["parent_kinetic_j"] = self.bodies.kinetic_energy_j(pid, state)
             row["parent_potential_j"] = info.mass_kg * g * float(state["x"][r][2])
             row.setdefault("parent_velocity", tuple(float(x) for x in state["v"][r]))
-            sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
+            parent_key = draw_key_of(info)
+            rng = self.draws.for_replacement(parent_key)
+            sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, rng)
             row["sampled_fines_mass_kg"] = row["parent_mass_kg"] * sample.fines_volume_m3 / info.volume_m3
             self.tracker.forget(pid)
             cev = self.compare_tracker.close(pid, now_s)
             if cev is not None:
                 self._record_rule(cev, primary=False, truncated=True)
-            cells, vols, fines_idx, med = self._cells(row, verts, sample)
+            cells, vols, fines_idx, med = self._cells(row, verts, sample, rng)
             obstacles = obstacles_near(verts, atoms, self.bodies.ms_of[pid], self.planes) + batch_obstacles(verts, new_bodies)
             for potential_kept in (False, True):   # item 7 of yade_scripts/breakage/replace.py: again only if it lifts
                 rep = fragments_of(cells, vols, fines_idx, info.mass_kg, info.density_kg_per_m3, state["x"][r],
@@ -287,18 +287,18 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
                        energy_fix_j=energy_fix_j, velocity_scale=velocity_scale, cause=row.get("cause", "strength"))
             self.fines_mass_kg += rep.fines_mass_kg
             new_bodies += rep.bodies
-            per_row.append((row, sample, rep, len(rep.bodies), time.time() - t0))
+            per_row.append((row, sample, rep, len(rep.bodies), time.time() - t0, parent_key))
         t_ins = time.time()
         ids = self.bodies.insert(new_bodies, delete_ids=[row["parent_id"] for row in rows],
                                  lithology=self.params.get("lithology", ""))
         ins_each = (time.time() - t_ins) / max(len(rows), 1)
         st = self._state = self.bodies.state()
         k = 0
-        for row, sample, rep, n, wall in per_row:
+        for row, sample, rep, n, wall, parent_key in per_row:
             frag = ids[k:k + n]
             k += n
+            self.draws.name_fragments(self.registry, parent_key, frag)
             for i in frag:
-                self._draw_strength(i)
                 self.max_generation = max(self.max_generation, self.registry[i].generation)
             speeds = [float(np.linalg.norm(st["v"][st.row(i)])) for i in frag]
             row.update(batch_step=step + 1, fragment_ids=list(frag),

@@ -102,12 +102,14 @@ def test_the_default_engine_leaves_the_run_identity_as_it_was():
     # a run as made before the later fields existed (on a rigid floor: no coarser base)
     spec = RockfallSpec("limestone", 0.5, 16.5, seed=1, bed_base_depth_factor=0.0)
     assert params_hash(spec_identity(RockfallSpec("limestone", 0.5, 16.5, seed=1))) != params_hash(spec_identity(spec))
-    later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_grain_factor", "fragment_release", "end_rest_rule")
+    later = ("engine", "bed_tiles", "bed_base_depth_factor", "bed_base_grain_factor", "fragment_release", "end_rest_rule",
+             "breakage_draws")
     without = {k: v for k, v in dataclasses.asdict(spec).items() if k not in later}
     assert spec_identity(spec) == {"scene": "rockfall", "params": _canonical(without)}
     other = spec.replace(engine="liggghts")
     assert params_hash(spec_identity(other)) != params_hash(spec_identity(spec))
     assert params_hash(spec_identity(spec.replace(end_rest_rule="window"))) != params_hash(spec_identity(spec))
+    assert params_hash(spec_identity(spec.replace(breakage_draws="lineage"))) != params_hash(spec_identity(spec))
     # a completed run recorded before the field existed is the same run
     old = {k: v for k, v in spec.to_dict().items() if k not in later}
     assert _same_spec(old, spec) and not _same_spec(old, other) and not _same_spec(None, spec)

@@ -24,6 +24,7 @@ TIES = {
     "SMALL_REPRESENTATIONS": ("yade_scripts/breakage/replace.py", "SMALL_REPRESENTATIONS"),
     "FRAGMENT_RELEASES": ("yade_scripts/breakage/replace.py", "FRAGMENT_RELEASES"),
     "DRAW_MODES": ("yade_scripts/draws.py", "DRAW_MODES"),
+    "BREAKAGE_DRAWS": ("yade_scripts/draws.py", "BREAKAGE_DRAWS"),
     "END_CRITERIA": ("yade_scripts/run_end.py", "CRITERIA"),
     "REST_RULES": ("yade_scripts/run_end.py", "REST_RULES"),
     "OVERLAP_SPEEDS": ("yade_scripts/timestep.py", "OVERLAP_SPEEDS"),

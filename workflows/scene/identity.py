@@ -37,7 +37,8 @@ def _canonical(obj):
 #: fields added after run names were first made: left out of the identity while at their
 #: default, so the names of the runs made before them (and the results that cite them) still hold
 LATER_FIELDS = {"engine": DEFAULT_ENGINE, "bed_tiles": 1, "bed_base_depth_factor": 0.0, "bed_base_grain_factor": 2.0,
-                "fragment_release": "parent", "end_rest_rule": "contact"}
+                "fragment_release": "parent", "end_rest_rule": "contact",
+                "breakage_draws": "stream"}
 
 
 def spec_identity(spec) -> dict:

@@ -42,6 +42,8 @@ DEFAULT_SIZE_LAW = "tavares"
 EVENT_RULES = TRACKER_EVENT_RULES + ("impact_within",)
 #: generators of a run's draws (yade_scripts/draws.py DRAW_MODES)
 DRAW_MODES = ("independent", "paired")
+#: where a body's breakage draws come from (yade_scripts/draws.py BREAKAGE_DRAWS; the first is the default)
+BREAKAGE_DRAWS = ("stream", "lineage")
 #: how a rockfall ends (yade_scripts/run_end.py CRITERIA)
 END_CRITERIA = ("rest", "impact_over", "max_time", "first_impact")
 #: how one body is judged at rest (yade_scripts/run_end.py REST_RULES; the first is the default)
@@ -120,6 +122,7 @@ class SceneSpec(_SizeLawOverrides):
     breakage_record_only: bool = False         # track and record events, never break (offline evaluation)
     initial_strength: float | None = None      # strength u in [0, 1) of the initial rock body (None: drawn, the default)
     draws: str = "independent"                 # generators from the run's case and seed, or "paired" (seed only)
+    breakage_draws: str = "stream"             # "lineage": each piece's strength and breakage draws keyed by its rank in its parent (draws.py)
     gravity_m_per_s2: float = G_M_PER_S2
     shape_n_vertices: int = 40              # points of the perturbed sphere (yade_scripts/shapes.py)
     shape_roughness: float = 0.3
@@ -179,6 +182,7 @@ class SceneSpec(_SizeLawOverrides):
         if self.initial_strength is not None:
             check_number("initial_strength", self.initial_strength, lo=0, hi=1.0, hi_open=True)
         check_choice("draws", self.draws, DRAW_MODES)
+        check_choice("breakage_draws", self.breakage_draws, BREAKAGE_DRAWS)
         bounds.check("gravity_m_per_s2", self.gravity_m_per_s2)
         bounds.check_count("shape_n_vertices", self.shape_n_vertices)
         check_number("shape_roughness", self.shape_roughness, lo=0, hi=0.9)
@@ -263,7 +267,9 @@ class SceneSpec(_SizeLawOverrides):
                          "volume_tol": float(self.fragment_volume_tol),
                          # only when set: the params of the runs made before the option stay as they were
                          **({"fragment_release": self.fragment_release} if self.fragment_release != "parent" else {})},
-            "draws": {"mode": self.draws, "key": self.draw_key()},
+            "draws": {"mode": self.draws, "key": self.draw_key(),
+                      # only when set: the params of the runs made before the option stay as they were
+                      **({"breakage": self.breakage_draws} if self.breakage_draws != BREAKAGE_DRAWS[0] else {})},
             "guards": {"speed_factor": float(self.guard_speed_factor)},
             "paths": {"repo": str(repo_root) if repo_root else str(REPO_ROOT)},
         }

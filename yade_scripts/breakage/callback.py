@@ -38,6 +38,7 @@ from breakage_plugin.criterion import (DEFAULT_EMIN_SCALING, DEFAULT_T10_RULE, T
                                        min_specific_energy, size_law_of, stressing_outcome)
 from breakage_plugin.events import EVENT_RULES, ContactSample, EventTracker, stiffness_share
 
+from ..draws import BreakageDraws
 from .end_queries import RunEndQueries
 from .energy import vec
 from .ledger import BreakageLedger
@@ -99,6 +100,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.rng = rng
+        self.draws = BreakageDraws(params, rng)     # which numbers each body gets (draws.py: stream or lineage)
         b = dict(params.get("breakage", {}))
         self.material = as_material(params["material"])
         self.size_law = size_law_of(b.get("size_law", b.get("emin_scaling", DEFAULT_EMIN_SCALING)), self.material)
@@ -173,8 +175,7 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self._event_last: dict = {}       # body id -> E of its last evaluated event (J/kg)
         self._event_max: dict = {}        # body id -> largest E of its events (J/kg)
         self.max_generation = max((registry[i].generation for i in registry.ids()), default=0)
-        for i in registry.ids():
-            self._draw_strength(i)
+        self.draws.name_initial(registry)
         given = b.get("initial_strength")
         if given is not None:
             # a stratified ensemble sets the initial body's strength (rockfrag validate --replicates); it is
@@ -189,10 +190,6 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         silence_polyhedra_warnings()
         from .. import runtime
         runtime.add_guard("breakage_energy", self.check_energy)   # a replacement that made energy fails the run
-
-    def _draw_strength(self, bid: int) -> None:
-        """The body's strength u in [0, 1): one uniform draw from the run's generator, at creation."""
-        self.registry[bid].strength = float(self.rng.random())
 
     # ------------------------------------------------------------------ sampling
     def _share(self, oid: int) -> float:

@@ -18,6 +18,7 @@ import yade
 from breakage_plugin.sampling import fines_class_masses
 from yade.wrapper import Polyhedra, PyRunner, Sphere
 
+from ..draws import draw_key_of
 from .energy import body_kinetic_energy_j, elastic_energy_j, interactions_of, vec, world_vertices
 from .ledger import energy_check, energy_failure_message
 from .replace import replace_body
@@ -33,7 +34,7 @@ def _sphere_as_vertices(center, radius, n=60):
 
 
 class ReplacingMixin:
-    """Replacement of broken bodies (module doc); needs the callback's state (registry, rng, ledger, ...)."""
+    """Replacement of broken bodies (module doc); needs the callback's state (registry, draws, ledger, ...)."""
 
     def _parent_vertices(self, bid):
         b = self.O.bodies[bid]
@@ -58,7 +59,9 @@ class ReplacingMixin:
             info = self.registry[pid]
             row["parent_elastic_j"] = elastic_energy_j(O, interactions_of(O, self.registry.contact_ids(pid)))
             row["parent_speed_m_per_s"] = float(O.bodies[pid].state.vel.norm())
-            sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, self.rng)
+            parent_key = draw_key_of(info)
+            rng = self.draws.for_replacement(parent_key)
+            sample = sample_fragment_volumes(info.volume_m3, row["t10"], self.material, self.min_size_m, rng)
             m_parent = row["parent_mass_kg"]
             row["sampled_fines_mass_kg"] = m_parent * sample.fines_volume_m3 / info.volume_m3
             targets = [float(v) for v in sample.volumes_m3]
@@ -76,7 +79,7 @@ class ReplacingMixin:
                 cells, med = [self._parent_vertices(pid)], 0.0
             else:
                 cp = np.array([row["contact_x_m"], row["contact_y_m"], row["contact_z_m"]])
-                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, self.rng,
+                frag = fragment_polyhedron(self._parent_vertices(pid), np.array(targets), cp, rng,
                                            tol=self.volume_tol)
                 cells, vols = frag.cells, frag.volumes_m3
                 med = frag.median_rel_error
@@ -97,8 +100,7 @@ class ReplacingMixin:
                 self._sphere_mat = next((O.bodies[i].material for i in rep.fragment_ids
                                          if self.registry[i].representation == "sphere"), None)
             self.fines_mass_kg += rep.fines_mass_kg
-            for i in rep.fragment_ids:
-                self._draw_strength(i)
+            self.draws.name_fragments(self.registry, parent_key, rep.fragment_ids)
             speeds = [float(O.bodies[i].state.vel.norm()) for i in rep.fragment_ids]
             for i in rep.fragment_ids:
                 self.max_generation = max(self.max_generation, self.registry[i].generation)
