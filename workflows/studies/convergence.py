@@ -14,7 +14,9 @@ Two tiers, by what a setting can change:
   (``breakage_record_only``), and the run ends when the impact is over (``end_criterion =
   "first_impact"``: once the block's first impact event has closed; cut at ``IMPACT_WINDOW_D_OVER_V`` D / v).
 * ``outcome``: the fragment cut-off and the rest threshold. They act on what the breakage makes
-  and where it goes: breakage on, the scene's own end (rest).
+  and where it goes: breakage on, the scene's own end (rest), and lineage draws
+  (``breakage_draws = "lineage"``): with the one stream, a value that changes how many pieces a
+  breakage makes changes every later strength, so the runs would be paired only up to it.
 
 Verdict (issue 25): a value is converged at a point when the median over seeds of its paired E1
 error against the finest value is within :data:`E1_TOLERANCE` and the mean paired error of the
@@ -141,6 +143,8 @@ def point_fields(study: ConvergenceStudy, ladder: Ladder, value, scene: RefScene
         v = math.sqrt(2.0 * G_M_PER_S2 * scene.height_m)
         f.update(breakage_record_only=True, end_criterion="first_impact",
                  max_time_s=IMPACT_WINDOW_D_OVER_V * scene.block_size_m / v)
+    else:   # each piece's strength and breakage draws keyed by its place in its family: paired past a breakage the value changes
+        f["breakage_draws"] = "lineage"
     return f
 
 
