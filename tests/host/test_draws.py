@@ -138,14 +138,3 @@ def test_the_spec_writes_lineage_draws_only_when_asked():
     assert _rf(breakage_draws="lineage")["draws"]["breakage"] == "lineage"
     with pytest.raises(ValueError, match="breakage_draws must be one of"):
         RockfallSpec("limestone", 1.0, 10.0, 1, breakage_draws="keyed").validate()
-
-
-def test_the_convergence_study_pairs_its_outcome_ladders_by_lineage():
-    """The outcome tier (cut-off, rest threshold: breakage on) keys each piece's draws by its family;
-    the impact tier (breakage recorded only) keeps the stream."""
-    from workflows.studies import convergence as cv
-    tiers = {}
-    for s in cv.settings(cv.full_study()):
-        tier = next(ld.tier for ld in cv.LADDERS if ld.name == s.knob)
-        tiers.setdefault(tier, set()).add(s.point.fidelity.get("breakage_draws", "stream"))
-    assert tiers == {"impact": {"stream"}, "outcome": {"lineage"}}

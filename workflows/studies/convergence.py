@@ -137,6 +137,13 @@ def point_fields(study: ConvergenceStudy, ladder: Ladder, value, scene: RefScene
     f = {**study.base, **dict(ladder.extra)}
     if ladder.extra or value != default:   # the default's runs are shared by every ladder
         f[ladder.field] = float(value) * scene.block_size_m if ladder.per_D else value
+    if ladder.field == "min_fragment_size_m" and f.get("bed_base_grain_factor") is None:
+        # the base's grain follows the cut-off by the filter rule (fidelity.base_grain_factor): held at the
+        # default's, so the ladder varies the cut-off alone (measured: 0.2 D on the D/4 ground took a D/2 base
+        # and moved E1 by -4 %, which flipped a block to unbroken; docs/convergence.md)
+        f["bed_base_grain_factor"] = rockfall.RockfallSpec(
+            lithology=scene.lithology, block_size_m=scene.block_size_m, height_m=scene.height_m,
+            **study.base).resolved_base_grain_factor()
     f["vtk_frames"] = 0
     f["breakage_enabled"] = True
     if ladder.tier == "impact":
