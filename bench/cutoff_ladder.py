@@ -1,13 +1,14 @@
 """The fragment cut-off ladder of docs/convergence.md: one row per run, and each run against the finest
-cut-off of its block (same h, seed and breakage draws).
+cut-off of its block (same h, seed, breakage draws and base grain).
 
     .venv/bin/python bench/cutoff_ladder.py RUN_DIR_OR_PARENT [...] [--csv FILE]
 
 Per run (completed or cut): h, seed, the cut-off over D, the breakage draws (``stream`` or ``lineage``,
-yade_scripts/draws.py), Br (the analysis's default, full range) and Br_resolved (over the simulated
+yade_scripts/draws.py), the base's grain factor (the filter rule ties it to the cut-off unless it is given), Br (the analysis's default, full range) and Br_resolved (over the simulated
 sizes), the fines' and the largest piece's mass fractions, pieces, breakages, the run's end, its
 loop CPU (run.json ``loop.loop_cpu_s``), E1 (the block's largest event energy) and the median piece's
-travel (D). Printed below: each run's differences from the finest cut-off of its group. Only
+travel (D; compare it only between runs of one ``max_time_s``: Br, fines and the largest piece are
+settled once the breakages are over, the pieces' places are not). Printed below: each run's differences from the finest cut-off of its group. Only
 lineage draws pair the runs beyond their first breakage (docs/convergence.md, the cut-off).
 """
 from __future__ import annotations
@@ -26,7 +27,7 @@ from workflows.analysis.analyze import AnalysisOptions, analyze_run  # noqa: E40
 from workflows.analysis.run_measures import first_block_event_energy  # noqa: E402
 from workflows.run.rundir import read_run_json  # noqa: E402
 
-GROUP = ["h_m", "seed", "draws"]
+GROUP = ["h_m", "seed", "draws", "base_grain_factor"]
 COMPARED = ["Br", "Br_resolved", "fines_fraction", "largest_fragment_fraction", "median_travel_D"]
 
 
@@ -49,6 +50,8 @@ def run_row(rd: Path) -> dict:
     return {"h_m": float(p["height_m"]), "seed": int(p["seed"]),
             "min_fragment_D": round(float(p["breakage"]["min_fragment_size_m"]) / d_m, 6),
             "draws": (p.get("draws") or {}).get("breakage", "stream"),
+            "base_grain_factor": float((p.get("fidelity") or {}).get("bed_base_grain_factor", float("nan"))),
+            "max_time_s": float(p.get("max_time_s", float("nan"))),
             **{k: row.get(k) for k in ("Br", "Br_resolved", "fines_fraction", "largest_fragment_fraction",
                                        "n_fragments", "n_breakages")},
             "end_reason": summ.get("end_reason"), "status": info.get("status"), "end_time_s": summ.get("end_time_s"),
@@ -58,7 +61,7 @@ def run_row(rd: Path) -> dict:
 
 
 def against_finest(t: pd.DataFrame) -> pd.DataFrame:
-    """Each run's differences from the run of the smallest cut-off of its (h, seed, draws) group."""
+    """Each run's differences from the run of the smallest cut-off of its (h, seed, draws, base) group."""
     rows = []
     for _, g in t.groupby(GROUP):
         ref = g.loc[g["min_fragment_D"].idxmin()]
@@ -79,7 +82,8 @@ def main(argv=None) -> int:
     if not dirs:
         print("no run directory among " + " ".join(a.paths), file=sys.stderr)
         return 2
-    t = pd.DataFrame([run_row(d) for d in dirs]).sort_values(GROUP + ["min_fragment_D"], ascending=[True, True, True, False])
+    t = pd.DataFrame([run_row(d) for d in dirs]).sort_values(GROUP + ["min_fragment_D"],
+                                                                 ascending=[True] * len(GROUP) + [False])
     if a.csv:
         t.drop(columns=["run_dir"]).to_csv(a.csv, index=False)
     with pd.option_context("display.width", 250, "display.max_columns", 30):
