@@ -140,7 +140,7 @@ def point_fields(study: ConvergenceStudy, ladder: Ladder, value, scene: RefScene
     if ladder.field == "min_fragment_size_m" and f.get("bed_base_grain_factor") is None:
         # the base's grain follows the cut-off by the filter rule (fidelity.base_grain_factor): held at the
         # default's, so the ladder varies the cut-off alone (measured: 0.2 D on the D/4 ground took a D/2 base
-        # and moved E1 by -4 %, which flipped a block to unbroken; docs/convergence.md)
+        # and moved E1 by 0 to -4 % over three seeds, which left one block unbroken; docs/convergence.md)
         f["bed_base_grain_factor"] = rockfall.RockfallSpec(
             lithology=scene.lithology, block_size_m=scene.block_size_m, height_m=scene.height_m,
             **study.base).resolved_base_grain_factor()
