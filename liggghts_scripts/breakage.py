@@ -50,7 +50,6 @@ class LiggghtsBreakage(RefiningMixin, RunEndQueries):
         self.params = params
         self.registry = registry
         self.bodies = bodies
-        self.rng = rng
         self.draws = BreakageDraws(params, rng)     # which numbers each body gets (draws.py: stream or lineage)
         self.energies = energies          # callable () -> (scene kinetic energy, rock contacts' elastic energy) (J)
         self.planes = list(planes)

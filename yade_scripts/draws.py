@@ -109,11 +109,11 @@ class BreakageDraws:
     """
 
     def __init__(self, params: dict, rng: np.random.Generator):
-        self.mode = (params.get("draws") or {}).get("breakage", BREAKAGE_DRAWS[0])
-        if self.mode not in BREAKAGE_DRAWS:
-            raise ValueError(f"params['draws']['breakage'] must be one of {BREAKAGE_DRAWS}, got {self.mode!r}")
+        mode = (params.get("draws") or {}).get("breakage", BREAKAGE_DRAWS[0])
+        if mode not in BREAKAGE_DRAWS:
+            raise ValueError(f"params['draws']['breakage'] must be one of {BREAKAGE_DRAWS}, got {mode!r}")
         self.rng = rng
-        self.lineage = self.mode == "lineage"
+        self.lineage = mode == "lineage"
         self._base = seed_sequence(params, BREAKAGE_STREAM) if self.lineage else None
 
     def strength(self, key) -> float:

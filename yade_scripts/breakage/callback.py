@@ -99,7 +99,6 @@ class BreakageCallback(ReplacingMixin, RefiningMixin, RunEndQueries):
         self.registry = registry
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        self.rng = rng
         self.draws = BreakageDraws(params, rng)     # which numbers each body gets (draws.py: stream or lineage)
         b = dict(params.get("breakage", {}))
         self.material = as_material(params["material"])
